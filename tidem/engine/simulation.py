@@ -1,0 +1,625 @@
+"""The Taichi DEM engine: spheres, rigid facet walls, persistent contacts.
+
+One step (YADE's engine order):
+
+1. rebuild the neighbour rows when some sphere or wall moved more than the
+   skin allows (:meth:`Simulation.rebuild_neighbors`);
+2. ``_clear_forces``;
+3. ``_sphere_sphere_contacts`` and ``_sphere_wall_contacts``: the contact law
+   of :mod:`tidem.engine.contact_law` on every row entry;
+4. ``_integrate``: leapfrog with local non-viscous damping;
+5. ``_move_walls``: walls advance by their velocity; returns whether the next
+   step must rebuild.
+
+Contact history lives in the rows of two tables (sphere-sphere, j > i; and
+sphere-wall face), so a rebuild keeps every entry that carries history and
+only appends new candidates: nothing is lost, and a full row stops the run
+with an error naming the capacity.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from tidem.engine import backend
+from tidem.engine.contact_law import (PairParameters, bond, contact_physics, force_on_body1,
+                                      moment_on_body2, update_contact)
+from tidem.engine.facet_geometry import nearest_on_face
+from tidem.engine.integrator import damped, rotate_quaternion
+from tidem.engine.scene import Scene
+from tidem.engine.types import ContactHistory, real, vec3
+
+
+class CapacityError(RuntimeError):
+    """A fixed-capacity table is full."""
+
+
+class InstabilityError(RuntimeError):
+    """The state became NaN or infinite."""
+
+
+ivec3 = ti.types.vector(3, ti.i32)
+
+
+@ti.data_oriented
+class Simulation:
+    """Runs a :class:`Scene`. Read state with the numpy accessors, step with :meth:`run`."""
+
+    def __init__(self, scene: Scene, arch: str | None = None):
+        scene.validate()
+        backend.init(arch) if arch else backend.current()
+        spheres = scene.sphere_arrays()
+        mats = scene.materials.arrays()
+        self.scene = scene
+        self.n = n = len(spheres["radius"])
+        self.dt = scene.resolved_timestep()
+        self.time = 0.0
+        self.step_count = 0
+        self.rebuild_count = 0
+        radius = spheres["radius"]
+        self.skin = float(scene.skin if scene.skin is not None else 0.5 * radius.min())
+        self.max_radius = float(radius.max())
+        self.k_spheres = int(scene.max_neighbors)
+        self.k_walls = int(scene.max_wall_contacts)
+
+        # spheres
+        self.position = vec3.field(shape=n)
+        self.velocity = vec3.field(shape=n)
+        self.angular_velocity = vec3.field(shape=n)
+        self.orientation = ti.Vector.field(4, real, shape=n)
+        self.rotation = vec3.field(shape=n)  # cumulative rotation vector, sum of w dt (rad)
+        self.force = vec3.field(shape=n)
+        self.torque = vec3.field(shape=n)
+        self.radius = ti.field(real, shape=n)
+        self.mass = ti.field(real, shape=n)
+        self.inertia = ti.field(real, shape=n)
+        self.material = ti.field(ti.i32, shape=n)
+        self.clump = ti.field(ti.i32, shape=n)
+        self.blocked = ti.field(ti.i32, shape=n)
+        self.position_at_rebuild = vec3.field(shape=n)
+
+        rho = mats["density"][spheres["material"]]
+        mass = rho * 4.0 / 3.0 * math.pi * radius ** 3
+        self.position.from_numpy(spheres["position"])
+        self.velocity.from_numpy(spheres["velocity"])
+        self.angular_velocity.from_numpy(spheres["angular_velocity"])
+        self.orientation.from_numpy(np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
+        self.radius.from_numpy(radius)
+        self.mass.from_numpy(mass)
+        self.inertia.from_numpy(0.4 * mass * radius ** 2)
+        self.material.from_numpy(spheres["material"])
+        self.clump.from_numpy(spheres["clump"])
+        self.blocked.from_numpy(spheres["blocked"])
+
+        # materials
+        m = len(mats["young"])
+        self.young = ti.field(real, shape=m)
+        self.poisson = ti.field(real, shape=m)
+        self.young.from_numpy(mats["young"])
+        self.poisson.from_numpy(mats["poisson"])
+        self.pair = PairParameters.field(shape=(m, m))
+        self.pair.from_numpy({k: mats[k] for k in PairParameters.members.keys()})
+
+        self._allocate_walls(scene)
+
+        # contact tables and neighbour grid
+        self.sphere_contacts = ContactHistory.field(shape=(n, self.k_spheres))
+        self.sphere_count = ti.field(ti.i32, shape=n)
+        self.wall_contacts = ContactHistory.field(shape=(n, self.k_walls))
+        self.wall_count = ti.field(ti.i32, shape=n)
+        self.n_cells_max = 2 * n + 64
+        self.cell_count = ti.field(ti.i32, shape=self.n_cells_max)
+        self.cell_start = ti.field(ti.i32, shape=self.n_cells_max)
+        self.cell_fill = ti.field(ti.i32, shape=self.n_cells_max)
+        self.cell_members = ti.field(ti.i32, shape=n)
+        self.lower = vec3.field(shape=())
+        self.upper = vec3.field(shape=())
+        self.overflow_row = ti.field(ti.i32, shape=())
+        self.overflow_need = ti.field(ti.i32, shape=())
+        self.max_displacement = ti.field(real, shape=())
+        self.max_wall_displacement = ti.field(real, shape=())
+
+        # run-time settings (0-d fields: kernels take no arguments, launches stay cheap)
+        self.dt_now = ti.field(real, shape=())
+        self.damping = ti.field(real, shape=())
+        self.gravity = vec3.field(shape=())
+        self.bond_new = ti.field(ti.i32, shape=())
+        self.dt_now[None] = self.dt
+        self.damping[None] = scene.damping
+        self.gravity[None] = vec3(*scene.gravity)
+        self.bond_new[None] = int(scene.cohesion_on_new_contacts)
+        self.density_scale = float(scene.density_scale)  # compile-time constants
+        self.facet_radius_factor = float(scene.facet_radius_factor)
+        self._need_rebuild = True
+
+    def _allocate_walls(self, scene: Scene) -> None:
+        walls = scene.walls
+        tri_v, tri_body, face_first, face_count, face_body, face_normal = [], [], [], [], [], []
+        for b, wall in enumerate(walls):
+            for group in wall.faces():
+                face_first.append(len(tri_v))
+                face_count.append(len(group))
+                face_body.append(b)
+                tri = wall.vertices[wall.triangles[group[0]]]
+                normal = np.cross(tri[1] - tri[0], tri[2] - tri[0])
+                face_normal.append(normal / np.linalg.norm(normal))
+                for t in group:
+                    tri_v.append(wall.vertices[wall.triangles[t]])
+                    tri_body.append(b)
+        self.n_walls = nb = max(len(walls), 1)
+        self.n_faces = len(face_first)
+        nt, nf = max(len(tri_v), 1), max(self.n_faces, 1)
+        self.tri_vertex = [vec3.field(shape=nt) for _ in range(3)]
+        self.tri_body = ti.field(ti.i32, shape=nt)
+        self.face_first = ti.field(ti.i32, shape=nf)
+        self.face_tri_count = ti.field(ti.i32, shape=nf)
+        self.face_body = ti.field(ti.i32, shape=nf)
+        self.face_normal = vec3.field(shape=nf)
+        self.wall_velocity = vec3.field(shape=nb)
+        self.wall_force = vec3.field(shape=nb)
+        self.wall_torque = vec3.field(shape=nb)
+        self.wall_reference = vec3.field(shape=nb)
+        self.wall_displacement = vec3.field(shape=nb)  # total since start (m)
+        self.wall_material = ti.field(ti.i32, shape=nb)
+        self.wall_names = [w.name for w in walls]
+        if walls:
+            verts = np.array(tri_v)
+            for k in range(3):
+                self.tri_vertex[k].from_numpy(verts[:, k, :])
+            self.tri_body.from_numpy(np.array(tri_body, np.int32))
+            self.face_first.from_numpy(np.array(face_first, np.int32))
+            self.face_tri_count.from_numpy(np.array(face_count, np.int32))
+            self.face_body.from_numpy(np.array(face_body, np.int32))
+            self.face_normal.from_numpy(np.array(face_normal))
+            self.wall_velocity.from_numpy(np.array([w.velocity for w in walls], float))
+            self.wall_reference.from_numpy(np.array([w.reference_point for w in walls]))
+            self.wall_material.from_numpy(np.array([w.material for w in walls], np.int32))
+
+    # ------------------------------------------------------------------ neighbour search
+    @ti.kernel
+    def _bounds(self):
+        self.lower[None] = vec3(1e300, 1e300, 1e300)
+        self.upper[None] = vec3(-1e300, -1e300, -1e300)
+        for i in self.position:
+            ti.atomic_min(self.lower[None], self.position[i])
+            ti.atomic_max(self.upper[None], self.position[i])
+
+    @ti.func
+    def _cell_of(self, p, origin, cell, dims):
+        c = ti.cast(ti.floor((p - origin) / cell), ti.i32)
+        return ti.math.clamp(c, ivec3(0, 0, 0), dims - 1)
+
+    @ti.func
+    def _cell_id(self, c, dims):
+        return (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+
+    @ti.kernel
+    def _bin_spheres(self, origin: vec3, cell: real, dims: ivec3):
+        n_cells = dims[0] * dims[1] * dims[2]
+        for c in range(n_cells):
+            self.cell_count[c] = 0
+        for i in self.position:
+            c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
+            ti.atomic_add(self.cell_count[c], 1)
+        ti.loop_config(serialize=True)
+        for c in range(n_cells):
+            self.cell_start[c] = 0 if c == 0 else self.cell_start[c - 1] + self.cell_count[c - 1]
+        for c in range(n_cells):
+            self.cell_fill[c] = self.cell_start[c]
+        for i in self.position:
+            c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
+            slot = ti.atomic_add(self.cell_fill[c], 1)
+            self.cell_members[slot] = i
+
+    @ti.func
+    def _keep_history(self, table: ti.template(), count: ti.template(), i):
+        """Compact row i to the entries that carry history; returns how many."""
+        kept = 0
+        for s in range(count[i]):
+            if table[i, s].touching != 0 or table[i, s].bonded != 0:
+                table[i, kept] = table[i, s]
+                kept += 1
+        return kept
+
+    @ti.func
+    def _append_candidate(self, table: ti.template(), i, partner, kept, filled, capacity):
+        """Append partner to row i unless one of its first kept entries has it; returns the new fill."""
+        present = False
+        for s in range(kept):
+            if table[i, s].partner == partner:
+                present = True
+        if not present:
+            if filled < capacity:
+                table[i, filled] = ContactHistory(partner=partner)
+            filled += 1
+        return filled
+
+    @ti.func
+    def _close_row(self, count: ti.template(), i, filled, capacity, table_id):
+        if filled > capacity:
+            ti.atomic_max(self.overflow_need[None], filled)
+            self.overflow_row[None] = table_id * self.n + i
+        count[i] = ti.min(filled, capacity)
+
+    @ti.kernel
+    def _build_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real):
+        for i in self.position:
+            kept = self._keep_history(self.sphere_contacts, self.sphere_count, i)
+            filled = kept
+            pi = self.position[i]
+            ci = self._cell_of(pi, origin, cell, dims)
+            for o in range(27):
+                cj = ci + ivec3(o // 9 - 1, (o // 3) % 3 - 1, o % 3 - 1)
+                if all(cj >= 0) and all(cj < dims):
+                    c = self._cell_id(cj, dims)
+                    for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
+                        j = self.cell_members[k]
+                        same_clump = self.clump[i] >= 0 and self.clump[i] == self.clump[j]
+                        if j > i and not same_clump:
+                            reach = self.radius[i] + self.radius[j] + skin
+                            if (self.position[j] - pi).norm_sqr() < reach * reach:
+                                filled = self._append_candidate(self.sphere_contacts, i, j, kept, filled,
+                                                                self.k_spheres)
+            self._close_row(self.sphere_count, i, filled, self.k_spheres, 0)
+
+    @ti.kernel
+    def _build_wall_rows(self, skin: real):
+        for i in self.position:
+            kept = self._keep_history(self.wall_contacts, self.wall_count, i)
+            filled = kept
+            for f in range(self.n_faces):
+                q = nearest_on_face(self.position[i], self.tri_vertex[0], self.tri_vertex[1],
+                                    self.tri_vertex[2], self.face_first[f], self.face_tri_count[f])
+                if (self.position[i] - q).norm() < self.radius[i] + skin:
+                    filled = self._append_candidate(self.wall_contacts, i, f, kept, filled, self.k_walls)
+            self._close_row(self.wall_count, i, filled, self.k_walls, 1)
+
+    @ti.kernel
+    def _mark_rebuilt(self):
+        for i in self.position:
+            self.position_at_rebuild[i] = self.position[i]
+        self.max_displacement[None] = 0.0
+        self.max_wall_displacement[None] = 0.0
+
+    def rebuild_neighbors(self) -> None:
+        """Rebuild both contact tables' rows now, keeping every contact's history."""
+        self._bounds()
+        lower = self.lower[None].to_numpy() - self.max_radius
+        upper = self.upper[None].to_numpy() + self.max_radius
+        cell = 2.0 * self.max_radius + self.skin
+        extent = np.maximum(upper - lower, cell)
+        while np.prod(np.ceil(extent / cell)) > self.n_cells_max:
+            cell *= 1.25
+        dims = np.ceil(extent / cell).astype(np.int32)
+        self.overflow_need[None] = 0
+        self._bin_spheres(vec3(*lower), cell, ivec3(*dims))
+        self._build_sphere_rows(vec3(*lower), cell, ivec3(*dims), self.skin)
+        if self.n_faces:
+            self._build_wall_rows(self.skin)
+        need = self.overflow_need[None]
+        if need:
+            table, i = divmod(self.overflow_row[None], self.n)
+            name, option = (("sphere-sphere", "max_neighbors") if table == 0
+                            else ("sphere-wall", "max_wall_contacts"))
+            capacity = self.k_spheres if table == 0 else self.k_walls
+            raise CapacityError(
+                f"the {name} contact table is full: sphere {i} needs {need} entries but the capacity "
+                f"is {capacity} per sphere; raise Scene.{option} (e.g. to {int(need * 1.5) + 1})")
+        self._mark_rebuilt()
+        self.rebuild_count += 1
+        self._need_rebuild = False
+
+    # ------------------------------------------------------------------ contacts
+    @ti.func
+    def _clear_forces(self):
+        for i in self.force:
+            self.force[i] = vec3(0.0, 0.0, 0.0)
+            self.torque[i] = vec3(0.0, 0.0, 0.0)
+        for b in self.wall_force:
+            self.wall_force[b] = vec3(0.0, 0.0, 0.0)
+            self.wall_torque[b] = vec3(0.0, 0.0, 0.0)
+
+    @ti.func
+    def _sphere_sphere_contacts(self):
+        dt, bond_new = self.dt_now[None], self.bond_new[None]
+        for i in self.position:
+            for s in range(self.sphere_count[i]):
+                h = self.sphere_contacts[i, s]
+                j = h.partner
+                ri, rj = self.radius[i], self.radius[j]
+                d = self.position[j] - self.position[i]
+                dist = d.norm()
+                penetration = ri + rj - dist
+                if penetration > 0.0 or h.touching != 0:
+                    n = d / dist
+                    mi, mj = self.material[i], self.material[j]
+                    phys = contact_physics(self.young[mi], self.poisson[mi], ri, self.young[mj],
+                                           self.poisson[mj], rj, self.pair[mi, mj], self.pair[mj, mi])
+                    wi, wj = self.angular_velocity[i], self.angular_velocity[j]
+                    relative_velocity = (self.velocity[j] + wj.cross(-rj * n)) - (self.velocity[i] + wi.cross(ri * n))
+                    h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
+                                       0.5 * dt * n.dot(wi + wj), dt, bond_new)
+                    self.sphere_contacts[i, s] = h
+                    if h.touching != 0:
+                        f1 = force_on_body1(h)
+                        m2 = moment_on_body2(h)
+                        self.force[i] += f1
+                        self.force[j] -= f1
+                        self.torque[i] += (ri - 0.5 * penetration) * n.cross(f1) - m2
+                        self.torque[j] += (rj - 0.5 * penetration) * n.cross(f1) + m2
+
+    @ti.func
+    def _face_point(self, i, f):
+        return nearest_on_face(self.position[i], self.tri_vertex[0], self.tri_vertex[1], self.tri_vertex[2],
+                               self.face_first[f], self.face_tri_count[f])
+
+    @ti.func
+    def _is_duplicate(self, i, s, q):
+        """True when a lower-numbered face of the same wall touches sphere i at the same
+        point q (a convex edge or vertex shared by two faces): only one contact counts."""
+        f = self.wall_contacts[i, s].partner
+        duplicate = 0
+        for t in range(self.wall_count[i]):
+            g = self.wall_contacts[i, t].partner
+            if g < f and self.face_body[g] == self.face_body[f]:
+                if (self._face_point(i, g) - q).norm() < 1e-9 * self.radius[i]:
+                    duplicate = 1
+        return duplicate
+
+    @ti.func
+    def _sphere_wall_contacts(self):
+        dt, bond_new, radius_factor = self.dt_now[None], self.bond_new[None], self.facet_radius_factor
+        for i in self.position:
+            for s in range(self.wall_count[i]):
+                h = self.wall_contacts[i, s]
+                f = h.partner
+                r = self.radius[i]
+                q = self._face_point(i, f)
+                d = self.position[i] - q
+                dist = d.norm()
+                penetration = r - dist
+                if self._is_duplicate(i, s, q):
+                    penetration = -1.0
+                if penetration > 0.0 or h.touching != 0:
+                    n = self.face_normal[f]
+                    if dist > 1e-12 * r:
+                        n = d / dist
+                    b = self.face_body[f]
+                    mw, ms = self.wall_material[b], self.material[i]
+                    phys = contact_physics(self.young[mw], self.poisson[mw], radius_factor * r, self.young[ms],
+                                           self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
+                    w = self.angular_velocity[i]
+                    relative_velocity = (self.velocity[i] + w.cross(-r * n)) - self.wall_velocity[b]
+                    h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
+                                       dt, bond_new)
+                    self.wall_contacts[i, s] = h
+                    if h.touching != 0:
+                        f1 = force_on_body1(h)
+                        m2 = moment_on_body2(h)
+                        lever = r - 0.5 * penetration
+                        self.force[i] -= f1
+                        self.torque[i] += lever * n.cross(f1) + m2
+                        contact_point = self.position[i] - lever * n
+                        self.wall_force[b] += f1
+                        self.wall_torque[b] += (contact_point - self.wall_reference[b]).cross(f1) - m2
+
+    @ti.kernel
+    def _bond_touching(self):
+        """Bond every overlapping (or already touching) contact of a cohesive pair."""
+        radius_factor = self.facet_radius_factor
+        for i in self.position:
+            for s in range(self.sphere_count[i]):
+                h = self.sphere_contacts[i, s]
+                j = h.partner
+                d = self.position[j] - self.position[i]
+                if h.touching == 0 and d.norm() < self.radius[i] + self.radius[j]:
+                    h = ContactHistory(partner=j, touching=1, normal=d.normalized())
+                mi, mj = self.material[i], self.material[j]
+                phys = contact_physics(self.young[mi], self.poisson[mi], self.radius[i], self.young[mj],
+                                       self.poisson[mj], self.radius[j], self.pair[mi, mj], self.pair[mj, mi])
+                self.sphere_contacts[i, s] = bond(h, phys)
+            for s in range(self.wall_count[i]):
+                h = self.wall_contacts[i, s]
+                f = h.partner
+                q = self._face_point(i, f)
+                d = self.position[i] - q
+                r = self.radius[i]
+                if h.touching == 0 and d.norm() < r and not self._is_duplicate(i, s, q):
+                    h = ContactHistory(partner=f, touching=1, normal=d.normalized())
+                b = self.face_body[f]
+                mw, ms = self.wall_material[b], self.material[i]
+                phys = contact_physics(self.young[mw], self.poisson[mw], radius_factor * r, self.young[ms],
+                                       self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
+                self.wall_contacts[i, s] = bond(h, phys)
+
+    # ------------------------------------------------------------------ motion
+    @ti.func
+    def _integrate(self):
+        dt, gravity = self.dt_now[None], self.gravity[None]
+        damping, density_scale = self.damping[None], self.density_scale
+        for i in self.position:
+            if self.clump[i] < 0:
+                blocked = self.blocked[i]
+                m = self.mass[i]
+                acc = (self.force[i] + m * gravity) / (m * density_scale)
+                alpha = self.torque[i] / (self.inertia[i] * density_scale)
+                v = self.velocity[i]
+                w = self.angular_velocity[i]
+                for k in ti.static(range(3)):
+                    if blocked & (1 << k):
+                        acc[k] = 0.0
+                    if blocked & (1 << (k + 3)):
+                        alpha[k] = 0.0
+                v += damped(acc, v, dt, damping) * dt
+                w += damped(alpha, w, dt, damping) * dt
+                self.velocity[i] = v
+                self.angular_velocity[i] = w
+                self.position[i] += v * dt
+                self.rotation[i] += w * dt
+                self.orientation[i] = rotate_quaternion(self.orientation[i], w * dt)
+                ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
+
+    @ti.func
+    def _move_walls(self) -> ti.i32:
+        dt, skin = self.dt_now[None], self.skin
+        for t in self.tri_body:
+            shift = self.wall_velocity[self.tri_body[t]] * dt
+            for k in ti.static(range(3)):
+                self.tri_vertex[k][t] += shift
+        wall_move = 0.0
+        ti.loop_config(serialize=True)
+        for b in range(self.n_walls):
+            step = self.wall_velocity[b] * dt
+            self.wall_displacement[b] += step
+            self.wall_reference[b] += step
+            wall_move = ti.max(wall_move, step.norm())
+        self.max_wall_displacement[None] += wall_move
+        d = self.max_displacement[None]
+        return int(2.0 * d > skin or d + self.max_wall_displacement[None] > skin)
+
+    @ti.kernel
+    def _all_finite(self) -> ti.i32:
+        ok = 1
+        for i in self.position:
+            s = self.position[i].sum() + self.velocity[i].sum() + self.angular_velocity[i].sum()
+            if not (s == s and ti.abs(s) < 1e300):
+                ok = 0
+        return ok
+
+    @ti.kernel
+    def _advance(self) -> ti.i32:
+        """One step: forces from the contacts, then motion. Returns 1 when the next step must rebuild."""
+        self._clear_forces()
+        self._sphere_sphere_contacts()
+        if ti.static(self.n_faces > 0):
+            self._sphere_wall_contacts()
+        self._integrate()
+        return self._move_walls()
+
+    # ------------------------------------------------------------------ public API
+    def step(self) -> None:
+        """Advance one time step."""
+        if self._need_rebuild:
+            self.rebuild_neighbors()
+        self._need_rebuild = bool(self._advance())
+        self.time += self.dt
+        self.step_count += 1
+
+    def run(self, steps: int, *, check_every: int = 1000) -> None:
+        """Advance `steps` steps; stops with InstabilityError if the state turns NaN/inf."""
+        for k in range(int(steps)):
+            self.step()
+            if (k + 1) % check_every == 0 or k + 1 == steps:
+                self.check_finite()
+
+    def check_finite(self) -> None:
+        """Raise InstabilityError when a position or velocity is NaN or infinite."""
+        if not self._all_finite():
+            raise InstabilityError(
+                f"the state became NaN or infinite at step {self.step_count} (t = {self.time:.6g} s): "
+                f"the time step {self.dt:.3g} s is probably too large for the stiffness or the overlaps")
+
+    def set_cohesion_now(self) -> None:
+        """Bond every touching contact whose material pair is cohesive (YADE setCohesionNow)."""
+        if self._need_rebuild:
+            self.rebuild_neighbors()
+        self._bond_touching()
+
+    def set_cohesion_on_new_contacts(self, enabled: bool) -> None:
+        """Bond every new cohesive contact from now on (YADE setCohesionOnNewContacts)."""
+        self.bond_new[None] = int(enabled)
+
+    def set_velocity(self, ids, velocity=None, angular_velocity=None) -> None:
+        """Set the velocity (m/s) and/or angular velocity (rad/s) of spheres `ids`."""
+        ids = np.atleast_1d(ids)
+        for field_, value in ((self.velocity, velocity), (self.angular_velocity, angular_velocity)):
+            if value is not None:
+                arr = field_.to_numpy()
+                arr[ids] = value
+                field_.from_numpy(arr)
+
+    def wall_index(self, name: str) -> int:
+        if name not in self.wall_names:
+            raise KeyError(f"no wall named '{name}'; walls are {self.wall_names}")
+        return self.wall_names.index(name)
+
+    def set_wall_velocity(self, name: str, velocity) -> None:
+        """Prescribe the translation velocity (m/s) of a wall body."""
+        self.wall_velocity[self.wall_index(name)] = vec3(*velocity)
+
+    def wall_forces(self) -> np.ndarray:
+        """(B, 3) net force (N) the spheres exert on each wall body, from the last step."""
+        return self.wall_force.to_numpy()[: len(self.wall_names)]
+
+    def wall_torques(self) -> np.ndarray:
+        """(B, 3) net torque (N m) on each wall body about its (moving) reference point."""
+        return self.wall_torque.to_numpy()[: len(self.wall_names)]
+
+    def wall_displacements(self) -> np.ndarray:
+        """(B, 3) displacement (m) of each wall body since the start."""
+        return self.wall_displacement.to_numpy()[: len(self.wall_names)]
+
+    def positions(self) -> np.ndarray:
+        return self.position.to_numpy()
+
+    def velocities(self) -> np.ndarray:
+        return self.velocity.to_numpy()
+
+    def angular_velocities(self) -> np.ndarray:
+        return self.angular_velocity.to_numpy()
+
+    def rotations(self) -> np.ndarray:
+        """(N, 3) cumulative rotation vectors, sum of w dt (rad)."""
+        return self.rotation.to_numpy()
+
+    def orientations(self) -> np.ndarray:
+        """(N, 4) unit quaternions (w, x, y, z)."""
+        return self.orientation.to_numpy()
+
+    def forces(self) -> np.ndarray:
+        """(N, 3) contact force (N) on each sphere from the last step (gravity excluded)."""
+        return self.force.to_numpy()
+
+    def torques(self) -> np.ndarray:
+        return self.torque.to_numpy()
+
+    def radii(self) -> np.ndarray:
+        return self.radius.to_numpy()
+
+    def masses(self) -> np.ndarray:
+        return self.mass.to_numpy()
+
+    def inertias(self) -> np.ndarray:
+        return self.inertia.to_numpy()
+
+    def _table(self, table, count) -> tuple[np.ndarray, dict]:
+        counts = count.to_numpy()
+        data = table.to_numpy()
+        rows, slots = np.nonzero(np.arange(data["partner"].shape[1])[None, :] < counts[:, None])
+        live = data["touching"][rows, slots] != 0
+        rows, slots = rows[live], slots[live]
+        return rows, {k: v[rows, slots] for k, v in data.items()}
+
+    def contacts(self) -> dict[str, np.ndarray]:
+        """Current sphere-sphere contacts: id1 < id2, normal (1 to 2), normal_force (N,
+        > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
+        rows, d = self._table(self.sphere_contacts, self.sphere_count)
+        return {"id1": rows, "id2": d["partner"], "normal": d["normal"], "normal_force": d["normal_force"],
+                "shear_force": d["shear_force"], "bending_moment": d["bending_moment"],
+                "twisting_moment": d["twisting_moment"], "bonded": d["bonded"].astype(bool)}
+
+    def wall_contacts_table(self) -> dict[str, np.ndarray]:
+        """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
+        sphere), normal_force, shear_force, bonded."""
+        rows, d = self._table(self.wall_contacts, self.wall_count)
+        face_body = self.face_body.to_numpy()
+        return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
+                "normal_force": d["normal_force"], "shear_force": d["shear_force"],
+                "bonded": d["bonded"].astype(bool)}
+
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy (J), real masses."""
+        m, inertia = self.masses(), self.inertias()
+        v, w = self.velocities(), self.angular_velocities()
+        return float(0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1)))
