@@ -1,6 +1,9 @@
 """Taichi backend selection: one code path on CPU, CUDA, Vulkan or Metal."""
 from __future__ import annotations
 
+import contextlib
+import sys
+
 import taichi as ti
 
 ARCHES = ("auto", "cpu", "cuda", "vulkan", "metal")
@@ -30,7 +33,8 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False)
     kwargs = {"default_fp": ti.f64, "default_ip": ti.i32, "debug": debug, "log_level": ti.WARN}
     if threads:
         kwargs["cpu_max_num_threads"] = threads
-    ti.init(arch=target, **kwargs)
+    with contextlib.redirect_stdout(sys.stderr):  # Taichi announces the arch on stdout
+        ti.init(arch=target, **kwargs)
     used = ti.lang.impl.current_cfg().arch
     _state["arch"] = "cpu" if used in (ti.x64, ti.arm64) else used.name
     if _state["arch"] != arch:

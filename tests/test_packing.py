@@ -1,0 +1,35 @@
+"""Packing text files (tidem/packing.py): YADE's x y z r [clump] format."""
+import numpy as np
+import pytest
+
+from tidem.packing import Packing, read_packing, write_packing
+
+
+def test_round_trip_keeps_every_digit_and_the_clump_column(tmp_path):
+    rng = np.random.default_rng(0)
+    p = Packing(rng.normal(size=(50, 3)), rng.uniform(0.003, 0.009, 50), rng.integers(-1, 5, 50))
+    write_packing(tmp_path / "p.txt", p)
+    q = read_packing(tmp_path / "p.txt")
+    np.testing.assert_array_equal(q.centers, p.centers)
+    np.testing.assert_array_equal(q.radii, p.radii)
+    np.testing.assert_array_equal(q.clumps, p.clumps)
+
+
+def test_free_spheres_are_written_as_four_columns_without_comments(tmp_path):
+    write_packing(tmp_path / "p.txt", Packing([[0, 0, 0], [1, 2, 3]], [0.1, 0.2], None))
+    lines = (tmp_path / "p.txt").read_text().splitlines()
+    assert [len(line.split()) for line in lines] == [4, 4]
+    assert not any(line.startswith("#") for line in lines)
+
+
+def test_comments_are_skipped_and_bad_lines_name_the_line(tmp_path):
+    f = tmp_path / "p.txt"
+    f.write_text("# x y z r\n0 0 0 0.01\n1 1 1 0.02 3\n")
+    p = read_packing(f)
+    assert len(p) == 2 and p.clumps.tolist() == [-1, 3]
+    f.write_text("0 0 0 0.01\n0 0 0\n")
+    with pytest.raises(ValueError, match=r"p.txt:2: expected 'x y z r \[clump\]'"):
+        read_packing(f)
+    f.write_text("0 0 0 -0.01\n")
+    with pytest.raises(ValueError, match=r"p.txt:1: radius must be > 0"):
+        read_packing(f)

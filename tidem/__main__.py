@@ -1,0 +1,5 @@
+import sys
+
+from tidem.cli import main
+
+sys.exit(main())

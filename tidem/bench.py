@@ -1,0 +1,59 @@
+"""`tidem bench`: time the engine on a sphere packing, as shared/spec/interfaces.md defines it.
+
+The packing is closed in a box of facet walls at its bounding box (shear box
+material of Table 1), with gravity, the Table 1 soil law without cohesion or
+rolling moments, damping 0.2 and dt = 0.3 x the P-wave step; N steps are
+timed after a short warm-up (which includes the kernels' compilation).
+"""
+from __future__ import annotations
+
+import time
+
+import taichi as ti
+
+from tidem.engine import Material, SHEAR_BOX, Scene, Simulation, backend, walls
+from tidem.packing import read_packing
+
+BENCH_SOIL = Material(name="soil", young=40e6, poisson=0.05, friction_deg=18.0, density=2350.0)
+
+
+def bench_scene(packing) -> Scene:
+    """The benchmark scene for a packing (free spheres only)."""
+    if (packing.clumps >= 0).any():
+        raise ValueError("bench: this packing has clumps (5th column); clump support comes with "
+                         "rigid clumps, use a packing of free spheres")
+    scene = Scene(gravity=(0.0, 0.0, -9.81), damping=0.2, timestep_safety=0.3)
+    soil = scene.add_material(BENCH_SOIL)
+    wall = scene.add_material(SHEAR_BOX)
+    lower, upper = packing.bounds()
+    scene.add_wall(walls.box("box", lower, upper, wall))
+    scene.add_spheres(packing.centers, packing.radii, soil)
+    return scene
+
+
+def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: int = 20) -> dict:
+    """Time `steps` steps; returns the JSON fields of the spec plus the backend and phases."""
+    if steps < 1:
+        raise ValueError(f"--steps {steps} must be >= 1")
+    used = backend.init(arch)
+    packing = read_packing(packing_path)
+    sim = Simulation(bench_scene(packing))
+    sim.run(warmup)
+    ti.sync()
+    rebuilds0 = sim.rebuild_count
+    start = time.perf_counter()
+    sim.run(steps)
+    ti.sync()
+    seconds = time.perf_counter() - start
+    n = sim.n
+    return {
+        "n_particles": n,
+        "steps": steps,
+        "seconds": seconds,
+        "particle_steps_per_s": n * steps / seconds,
+        "contacts": int(len(sim.contacts()["id1"]) + len(sim.wall_contacts_table()["sphere"])),
+        "arch": used,
+        "dt": sim.dt,
+        "neighbor_rebuilds": sim.rebuild_count - rebuilds0,
+        "warmup_steps": warmup,
+    }
