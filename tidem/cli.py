@@ -19,9 +19,38 @@ def _bench(args) -> int:
     return 0
 
 
+def _run(args) -> int:
+    from pathlib import Path
+
+    from tidem.case import load_case
+    from tidem.engine import backend
+    case = load_case(args.case)  # all case errors before any computation
+    backend.init(args.arch)
+    from tidem.protocol.direct_shear import run_case
+    out = Path(args.out or f"runs/{case.name}")
+    summary = run_case(case, out, args.sigma, quiet=args.quiet)
+    for test in summary["tests"]:
+        print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: peak {test['peak_shear_stress'] / 1e3:7.2f} kPa "
+              f"at strain {test['strain_at_peak']:.3f}, residual {test['residual_shear_stress'] / 1e3:6.2f} kPa, "
+              f"max dilation {1e3 * test['max_dilation']:6.2f} mm, servo error max {test['servo_error_max']:.1e}")
+    if "envelope" in summary:
+        env = summary["envelope"]
+        print(f"Mohr-Coulomb envelope: c = {env['cohesion'] / 1e3:.2f} kPa, phi = {env['friction_deg']:.1f} deg "
+              f"(r2 = {env['r2']:.3f})")
+    print(f"results in {out}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tidem", description=__doc__)
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND")
+    run = sub.add_parser("run", help="run a direct shear case (no CASE: the embedded quick soil case)")
+    run.add_argument("case", nargs="?", help="case TOML file (see cases/)")
+    run.add_argument("--out", help="run directory (default runs/<case name>)")
+    run.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa), overriding the case")
+    run.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.set_defaults(func=_run)
     bench = sub.add_parser("bench", help="time the engine on a sphere packing (x y z r file)")
     bench.add_argument("--packing", required=True, help="sphere packing text file (x y z r [clump])")
     bench.add_argument("--steps", type=int, default=200, help="timed steps (default 200)")
@@ -43,6 +72,10 @@ def main(argv=None) -> int:
     except (ValueError, FileNotFoundError, KeyError) as err:
         print(f"tidem {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except (RuntimeError, KeyboardInterrupt) as err:
+        print(f"tidem {args.command}: stopped: {err or 'interrupted'}; what was written so far is kept",
+              file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -162,6 +162,12 @@ class Simulation:
         self.wall_reference = vec3.field(shape=nb)
         self.wall_displacement = vec3.field(shape=nb)  # total since start (m)
         self.wall_material = ti.field(ti.i32, shape=nb)
+        self.wall_stiffness = ti.field(real, shape=nb)  # sum of kn of the wall's contacts (N/m)
+        self.servo_on = ti.field(ti.i32, shape=nb)
+        self.servo_axis = vec3.field(shape=nb)
+        self.servo_target = ti.field(real, shape=nb)
+        self.servo_max_speed = ti.field(real, shape=nb)
+        self.servo_gain = ti.field(real, shape=nb)
         self.wall_names = [w.name for w in walls]
         if walls:
             verts = np.array(tri_v)
@@ -319,6 +325,7 @@ class Simulation:
         for b in self.wall_force:
             self.wall_force[b] = vec3(0.0, 0.0, 0.0)
             self.wall_torque[b] = vec3(0.0, 0.0, 0.0)
+            self.wall_stiffness[b] = 0.0
 
     @ti.func
     def _sphere_sphere_contacts(self):
@@ -402,6 +409,7 @@ class Simulation:
                         self.torque[i] += lever * n.cross(f1) + m2
                         contact_point = self.position[i] - lever * n
                         self.wall_force[b] += f1
+                        self.wall_stiffness[b] += phys.kn
                         self.wall_torque[b] += (contact_point - self.wall_reference[b]).cross(f1) - m2
 
     @ti.kernel
@@ -461,6 +469,22 @@ class Simulation:
                 ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
 
     @ti.func
+    def _servo_walls(self):
+        """Servo-controlled walls: the speed along the servo axis (the direction that
+        unloads the wall) is gain x force error / (contact stiffness x dt), capped."""
+        dt = self.dt_now[None]
+        for b in range(self.n_walls):
+            if self.servo_on[b] != 0:
+                axis = self.servo_axis[b]
+                error = self.wall_force[b].dot(axis) - self.servo_target[b]
+                cap = self.servo_max_speed[b]
+                speed = -cap
+                if self.wall_stiffness[b] > 0.0:
+                    speed = ti.math.clamp(self.servo_gain[b] * error / (self.wall_stiffness[b] * dt), -cap, cap)
+                v = self.wall_velocity[b]
+                self.wall_velocity[b] = v - v.dot(axis) * axis + speed * axis
+
+    @ti.func
     def _move_walls(self) -> ti.i32:
         dt, skin = self.dt_now[None], self.skin
         for t in self.tri_body:
@@ -495,6 +519,7 @@ class Simulation:
         if ti.static(self.n_faces > 0):
             self._sphere_wall_contacts()
         self._integrate()
+        self._servo_walls()
         return self._move_walls()
 
     # ------------------------------------------------------------------ public API
@@ -547,6 +572,28 @@ class Simulation:
     def set_wall_velocity(self, name: str, velocity) -> None:
         """Prescribe the translation velocity (m/s) of a wall body."""
         self.wall_velocity[self.wall_index(name)] = vec3(*velocity)
+
+    def set_wall_servo(self, name: str, axis, target_force: float, max_speed: float, gain: float = 0.2) -> None:
+        """Servo-control wall `name` along the unit `axis` (pointing away from the particles)
+        so that the particles push it along axis with target_force (N); max_speed (m/s)
+        caps the servo speed; gain (-) is the fraction of the force error corrected per step."""
+        if not (target_force >= 0 and max_speed > 0 and 0 < gain <= 1):
+            raise ValueError("servo: target_force must be >= 0 N, max_speed > 0 m/s, gain in (0, 1]")
+        b = self.wall_index(name)
+        a = np.asarray(axis, float)
+        self.servo_axis[b] = vec3(*(a / np.linalg.norm(a)))
+        self.servo_target[b] = float(target_force)
+        self.servo_max_speed[b] = float(max_speed)
+        self.servo_gain[b] = float(gain)
+        self.servo_on[b] = 1
+
+    def release_wall_servo(self, name: str) -> None:
+        """Stop servo control of wall `name`; its velocity stays as the servo left it."""
+        self.servo_on[self.wall_index(name)] = 0
+
+    def wall_velocities(self) -> np.ndarray:
+        """(B, 3) current wall velocities (m/s)."""
+        return self.wall_velocity.to_numpy()[: len(self.wall_names)]
 
     def wall_forces(self) -> np.ndarray:
         """(B, 3) net force (N) the spheres exert on each wall body, from the last step."""

@@ -1,0 +1,1 @@
+"""Test protocols: the split shear box and the direct shear test."""
