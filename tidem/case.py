@@ -68,7 +68,7 @@ class Test:
     inertial_number: float = 5e-4
     damping: float = 0.2
     timestep_safety: float = 0.3
-    servo_gain: float = 0.2
+    servo_gain: float = 0.6
     consolidation_tolerance: float = 0.01
     unbalanced_force_max: float = 0.05
     cohesion_stage: str = "consolidated"

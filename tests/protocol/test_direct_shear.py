@@ -1,0 +1,104 @@
+"""The direct shear protocol (tidem/protocol/direct_shear.py) on a tiny soil sample:
+what it claims, checked."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from tidem.case import CaseError, load_case, parse_case
+from tidem.protocol.direct_shear import DirectShearTest, curve_summary, mohr_coulomb, prepare_sample
+
+TINY = {
+    "name": "tiny",
+    "box": {"length": 0.1, "width": 0.1, "height": 0.1},
+    "soil": {"radius_min": 0.007, "radius_max": 0.011, "cohesion_kpa": 0.0, "rolling": False},
+    "test": {"normal_stresses_kpa": [20.0], "inertial_number": 2e-3, "log_every_strain": 0.005},
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_sample():
+    case = parse_case(TINY)
+    packing, report = prepare_sample(case)
+    return case, packing, report
+
+
+def sheared(case, packing, sigma=20e3, tmp_path=None, strain_end=None):
+    if strain_end is not None:
+        case = dataclasses.replace(case, test=dataclasses.replace(case.test, shear_strain_end=strain_end))
+    test = DirectShearTest(case, packing, sigma)
+    consolidation = test.consolidate()
+    frame = test.shear(tmp_path / "shear.csv")
+    return test, consolidation, frame
+
+
+def inside_box(test, margin=1e-9):
+    """Spheres whose centres lie in the (moved) box: lower half for z < H/2, upper above."""
+    sim, box = test.sim, test.box
+    x = sim.positions()
+    disp = sim.wall_displacements()
+    up, low = disp[sim.wall_index("platen"), 0], disp[sim.wall_index("floor"), 0]
+    shift = np.where(x[:, 2] >= box.shear_plane, up, low)
+    xr = x[:, 0] - shift
+    return ((xr > -margin) & (xr < box.length + margin) & (x[:, 1] > 0) & (x[:, 1] < box.width)
+            & (x[:, 2] > 0) & (x[:, 2] < sim.wall_displacements()[sim.wall_index("platen"), 2] + box.top))
+
+
+def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stress(tiny_sample, tmp_path):
+    case, packing, report = tiny_sample
+    assert report["count"] == len(packing) > 200
+    test, consolidation, frame = sheared(case, packing, tmp_path=tmp_path)
+    s = curve_summary(frame, 20e3)
+    assert consolidation["stress_error"] < case.test.consolidation_tolerance
+    assert s["final_shear_strain"] >= 0.25
+    # the servo: the mean error over the shear within 2 %, the worst logged point within 10 %
+    assert s["servo_error_mean"] < 0.02 and s["servo_error_max"] < 0.10
+    # both boxes report the same shear force (the sample's inertia is small)
+    assert s["box_force_disagreement_mean"] < 0.03
+    # the curve rises from zero: the shear resistance builds up with strain
+    assert abs(frame["shear_stress"].iloc[0]) < 0.1 * s["peak_shear_stress"] and s["strain_at_peak"] > 0.005
+    # no particle ever leaves the split box
+    assert inside_box(test).all()
+    written = (tmp_path / "shear.csv").read_text().splitlines()[0].split(",")
+    assert written[:7] == ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp"]
+
+
+def test_frictionless_cohesionless_sample_shears_at_a_much_lower_stress_ratio(tiny_sample, tmp_path):
+    case, packing, _ = tiny_sample
+    smooth = dataclasses.replace(case, soil=dataclasses.replace(case.soil, friction_deg=0.0),
+                                 wall=dataclasses.replace(case.wall, friction_deg=0.0))
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    _, _, rough = sheared(case, packing, tmp_path=tmp_path / "a", strain_end=0.08)
+    _, _, slick = sheared(smooth, packing, tmp_path=tmp_path / "b", strain_end=0.08)
+    ratio_rough = curve_summary(rough, 20e3)["peak_shear_stress"] / 20e3
+    ratio_slick = curve_summary(slick, 20e3)["peak_shear_stress"] / 20e3
+    assert ratio_slick < 0.6 * ratio_rough
+
+
+def test_mohr_coulomb_fit_recovers_a_line():
+    sigma = np.array([10e3, 20e3, 40e3])
+    tau = 5e3 + sigma * np.tan(np.radians(30))
+    env = mohr_coulomb(sigma, tau)
+    assert env["cohesion"] == pytest.approx(5e3) and env["friction_deg"] == pytest.approx(30.0)
+    assert env["r2"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"soil": {"radiusmin": 0.01}}, r"unknown key\(s\) \['radiusmin'\] in \[soil\]"),
+    ({"test": {"shear_strain_end": 0.9}}, r"\[test\] shear_strain_end = 0.9 is outside the allowed range \[0.001, 0.5\]"),
+    ({"soil": {"young_mpa": "40"}}, r"\[soil\] young_mpa must be a number"),
+    ({"box": {"length": 0.03}}, r"\[box\] is too small for the particles"),
+    ({"test": {"cohesion_stage": "later"}}, r"\[test\] cohesion_stage = 'later' must be one of"),
+    ({"tests": {}}, r"unknown section\(s\) \['tests'\]"),
+])
+def test_bad_cases_are_rejected_naming_the_key(data, message):
+    with pytest.raises(CaseError, match=message):
+        parse_case(data)
+
+
+def test_the_embedded_default_case_loads():
+    case = load_case()
+    assert case.name == "soil-quick" and case.test.normal_stresses_kpa == (13.9, 25.2, 32.0)
+    json.dumps(dataclasses.asdict(case))
