@@ -16,7 +16,7 @@ def tidem(*args):
 def test_help_lists_the_subcommands():
     out = tidem("--help")
     assert out.returncode == 0
-    for command in ("bench",):
+    for command in ("run", "bench"):
         assert command in out.stdout
 
 
@@ -34,3 +34,44 @@ def test_bench_prints_one_json_object_with_the_spec_keys(tmp_path):
 def test_bench_rejects_a_missing_file_clearly(tmp_path):
     out = tidem("bench", "--packing", str(tmp_path / "nope.txt"), "--json")
     assert out.returncode == 2 and "nope.txt" in out.stderr
+
+
+TINY_CASE = """
+name = "tiny"
+[box]
+length = 0.1
+width = 0.1
+height = 0.1
+[soil]
+radius_min = 0.007
+radius_max = 0.011
+cohesion_kpa = 0.0
+rolling = false
+[test]
+normal_stresses_kpa = [20.0]
+shear_strain_end = 0.04
+inertial_number = 2e-3
+"""
+
+
+def test_run_writes_the_interface_files(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY_CASE)
+    out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "run"), "--arch", "cpu", "--quiet")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    test = summary["tests"][0]
+    for key in ("sigma_n", "peak_shear_stress", "strain_at_peak", "residual_shear_stress", "max_dilation"):
+        assert key in test
+    assert test["sigma_n"] == 20e3
+    import pandas as pd
+    frame = pd.read_csv(tmp_path / "run" / "sigma_20" / "shear.csv")
+    assert frame["shear_strain"].iloc[-1] >= 0.04
+    assert frame["shear_stress"].max() == test["peak_shear_stress"]
+
+
+def test_run_rejects_a_bad_case_before_computing(tmp_path):
+    (tmp_path / "bad.toml").write_text(TINY_CASE.replace("radius_max = 0.011", "radius_max = 0.005"))
+    out = tidem("run", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "run"))
+    assert out.returncode == 2
+    assert "[soil] radius_max = 0.005 must be >= radius_min = 0.007" in out.stderr
+    assert not (tmp_path / "run").exists()

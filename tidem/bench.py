@@ -18,16 +18,13 @@ BENCH_SOIL = Material(name="soil", young=40e6, poisson=0.05, friction_deg=18.0, 
 
 
 def bench_scene(packing) -> Scene:
-    """The benchmark scene for a packing (free spheres only)."""
-    if (packing.clumps >= 0).any():
-        raise ValueError("bench: this packing has clumps (5th column); clump support comes with "
-                         "rigid clumps, use a packing of free spheres")
+    """The benchmark scene for a packing; spheres sharing a clump id form a rigid clump."""
     scene = Scene(gravity=(0.0, 0.0, -9.81), damping=0.2, timestep_safety=0.3)
     soil = scene.add_material(BENCH_SOIL)
     wall = scene.add_material(SHEAR_BOX)
     lower, upper = packing.bounds()
     scene.add_wall(walls.box("box", lower, upper, wall))
-    scene.add_spheres(packing.centers, packing.radii, soil)
+    scene.add_packing(packing, soil)
     return scene
 
 

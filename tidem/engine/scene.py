@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tidem.engine.clumps import ClumpProperties, clump_properties
 from tidem.engine.materials import Material, MaterialTable
 from tidem.engine.walls import WallBody
 
@@ -56,6 +57,8 @@ class Scene:
     cohesion_on_new_contacts: bool = False
     facet_radius_factor: float = 1.0
     walls: list[WallBody] = field(default_factory=list)
+    clumps: list[ClumpProperties] = field(default_factory=list)
+    clump_velocities: list[tuple] = field(default_factory=list)
     _spheres: list[tuple] = field(default_factory=list, repr=False)
 
     def add_material(self, material: Material) -> int:
@@ -92,6 +95,44 @@ class Scene:
         for k in range(n):
             self._spheres.append((pos[k], rad[k], int(mat[k]), vel[k], ang[k], mask, int(clump[k])))
         return np.arange(first, first + n)
+
+    def add_clump(self, centers, radii, material=0, *, density: float | None = None,
+                  volume: float | None = None, overlapping: bool = False, velocity=(0, 0, 0),
+                  angular_velocity=(0, 0, 0)) -> int:
+        """Add a rigid clump of member spheres; returns the clump id.
+
+        Each member keeps its radius and material. Mass and inertia come from the
+        members (overlapping=True: a voxel integration of their union); give the
+        block's own volume (m3, e.g. the polyhedron's) to set its mass to
+        density x volume, density defaulting to the members' material density.
+        """
+        centers = np.asarray(centers, float).reshape(-1, 3)
+        radii = np.asarray(radii, float).reshape(-1)
+        if len(radii) == 0:
+            raise ValueError("a clump needs at least one member sphere")
+        clump_id = len(self.clumps)
+        ids = self.add_spheres(centers, radii, material, clumps=np.full(len(radii), clump_id))
+        mats = self.materials.materials
+        densities = np.array([mats[self._spheres[i][2]].density for i in ids])
+        mass = None
+        if volume is not None:
+            if not volume > 0:
+                raise ValueError(f"clump volume must be > 0 m3 (got {volume})")
+            mass = (density if density is not None else float(densities.mean())) * volume
+        elif density is not None:
+            densities = np.full(len(radii), float(density))
+        self.clumps.append(clump_properties(centers, radii, densities, overlapping=overlapping, mass=mass))
+        self.clump_velocities.append((tuple(map(float, velocity)), tuple(map(float, angular_velocity))))
+        return clump_id
+
+    def add_packing(self, packing, material: int = 0) -> None:
+        """Add the spheres of a packing; members sharing a clump id become one clump."""
+        free = packing.clumps < 0
+        if free.any():
+            self.add_spheres(packing.centers[free], packing.radii[free], material)
+        for cid in np.unique(packing.clumps[~free]):
+            members = packing.clumps == cid
+            self.add_clump(packing.centers[members], packing.radii[members], material)
 
     def add_wall(self, wall: WallBody) -> int:
         """Add a rigid wall body; returns its index."""

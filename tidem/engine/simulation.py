@@ -26,7 +26,8 @@ from tidem.engine import backend
 from tidem.engine.contact_law import (PairParameters, bond, contact_physics, force_on_body1,
                                       moment_on_body2, update_contact)
 from tidem.engine.facet_geometry import nearest_on_face
-from tidem.engine.integrator import damped, rotate_quaternion
+from tidem.engine.integrator import (aspherical_rotation_step, damped, damped_torque, rotate_quaternion,
+                                    rotation_matrix)
 from tidem.engine.scene import Scene
 from tidem.engine.types import ContactHistory, real, vec3
 
@@ -102,6 +103,7 @@ class Simulation:
         self.pair.from_numpy({k: mats[k] for k in PairParameters.members.keys()})
 
         self._allocate_walls(scene)
+        self._allocate_clumps(scene, spheres)
 
         # contact tables and neighbour grid
         self.sphere_contacts = ContactHistory.field(shape=(n, self.k_spheres))
@@ -131,7 +133,46 @@ class Simulation:
         self.bond_new[None] = int(scene.cohesion_on_new_contacts)
         self.density_scale = float(scene.density_scale)  # compile-time constants
         self.facet_radius_factor = float(scene.facet_radius_factor)
+        if self.n_clumps:
+            self._place_members_now()
         self._need_rebuild = True
+
+    def _allocate_clumps(self, scene: Scene, spheres: dict) -> None:
+        clumps = scene.clumps
+        ids = spheres["clump"]
+        if ids.max() >= len(clumps):
+            raise ValueError("a sphere names a clump that was not added with Scene.add_clump")
+        self.n_clumps = nc = len(clumps)
+        size = max(nc, 1)
+        self.clump_position = vec3.field(shape=size)
+        self.clump_velocity = vec3.field(shape=size)
+        self.clump_angular_velocity = vec3.field(shape=size)
+        self.clump_angular_momentum = vec3.field(shape=size)
+        self.clump_orientation = ti.Vector.field(4, real, shape=size)
+        self.clump_inertia = vec3.field(shape=size)  # principal moments (kg m2)
+        self.clump_mass = ti.field(real, shape=size)
+        self.clump_force = vec3.field(shape=size)
+        self.clump_torque = vec3.field(shape=size)
+        self.clump_rotation = vec3.field(shape=size)  # cumulative rotation vector (rad)
+        self.member_offset = vec3.field(shape=self.n)  # member centre in the clump's body frame (m)
+        if not nc:
+            return
+        from scipy.spatial.transform import Rotation
+        offsets = np.zeros((self.n, 3))
+        angular_momentum = []
+        for c, props in enumerate(clumps):
+            offsets[ids == c] = props.offsets
+            w = np.array(scene.clump_velocities[c][1])
+            rot = Rotation.from_quat(np.roll(props.orientation, -1)).as_matrix()
+            angular_momentum.append(rot @ (props.principal_inertia * scene.density_scale * (rot.T @ w)))
+        self.member_offset.from_numpy(offsets)
+        self.clump_position.from_numpy(np.array([p.center for p in clumps]))
+        self.clump_velocity.from_numpy(np.array([v[0] for v in scene.clump_velocities], float))
+        self.clump_angular_velocity.from_numpy(np.array([v[1] for v in scene.clump_velocities], float))
+        self.clump_angular_momentum.from_numpy(np.array(angular_momentum))
+        self.clump_orientation.from_numpy(np.array([p.orientation for p in clumps]))
+        self.clump_inertia.from_numpy(np.array([p.principal_inertia for p in clumps]))
+        self.clump_mass.from_numpy(np.array([p.mass for p in clumps]))
 
     def _allocate_walls(self, scene: Scene) -> None:
         walls = scene.walls
@@ -322,6 +363,9 @@ class Simulation:
         for i in self.force:
             self.force[i] = vec3(0.0, 0.0, 0.0)
             self.torque[i] = vec3(0.0, 0.0, 0.0)
+        for c in self.clump_force:
+            self.clump_force[c] = vec3(0.0, 0.0, 0.0)
+            self.clump_torque[c] = vec3(0.0, 0.0, 0.0)
         for b in self.wall_force:
             self.wall_force[b] = vec3(0.0, 0.0, 0.0)
             self.wall_torque[b] = vec3(0.0, 0.0, 0.0)
@@ -469,6 +513,57 @@ class Simulation:
                 ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
 
     @ti.func
+    def _gather_clump_forces(self):
+        """Member forces into their clump: F = sum f, M = sum (t + (x - x_clump) x f)."""
+        for i in self.position:
+            c = self.clump[i]
+            if c >= 0:
+                f = self.force[i]
+                self.clump_force[c] += f
+                self.clump_torque[c] += self.torque[i] + (self.position[i] - self.clump_position[c]).cross(f)
+
+    @ti.func
+    def _integrate_clumps(self):
+        """Leapfrog of each clump: translation as a sphere, rotation from the angular momentum."""
+        dt, gravity = self.dt_now[None], self.gravity[None]
+        damping, s = self.damping[None], self.density_scale
+        for c in self.clump_position:
+            m = self.clump_mass[c]
+            v = self.clump_velocity[c]
+            acc = (self.clump_force[c] + m * gravity) / (m * s)
+            v += damped(acc, v, dt, damping) * dt
+            self.clump_velocity[c] = v
+            self.clump_position[c] += v * dt
+            torque = damped_torque(self.clump_torque[c], self.clump_angular_velocity[c], damping)
+            q, angular_momentum, w = aspherical_rotation_step(self.clump_orientation[c],
+                                                              self.clump_angular_momentum[c], torque,
+                                                              self.clump_inertia[c] * s, dt)
+            self.clump_orientation[c] = q
+            self.clump_angular_momentum[c] = angular_momentum
+            self.clump_angular_velocity[c] = w
+            self.clump_rotation[c] += w * dt
+
+    @ti.func
+    def _place_members(self):
+        """Members follow their clump rigidly: position, velocity, spin, orientation."""
+        for i in self.position:
+            c = self.clump[i]
+            if c >= 0:
+                q = self.clump_orientation[c]
+                arm = rotation_matrix(q) @ self.member_offset[i]
+                w = self.clump_angular_velocity[c]
+                self.position[i] = self.clump_position[c] + arm
+                self.velocity[i] = self.clump_velocity[c] + w.cross(arm)
+                self.angular_velocity[i] = w
+                self.orientation[i] = q
+                self.rotation[i] = self.clump_rotation[c]
+                ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
+
+    @ti.kernel
+    def _place_members_now(self):
+        self._place_members()
+
+    @ti.func
     def _servo_walls(self):
         """Servo-controlled walls: the speed along the servo axis (the direction that
         unloads the wall) is gain x force error / (contact stiffness x dt), capped."""
@@ -519,6 +614,10 @@ class Simulation:
         if ti.static(self.n_faces > 0):
             self._sphere_wall_contacts()
         self._integrate()
+        if ti.static(self.n_clumps > 0):
+            self._gather_clump_forces()
+            self._integrate_clumps()
+            self._place_members()
         self._servo_walls()
         return self._move_walls()
 
@@ -665,8 +764,31 @@ class Simulation:
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
                 "bonded": d["bonded"].astype(bool)}
 
+    def clump_state(self) -> dict[str, np.ndarray]:
+        """Per clump: position (centre of mass, m), velocity, angular_velocity (global,
+        rad/s), angular_momentum (N m s), orientation (w, x, y, z), rotation (cumulative
+        rotation vector, rad), mass (kg), principal_inertia (kg m2)."""
+        k = self.n_clumps
+        return {"position": self.clump_position.to_numpy()[:k], "velocity": self.clump_velocity.to_numpy()[:k],
+                "angular_velocity": self.clump_angular_velocity.to_numpy()[:k],
+                "angular_momentum": self.clump_angular_momentum.to_numpy()[:k],
+                "orientation": self.clump_orientation.to_numpy()[:k],
+                "rotation": self.clump_rotation.to_numpy()[:k], "mass": self.clump_mass.to_numpy()[:k],
+                "principal_inertia": self.clump_inertia.to_numpy()[:k]}
+
+    def packing(self):
+        """The current spheres as a Packing (clump ids in the fifth column)."""
+        from tidem.packing import Packing
+        return Packing(self.positions(), self.radii(), self.clump.to_numpy())
+
     def kinetic_energy(self) -> float:
-        """Translational plus rotational kinetic energy (J), real masses."""
-        m, inertia = self.masses(), self.inertias()
-        v, w = self.velocities(), self.angular_velocities()
-        return float(0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1)))
+        """Translational plus rotational kinetic energy (J) of free spheres and clumps, real masses."""
+        free = self.clump.to_numpy() < 0
+        m, inertia = self.masses()[free], self.inertias()[free]
+        v, w = self.velocities()[free], self.angular_velocities()[free]
+        energy = 0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1))
+        if self.n_clumps:
+            c = self.clump_state()
+            energy += 0.5 * np.sum(c["mass"] * np.sum(c["velocity"] ** 2, 1))
+            energy += 0.5 * np.sum(c["angular_momentum"] * c["angular_velocity"])
+        return float(energy)
