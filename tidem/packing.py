@@ -78,6 +78,7 @@ def write_packing(path: str | os.PathLike, packing: Packing) -> None:
             for c, r, k in zip(packing.centers, packing.radii, packing.clumps):
                 line = f"{c[0]:.17g} {c[1]:.17g} {c[2]:.17g} {r:.17g}"
                 fh.write(line + (f" {int(k)}\n" if with_clumps else "\n"))
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)

@@ -175,3 +175,23 @@ def test_settled_column_loads_the_walls_with_its_weight(side_friction):
         assert z_forces[0] == pytest.approx(weight, rel=5e-3)
     assert z_forces.sum() == pytest.approx(weight, rel=5e-3)
     assert np.all(sim.positions()[:, 2] > 0) and np.all(sim.positions()[:, :2] > 0)
+
+
+def test_density_scaling_lengthens_the_step_and_keeps_the_real_weight():
+    """Inertia x s: dt grows by sqrt(s), a free fall accelerates at g / s, and a sphere at rest
+    on the floor loads it with its real weight."""
+    s, r = 100.0, 0.01
+    scenes = []
+    for scale in (1.0, s):
+        scene = Scene(gravity=(0, 0, -G), damping=0.0, density_scale=scale)
+        m = scene.add_material(Material(young=40e6, poisson=0.3))
+        scene.add_wall(walls.rectangle("floor", (-0.1, -0.1, 0), (0.2, 0, 0), (0, 0.2, 0), m))
+        mass = 2350.0 * 4 / 3 * math.pi * r ** 3
+        scene.add_sphere((0, 0, r - mass * G / (40e6 * r)), r, m)
+        scene.add_sphere((0.05, 0, 0.05), r, m)  # falling freely
+        scenes.append(Simulation(scene))
+    plain, scaled = scenes
+    assert scaled.dt == pytest.approx(plain.dt * math.sqrt(s), rel=1e-12)
+    scaled.run(200)
+    assert scaled.velocities()[1, 2] == pytest.approx(-G / s * 200 * scaled.dt, rel=1e-9)
+    assert -scaled.wall_forces()[0, 2] == pytest.approx(scaled.masses()[0] * G, rel=1e-6)
