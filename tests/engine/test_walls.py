@@ -195,3 +195,18 @@ def test_density_scaling_lengthens_the_step_and_keeps_the_real_weight():
     scaled.run(200)
     assert scaled.velocities()[1, 2] == pytest.approx(-G / s * 200 * scaled.dt, rel=1e-9)
     assert -scaled.wall_forces()[0, 2] == pytest.approx(scaled.masses()[0] * G, rel=1e-6)
+
+
+@pytest.mark.parametrize("factor, yade_force", [(2.0, 53.33333333333301596), (1.0, 40.0)])
+def test_facet_stiffness_matches_yade_2023_facets_or_the_spec(factor, yade_force):
+    """YADE 2023.02a, Ig2_Facet_Sphere_ScGeom6D + CohFrictMat (E 40 MPa, R 1 cm, overlap 0.1 mm)
+    printed normalForce 53.333333333333016 N: its facet side takes 2R. The spec's rule (R on both
+    sides, factor 1) gives E R x overlap = 40 N."""
+    scene = Scene(gravity=(0, 0, 0), damping=0.0, facet_radius_factor=factor)
+    m = scene.add_material(Material(young=40e6, poisson=0.05, friction_deg=0.3 * 180 / math.pi))
+    scene.add_wall(walls.from_trimesh("facet", __import__("trimesh").Trimesh(
+        [(-1, -1, 0), (1, -1, 0), (0, 1, 0)], [(0, 1, 2)], process=False), m))
+    scene.add_sphere((0, 0, 0.0099), 0.01, m, blocked="xyzXYZ")
+    sim = Simulation(scene)
+    sim.step()
+    assert sim.wall_contacts_table()["normal_force"][0] == pytest.approx(yade_force, rel=1e-9)

@@ -359,6 +359,20 @@ class Simulation:
 
     # ------------------------------------------------------------------ contacts
     @ti.func
+    def _sphere_pair_physics(self, i, j):
+        mi, mj = self.material[i], self.material[j]
+        return contact_physics(self.young[mi], self.poisson[mi], self.radius[i], self.young[mj], self.poisson[mj],
+                               self.radius[j], self.pair[mi, mj], self.pair[mj, mi])
+
+    @ti.func
+    def _wall_pair_physics(self, i, b):
+        """Ip2 of sphere i and wall body b: the wall side's radius is facet_radius_factor x R."""
+        mw, ms = self.wall_material[b], self.material[i]
+        r = self.radius[i]
+        return contact_physics(self.young[mw], self.poisson[mw], self.facet_radius_factor * r, self.young[ms],
+                               self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
+
+    @ti.func
     def _clear_forces(self):
         for i in self.force:
             self.force[i] = vec3(0.0, 0.0, 0.0)
@@ -384,9 +398,7 @@ class Simulation:
                 penetration = ri + rj - dist
                 if penetration > 0.0 or h.touching != 0:
                     n = d / dist
-                    mi, mj = self.material[i], self.material[j]
-                    phys = contact_physics(self.young[mi], self.poisson[mi], ri, self.young[mj],
-                                           self.poisson[mj], rj, self.pair[mi, mj], self.pair[mj, mi])
+                    phys = self._sphere_pair_physics(i, j)
                     wi, wj = self.angular_velocity[i], self.angular_velocity[j]
                     relative_velocity = (self.velocity[j] + wj.cross(-rj * n)) - (self.velocity[i] + wi.cross(ri * n))
                     h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
@@ -420,7 +432,7 @@ class Simulation:
 
     @ti.func
     def _sphere_wall_contacts(self):
-        dt, bond_new, radius_factor = self.dt_now[None], self.bond_new[None], self.facet_radius_factor
+        dt, bond_new = self.dt_now[None], self.bond_new[None]
         for i in self.position:
             for s in range(self.wall_count[i]):
                 h = self.wall_contacts[i, s]
@@ -437,9 +449,7 @@ class Simulation:
                     if dist > 1e-12 * r:
                         n = d / dist
                     b = self.face_body[f]
-                    mw, ms = self.wall_material[b], self.material[i]
-                    phys = contact_physics(self.young[mw], self.poisson[mw], radius_factor * r, self.young[ms],
-                                           self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
+                    phys = self._wall_pair_physics(i, b)
                     w = self.angular_velocity[i]
                     relative_velocity = (self.velocity[i] + w.cross(-r * n)) - self.wall_velocity[b]
                     h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
@@ -459,7 +469,6 @@ class Simulation:
     @ti.kernel
     def _bond_touching(self):
         """Bond every overlapping (or already touching) contact of a cohesive pair."""
-        radius_factor = self.facet_radius_factor
         for i in self.position:
             for s in range(self.sphere_count[i]):
                 h = self.sphere_contacts[i, s]
@@ -467,10 +476,7 @@ class Simulation:
                 d = self.position[j] - self.position[i]
                 if h.touching == 0 and d.norm() < self.radius[i] + self.radius[j]:
                     h = ContactHistory(partner=j, touching=1, normal=d.normalized())
-                mi, mj = self.material[i], self.material[j]
-                phys = contact_physics(self.young[mi], self.poisson[mi], self.radius[i], self.young[mj],
-                                       self.poisson[mj], self.radius[j], self.pair[mi, mj], self.pair[mj, mi])
-                self.sphere_contacts[i, s] = bond(h, phys)
+                self.sphere_contacts[i, s] = bond(h, self._sphere_pair_physics(i, j))
             for s in range(self.wall_count[i]):
                 h = self.wall_contacts[i, s]
                 f = h.partner
@@ -479,11 +485,7 @@ class Simulation:
                 r = self.radius[i]
                 if h.touching == 0 and d.norm() < r and not self._is_duplicate(i, s, q):
                     h = ContactHistory(partner=f, touching=1, normal=d.normalized())
-                b = self.face_body[f]
-                mw, ms = self.wall_material[b], self.material[i]
-                phys = contact_physics(self.young[mw], self.poisson[mw], radius_factor * r, self.young[ms],
-                                       self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
-                self.wall_contacts[i, s] = bond(h, phys)
+                self.wall_contacts[i, s] = bond(h, self._wall_pair_physics(i, self.face_body[f]))
 
     # ------------------------------------------------------------------ motion
     @ti.func
