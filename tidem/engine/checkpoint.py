@@ -1,0 +1,61 @@
+"""Checkpoints of a Simulation: every Taichi field and the clock, to one .npz file.
+
+A checkpoint restores a Simulation built from the same Scene (same sizes) to the
+exact state it was saved in, contact histories included. Files are written
+atomically (temporary file, then rename), so an interrupted save never leaves a
+broken checkpoint behind.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import taichi as ti
+
+
+def _fields(sim) -> dict:
+    return {name: value for name, value in vars(sim).items()
+            if isinstance(value, (ti.ScalarField, ti.MatrixField, ti.StructField))}
+
+
+def save(sim, path: str | os.PathLike) -> None:
+    """Write the simulation's state to path (.npz)."""
+    arrays = {}
+    for name, field in _fields(sim).items():
+        data = field.to_numpy()
+        if isinstance(data, dict):
+            arrays.update({f"{name}.{member}": value for member, value in data.items()})
+        else:
+            arrays[name] = data
+    for k, vertex in enumerate(sim.tri_vertex):
+        arrays[f"tri_vertex.{k}"] = vertex.to_numpy()
+    arrays["clock"] = np.array([sim.time, sim.step_count, sim.rebuild_count, float(sim._need_rebuild)])
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp.npz")
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def load(sim, path: str | os.PathLike) -> None:
+    """Restore a state saved by :func:`save` into a Simulation of the same scene."""
+    with np.load(path) as data:
+        try:
+            for name, field in _fields(sim).items():
+                if isinstance(field, ti.StructField):
+                    field.from_numpy({key.split(".", 1)[1]: data[key] for key in data.files
+                                      if key.startswith(name + ".")})
+                else:
+                    field.from_numpy(data[name])
+            for k, vertex in enumerate(sim.tri_vertex):
+                vertex.from_numpy(data[f"tri_vertex.{k}"])
+        except (KeyError, ValueError, AssertionError) as err:
+            raise ValueError(f"checkpoint {path} does not match this scene ({err})") from None
+        time_, steps, rebuilds, need = data["clock"]
+    sim.time, sim.step_count, sim.rebuild_count, sim._need_rebuild = float(time_), int(steps), int(rebuilds), bool(need)
