@@ -102,3 +102,10 @@ def test_the_embedded_default_case_loads():
     case = load_case()
     assert case.name == "soil-quick" and case.test.normal_stresses_kpa == (13.9, 25.2, 32.0)
     json.dumps(dataclasses.asdict(case))
+
+
+def test_the_shipped_cases_load():
+    from pathlib import Path
+    for path in sorted(Path(__file__).parents[2].joinpath("cases").glob("*.toml")):
+        case = load_case(path)
+        assert case.box.length > 0 and case.test.normal_stresses_kpa
