@@ -75,13 +75,14 @@ def test_shear_force_elastic_then_coulomb_limit():
     mat = Material(young=40e6, poisson=0.5, friction_deg=18.0)
     sim = shear_pair(mat)
     r, ks = 0.01, 0.5 * 40e6 * 0.01
+    alpha = 2 * r / (2 * r - 1e-4)  # YADE's scaling of the relative translation (constant branch R n)
     fn = 40e6 * 0.01 * 1e-4
     slip_disp = math.tan(math.radians(18.0)) * fn / ks
     steps_half = int(0.5 * slip_disp / (1e-3 * sim.dt))
     sim.run(steps_half)
     c = sim.contacts()
     disp = 1e-3 * sim.dt * steps_half
-    assert np.linalg.norm(c["shear_force"][0]) == pytest.approx(ks * disp, rel=2e-3)
+    assert np.linalg.norm(c["shear_force"][0]) == pytest.approx(ks * alpha * disp, rel=2e-4)
     # sphere 0 is dragged along +y, the direction sphere 1 moves
     assert sim.forces()[0, 1] > 0
     sim.run(3 * steps_half)

@@ -14,6 +14,10 @@ points from 1 to 2; penetration > 0 in overlap.
   |Mt| <= maxTwist |Fn|; fragile bonds break for good on the tensile or the
   shear limit.
 
+The relative velocity at the contact is YADE 2023's (ScGeom::getIncidentVel
+with avoidGranularRatcheting): alpha (v2 - v1) + w2 x (-R2 n) - w1 x (R1 n),
+alpha = (R1 + R2) / (R1 + R2 - u_n), with constant branch vectors R n.
+
 Deviation from YADE, stated: after the small-angle rotation of the stored
 shear force and bending moment (YADE's ScGeom::rotate) tidem removes the
 component along the new normal, which YADE leaves (a second-order drift).
@@ -113,8 +117,8 @@ def update_contact(h: ContactHistory, phys: ContactPhysics, normal: vec3, penetr
                    dt: real, bond_new: ti.i32) -> ContactHistory:
     """One step of Law2_ScGeom6D_CohFrictPhys_CohesionMoment for one contact.
 
-    relative_velocity: velocity of body 2 relative to body 1 at the contact
-    (m/s, including w x r); relative_angular_velocity: w2 - w1 (rad/s);
+    relative_velocity: incident velocity of body 2 relative to body 1 at the
+    contact (m/s, YADE's alpha-scaled translation plus w x R n); relative_angular_velocity: w2 - w1 (rad/s);
     twist_angle: dt/2 n.(w1 + w2) (rad); bond_new: bond a new cohesive contact.
     Returns the updated history; an erased contact comes back with touching 0.
     """

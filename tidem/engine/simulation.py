@@ -400,7 +400,9 @@ class Simulation:
                     n = d / dist
                     phys = self._sphere_pair_physics(i, j)
                     wi, wj = self.angular_velocity[i], self.angular_velocity[j]
-                    relative_velocity = (self.velocity[j] + wj.cross(-rj * n)) - (self.velocity[i] + wi.cross(ri * n))
+                    alpha = (ri + rj) / (ri + rj - penetration)
+                    relative_velocity = ((self.velocity[j] - self.velocity[i]) * alpha + wj.cross(-rj * n)
+                                         - wi.cross(ri * n))
                     h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
                                        0.5 * dt * n.dot(wi + wj), dt, bond_new)
                     self.sphere_contacts[i, s] = h
@@ -451,7 +453,9 @@ class Simulation:
                     b = self.face_body[f]
                     phys = self._wall_pair_physics(i, b)
                     w = self.angular_velocity[i]
-                    relative_velocity = (self.velocity[i] + w.cross(-r * n)) - self.wall_velocity[b]
+                    wall_radius = self.facet_radius_factor * r
+                    alpha = (wall_radius + r) / (wall_radius + r - penetration)
+                    relative_velocity = (self.velocity[i] - self.wall_velocity[b]) * alpha + w.cross(-r * n)
                     h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
                                        dt, bond_new)
                     self.wall_contacts[i, s] = h

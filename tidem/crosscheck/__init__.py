@@ -1,0 +1,1 @@
+"""Cross-checks of tidem against YADE on the same scenes."""
