@@ -1,4 +1,5 @@
-"""tidem against YADE 2023.02a on elementary two-sphere scenes (tidem/crosscheck/two_spheres.py).
+"""tidem against YADE 2023.02a on elementary two-sphere and sphere-facet scenes
+(tidem/crosscheck/two_spheres.py).
 
 Skipped when YADE is not installed (`apt-get install yade`). Tolerance 1e-8 of each quantity's
 largest value: the engines differ only by tidem's removal of the normal component of the
@@ -8,7 +9,7 @@ import shutil
 
 import pytest
 
-from tidem.crosscheck.two_spheres import QUANTITIES, compare, default_scene, run_tidem, run_yade
+from tidem.crosscheck.two_spheres import QUANTITIES, compare, default_scene, facet_scene, run_tidem, run_yade
 
 pytestmark = pytest.mark.skipif(shutil.which("yade") is None, reason="YADE is not installed")
 
@@ -23,11 +24,13 @@ SCENES = {
     "bond_breaks_in_shear": default_scene(
         velocity=[0.0, 0.05, 0.0], angular_velocity=[0.0, 0.0, 0.0], steps=1500, bond_now=True,
         material={"is_cohesive": True, "normal_cohesion": 2e3, "shear_cohesion": 2e3}),
+    "facet_shear_roll_twist": facet_scene(),
+    "facet_coulomb_sliding": facet_scene(velocity=[0.05, 0.02, 0.0], angular_velocity=[0.0, 0.0, 0.0], steps=1000),
 }
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))
-def test_two_sphere_contact_matches_yade_step_by_step(name):
+def test_contact_matches_yade_step_by_step(name):
     scene = SCENES[name]
     tidem_rows, yade_rows = run_tidem(scene), run_yade(scene)
     result = compare(tidem_rows, yade_rows)

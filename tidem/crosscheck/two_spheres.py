@@ -1,9 +1,11 @@
-"""Elementary two-sphere cross-check: the same kinematic scene in tidem and in YADE.
+"""Elementary cross-checks: the same kinematic scene in tidem and in YADE.
 
-Sphere 0 is fixed at the origin, sphere 1 moves with a prescribed velocity and
-angular velocity, so the contact sees normal, tangential, rolling and twisting
-motion at once. Both engines report the contact per step; :func:`compare` gives
-the largest difference relative to the largest value of each quantity.
+Body 0 is a sphere fixed at the origin (or, with a "facet" entry, a fixed
+triangle facet), sphere 1 moves with a prescribed velocity and angular
+velocity, so the contact sees normal, tangential, rolling and twisting motion
+at once. Both engines report the contact per step; :func:`compare` gives the
+largest difference relative to the largest value of each quantity. Facet scenes
+use YADE 2023's facet stiffness (facet_radius_factor 2).
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tidem.engine import Material, Scene, Simulation
+from tidem.engine import Material, Scene, Simulation, walls
 
 YADE_SCRIPT = Path(__file__).with_name("yade_two_spheres.py")
 QUANTITIES = ("normal_force", "shear_force", "bending_moment", "twisting_moment")
@@ -38,23 +40,35 @@ def default_scene(**overrides) -> dict:
     return scene
 
 
+def facet_scene(**overrides) -> dict:
+    """A sphere pressed on a triangle facet, sliding, rolling and twisting on it."""
+    base = {"facet": [[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.0, 0.1, 0.0]], "position": [0.0, 0.0, 0.01 - 1e-5],
+            "velocity": [3e-3, 2e-3, -2e-3], "angular_velocity": [1.0, -2.0, 3.0]}
+    return default_scene(**{**base, **overrides})
+
+
 def run_tidem(scene: dict) -> list[dict]:
     m = scene["material"]
     mat = Material(young=m["young"], poisson=m["poisson"], friction_deg=m["friction_deg"], density=m["density"],
                    is_cohesive=m["is_cohesive"], normal_cohesion=m["normal_cohesion"],
                    shear_cohesion=m["shear_cohesion"], fragile=m["fragile"], moment_law=m["moment_law"],
                    alpha_kr=m["alpha_kr"], alpha_ktw=m["alpha_ktw"], eta_roll=m["eta_roll"], eta_twist=m["eta_twist"])
-    s = Scene(gravity=(0, 0, 0), damping=0.0, timestep=scene["dt"], cohesion_on_new_contacts=scene["bond_now"])
+    facet = scene.get("facet")
+    s = Scene(gravity=(0, 0, 0), damping=0.0, timestep=scene["dt"], cohesion_on_new_contacts=scene["bond_now"],
+              facet_radius_factor=2.0)
     k = s.add_material(mat)
-    s.add_sphere((0, 0, 0), scene["radius"], k, blocked="xyzXYZ")
+    if facet:
+        s.add_wall(walls.WallBody("facet", np.array(facet, float), np.array([[0, 1, 2]]), k))
+    else:
+        s.add_sphere((0, 0, 0), scene["radius"], k, blocked="xyzXYZ")
     s.add_sphere(scene["position"], scene["radius"], k, velocity=scene["velocity"],
                  angular_velocity=scene["angular_velocity"], blocked="xyzXYZ")
     sim = Simulation(s)
     rows = []
     for step in range(scene["steps"]):
         sim.step()
-        c = sim.contacts()
-        if not len(c["id1"]):
+        c = sim.wall_contacts_table() if facet else sim.contacts()
+        if not len(c["bonded"]):
             rows.append({"step": step, "contact": False})
             continue
         rows.append({"step": step, "contact": True, **{q: np.asarray(c[q][0]).tolist() for q in QUANTITIES},

@@ -16,7 +16,8 @@ points from 1 to 2; penetration > 0 in overlap.
 
 The relative velocity at the contact is YADE 2023's (ScGeom::getIncidentVel
 with avoidGranularRatcheting): alpha (v2 - v1) + w2 x (-R2 n) - w1 x (R1 n),
-alpha = (R1 + R2) / (R1 + R2 - u_n), with constant branch vectors R n.
+alpha = (R1 + R2) / (R1 + R2 - u_n), with constant branch vectors R n; for a
+sphere on a wall face it is YADE's facet one: v_sphere - v_wall + w x (-(R - u_n/2) n).
 
 Deviation from YADE, stated: after the small-angle rotation of the stored
 shear force and bending moment (YADE's ScGeom::rotate) tidem removes the

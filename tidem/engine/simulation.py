@@ -453,9 +453,8 @@ class Simulation:
                     b = self.face_body[f]
                     phys = self._wall_pair_physics(i, b)
                     w = self.angular_velocity[i]
-                    wall_radius = self.facet_radius_factor * r
-                    alpha = (wall_radius + r) / (wall_radius + r - penetration)
-                    relative_velocity = (self.velocity[i] - self.wall_velocity[b]) * alpha + w.cross(-r * n)
+                    # YADE's facet contacts: branch vector to the contact point, no alpha scaling
+                    relative_velocity = (self.velocity[i] - self.wall_velocity[b]) + w.cross(-(r - 0.5 * penetration) * n)
                     h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
                                        dt, bond_new)
                     self.wall_contacts[i, s] = h
@@ -763,11 +762,12 @@ class Simulation:
 
     def wall_contacts_table(self) -> dict[str, np.ndarray]:
         """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
-        sphere), normal_force, shear_force, bonded."""
+        sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
         rows, d = self._table(self.wall_contacts, self.wall_count)
         face_body = self.face_body.to_numpy()
         return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
+                "bending_moment": d["bending_moment"], "twisting_moment": d["twisting_moment"],
                 "bonded": d["bonded"].astype(bool)}
 
     def clump_state(self) -> dict[str, np.ndarray]:
