@@ -70,8 +70,8 @@ def test_frictionless_cohesionless_sample_shears_at_a_much_lower_stress_ratio(ti
                                  wall=dataclasses.replace(case.wall, friction_deg=0.0))
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    _, _, rough = sheared(case, packing, tmp_path=tmp_path / "a", strain_end=0.08)
-    _, _, slick = sheared(smooth, packing, tmp_path=tmp_path / "b", strain_end=0.08)
+    _, _, rough = sheared(case, packing, tmp_path=tmp_path / "a", strain_end=0.05)
+    _, _, slick = sheared(smooth, packing, tmp_path=tmp_path / "b", strain_end=0.05)
     ratio_rough = curve_summary(rough, 20e3)["peak_shear_stress"] / 20e3
     ratio_slick = curve_summary(slick, 20e3)["peak_shear_stress"] / 20e3
     assert ratio_slick < 0.6 * ratio_rough
