@@ -174,3 +174,23 @@ def test_no_contacts_between_members_of_one_clump():
     sim = Simulation(scene)
     sim.run(10)
     assert len(sim.contacts()["id1"]) == 0
+
+
+def test_clump_members_use_their_material_and_the_pair_rule():
+    """A three-member rock clump sliding on a soil floor decelerates at tan(phi_pair) g, with the
+    soil-rock rule (5 deg) in force instead of the mixing rule's min(18, 30) = 18 deg."""
+    r = 0.01
+    scene = Scene(gravity=(0, 0, -G), damping=0.0)
+    soil = scene.add_material(Material(young=40e6, poisson=0.3, friction_deg=18.0))
+    rock = scene.add_material(Material(young=40e6, poisson=0.3, friction_deg=30.0, density=2650.0))
+    scene.materials.set_pair(soil, rock, friction_deg=5.0)
+    scene.add_wall(walls.rectangle("floor", (-0.2, -0.2, 0), (0.6, 0, 0), (0, 0.4, 0), soil))
+    mass = 3 * 2650.0 * 4 / 3 * math.pi * r ** 3
+    z = r - mass * G / 3 / (40e6 * r)
+    scene.add_clump([[0, 0, z], [2 * r, 0, z], [r, 1.8 * r, z]], [r, r, r], rock, velocity=(0.2, 0, 0))
+    sim = Simulation(scene)
+    sim.run(50)
+    v0, t0 = sim.clump_state()["velocity"][0, 0], sim.time
+    sim.run(2000)
+    deceleration = (v0 - sim.clump_state()["velocity"][0, 0]) / (sim.time - t0)
+    assert deceleration == pytest.approx(math.tan(math.radians(5.0)) * G, rel=2e-2)

@@ -120,8 +120,8 @@ def test_sliding_across_the_facet_diagonal_keeps_one_contact_and_its_history():
     scene.add_sphere((-0.03, -0.03, 0.01 - 1e-4), 0.01, m, velocity=(0.1, 0.1, 0), blocked="xyzXYZ")
     sim = Simulation(scene)
     shear = []
-    for _ in range(int(0.06 / (0.1 * sim.dt))):
-        sim.step()
+    for _ in range(int(0.06 / (0.1 * sim.dt)) // 10):
+        sim.run(10)
         c = sim.wall_contacts_table()
         assert len(c["sphere"]) == 1
         shear.append(np.linalg.norm(c["shear_force"][0]))
