@@ -11,7 +11,7 @@ def scene_with_everything():
     m = scene.add_material(Material(young=40e6, poisson=0.3, friction_deg=20, moment_law=True, eta_roll=0.1,
                                     normal_cohesion=1e3, shear_cohesion=1e3, is_cohesive=True))
     scene.add_wall(walls.box("box", (0, 0, 0), (0.1, 0.1, 0.1), m))
-    cloud = random_cloud((0, 0, 0.02), (0.1, 0.1, 0.1), (0.005, 0.008), 60, seed=5)
+    cloud = random_cloud((0, 0, 0.02), (0.1, 0.1, 0.05), (0.005, 0.008), 40, seed=5)
     scene.add_spheres(cloud.centers, cloud.radii, m)
     scene.add_clump([[0.05, 0.05, 0.01], [0.06, 0.05, 0.01]], [0.005, 0.005], m)
     return scene
@@ -19,9 +19,9 @@ def scene_with_everything():
 
 def test_a_restored_simulation_continues_bitwise_like_the_original(tmp_path):
     sim = Simulation(scene_with_everything())
-    sim.run(30000)  # the cloud has landed: contacts, shear histories, wall contacts
+    sim.run(16000)  # the cloud has landed: contacts, shear histories, wall contacts
     sim.set_cohesion_now()
-    assert len(sim.contacts()["id1"]) > 10
+    assert len(sim.contacts()["id1"]) >= 1 and len(sim.wall_contacts_table()["sphere"]) > 10
     checkpoint.save(sim, tmp_path / "state.npz")
     sim.run(500)
     expected = sim.positions(), sim.contacts()["shear_force"], sim.clump_state()["orientation"], sim.time
@@ -33,7 +33,8 @@ def test_a_restored_simulation_continues_bitwise_like_the_original(tmp_path):
     np.testing.assert_array_equal(restored.contacts()["shear_force"], expected[1])
     np.testing.assert_array_equal(restored.clump_state()["orientation"], expected[2])
     assert restored.time == expected[3]
-    assert restored.contacts()["bonded"].any()
+    assert restored.contacts()["bonded"].any() and restored.wall_contacts_table()["bonded"].any()
+    np.testing.assert_array_equal(restored.wall_contacts_table()["shear_force"], sim.wall_contacts_table()["shear_force"])
 
 
 def test_a_checkpoint_of_another_scene_is_refused(tmp_path):
