@@ -49,7 +49,10 @@ class Simulation:
 
     def __init__(self, scene: Scene, arch: str | None = None):
         scene.validate()
-        backend.init(arch) if arch else backend.current()
+        if arch:
+            backend.init(arch)
+        else:
+            backend.current()
         spheres = scene.sphere_arrays()
         mats = scene.materials.arrays()
         self.scene = scene
