@@ -160,11 +160,19 @@ class Scene:
         }
 
     def pwave_timestep(self) -> float:
-        """min over spheres of R sqrt(rho_scaled / E) (s), YADE's PWaveTimeStep."""
+        """min over bodies of R sqrt(rho_scaled / E) (s), YADE's PWaveTimeStep, except
+        that a clump member counts with its clump's mass-equivalent radius: a
+        member's contact stiffness (about E r_member) acts on the whole clump's
+        mass, so the members' own radii would understate the stable step."""
         s = self.sphere_arrays()
         mats = self.materials.arrays()
-        rho = mats["density"][s["material"]] * self.density_scale
-        return float(np.min(s["radius"] * np.sqrt(rho / mats["young"][s["material"]])))
+        rho = mats["density"][s["material"]]
+        radius = s["radius"].copy()
+        member = s["clump"] >= 0
+        if member.any():
+            clump_mass = np.array([c.mass for c in self.clumps])[s["clump"][member]]
+            radius[member] = (3 * clump_mass / (4 * math.pi * rho[member])) ** (1 / 3)
+        return float(np.min(radius * np.sqrt(rho * self.density_scale / mats["young"][s["material"]])))
 
     def resolved_timestep(self) -> float:
         """The time step (s) the engine will use."""

@@ -4,11 +4,15 @@ One step (YADE's engine order):
 
 1. rebuild the neighbour rows when some sphere or wall moved more than the
    skin allows (:meth:`Simulation.rebuild_neighbors`);
-2. ``_clear_forces``;
-3. ``_sphere_sphere_contacts`` and ``_sphere_wall_contacts``: the contact law
-   of :mod:`tidem.engine.contact_law` on every row entry;
-4. ``_integrate``: leapfrog with local non-viscous damping;
-5. ``_move_walls``: walls advance by their velocity; returns whether the next
+2. ``_sphere_sphere_contacts`` and ``_sphere_wall_contacts``: the contact law
+   of :mod:`tidem.engine.contact_law` on every row entry; each sphere sums its
+   own rows' forces, and ``_gather_partner_forces`` / ``_sum_wall_forces`` /
+   ``_gather_clump_forces`` add the shares of partners, walls and clumps in a
+   fixed order (no floating-point atomics), so a run is bitwise reproducible
+   on any thread count;
+3. ``_integrate``: leapfrog with local non-viscous damping (clumps: the
+   aspherical rotation step), then servo walls;
+4. ``_move_walls``: walls advance by their velocity; returns whether the next
    step must rebuild.
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
@@ -41,6 +45,7 @@ class InstabilityError(RuntimeError):
 
 
 ivec3 = ti.types.vector(3, ti.i32)
+SUM_CHUNK = 256  # spheres per partial sum of the wall forces (a fixed summation order)
 
 
 @ti.data_oriented
@@ -113,6 +118,16 @@ class Simulation:
         self.sphere_count = ti.field(ti.i32, shape=n)
         self.wall_contacts = ContactHistory.field(shape=(n, self.k_walls))
         self.wall_count = ti.field(ti.i32, shape=n)
+        # deterministic force sums (no floating-point atomics): each contact's force on
+        # its second body, read back by that body in a sorted order
+        self.pair_force = vec3.field(shape=(n, self.k_spheres))  # force on sphere i (N)
+        self.pair_torque = vec3.field(shape=(n, self.k_spheres))  # torque on the partner (N m)
+        self.partner_rows = ti.field(ti.i32, shape=(n, self.k_spheres))  # i * k + s of rows naming j
+        self.partner_count = ti.field(ti.i32, shape=n)
+        self.wall_entry_force = vec3.field(shape=(n, self.k_walls))  # force on the wall (N)
+        self.wall_entry_torque = vec3.field(shape=(n, self.k_walls))  # torque on the wall (N m)
+        self.wall_entry_stiffness = ti.field(real, shape=(n, self.k_walls))
+        self.n_chunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
         self.n_cells_max = 2 * n + 64
         self.cell_count = ti.field(ti.i32, shape=self.n_cells_max)
         self.cell_start = ti.field(ti.i32, shape=self.n_cells_max)
@@ -158,6 +173,8 @@ class Simulation:
         self.clump_torque = vec3.field(shape=size)
         self.clump_rotation = vec3.field(shape=size)  # cumulative rotation vector (rad)
         self.member_offset = vec3.field(shape=self.n)  # member centre in the clump's body frame (m)
+        self.member_first = ti.field(ti.i32, shape=size)  # members are contiguous sphere ids
+        self.member_count = ti.field(ti.i32, shape=size)
         if not nc:
             return
         from scipy.spatial.transform import Rotation
@@ -169,6 +186,12 @@ class Simulation:
             rot = Rotation.from_quat(np.roll(props.orientation, -1)).as_matrix()
             angular_momentum.append(rot @ (props.principal_inertia * scene.density_scale * (rot.T @ w)))
         self.member_offset.from_numpy(offsets)
+        first = np.array([np.flatnonzero(ids == c)[0] for c in range(nc)], np.int32)
+        count = np.bincount(ids[ids >= 0], minlength=nc).astype(np.int32)
+        if any(np.any(ids[f:f + k] != c) for c, (f, k) in enumerate(zip(first, count))):
+            raise ValueError("clump members must be consecutive spheres (add them with Scene.add_clump)")
+        self.member_first.from_numpy(first)
+        self.member_count.from_numpy(count)
         self.clump_position.from_numpy(np.array([p.center for p in clumps]))
         self.clump_velocity.from_numpy(np.array([v[0] for v in scene.clump_velocities], float))
         self.clump_angular_velocity.from_numpy(np.array([v[1] for v in scene.clump_velocities], float))
@@ -207,6 +230,10 @@ class Simulation:
         self.wall_displacement = vec3.field(shape=nb)  # total since start (m)
         self.wall_material = ti.field(ti.i32, shape=nb)
         self.wall_stiffness = ti.field(real, shape=nb)  # sum of kn of the wall's contacts (N/m)
+        chunks = (self.n + SUM_CHUNK - 1) // SUM_CHUNK
+        self.wall_partial_force = vec3.field(shape=(chunks, nb))
+        self.wall_partial_torque = vec3.field(shape=(chunks, nb))
+        self.wall_partial_stiffness = ti.field(real, shape=(chunks, nb))
         self.servo_on = ti.field(ti.i32, shape=nb)
         self.servo_axis = vec3.field(shape=nb)
         self.servo_target = ti.field(real, shape=nb)
@@ -261,6 +288,30 @@ class Simulation:
             c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
             slot = ti.atomic_add(self.cell_fill[c], 1)
             self.cell_members[slot] = i
+        for c in range(n_cells):  # sorted members: rows come out in the same order on every run
+            self._sort_range(self.cell_members, self.cell_start[c], self.cell_count[c])
+
+    @ti.func
+    def _sort_range(self, keys: ti.template(), first, count):
+        """Insertion sort of keys[first:first + count] (short ranges)."""
+        for a in range(first + 1, first + count):
+            key = keys[a]
+            b = a - 1
+            while b >= first and keys[b] > key:
+                keys[b + 1] = keys[b]
+                b -= 1
+            keys[b + 1] = key
+
+    @ti.func
+    def _sort_row(self, keys: ti.template(), row, count):
+        """Insertion sort of keys[row, 0:count]."""
+        for a in range(1, count):
+            key = keys[row, a]
+            b = a - 1
+            while b >= 0 and keys[row, b] > key:
+                keys[row, b + 1] = keys[row, b]
+                b -= 1
+            keys[row, b + 1] = key
 
     @ti.func
     def _keep_history(self, table: ti.template(), count: ti.template(), i):
@@ -314,6 +365,21 @@ class Simulation:
             self._close_row(self.sphere_count, i, filled, self.k_spheres, 0)
 
     @ti.kernel
+    def _build_partner_rows(self):
+        """For each sphere j, the sorted list of (i, s) whose row entry names j."""
+        for j in self.partner_count:
+            self.partner_count[j] = 0
+        for i in self.position:
+            for s in range(self.sphere_count[i]):
+                j = self.sphere_contacts[i, s].partner
+                slot = ti.atomic_add(self.partner_count[j], 1)
+                if slot < self.k_spheres:
+                    self.partner_rows[j, slot] = i * self.k_spheres + s
+        for j in self.partner_count:
+            self._close_row(self.partner_count, j, self.partner_count[j], self.k_spheres, 2)
+            self._sort_row(self.partner_rows, j, self.partner_count[j])
+
+    @ti.kernel
     def _build_wall_rows(self, skin: real):
         for i in self.position:
             kept = self._keep_history(self.wall_contacts, self.wall_count, i)
@@ -345,14 +411,15 @@ class Simulation:
         self.overflow_need[None] = 0
         self._bin_spheres(vec3(*lower), cell, ivec3(*dims))
         self._build_sphere_rows(vec3(*lower), cell, ivec3(*dims), self.skin)
+        self._build_partner_rows()
         if self.n_faces:
             self._build_wall_rows(self.skin)
         need = self.overflow_need[None]
         if need:
             table, i = divmod(self.overflow_row[None], self.n)
-            name, option = (("sphere-sphere", "max_neighbors") if table == 0
-                            else ("sphere-wall", "max_wall_contacts"))
-            capacity = self.k_spheres if table == 0 else self.k_walls
+            name, option = {0: ("sphere-sphere", "max_neighbors"), 1: ("sphere-wall", "max_wall_contacts"),
+                            2: ("partner (contacts naming a sphere)", "max_neighbors")}[table]
+            capacity = self.k_walls if table == 1 else self.k_spheres
             raise CapacityError(
                 f"the {name} contact table is full: sphere {i} needs {need} entries but the capacity "
                 f"is {capacity} per sphere; raise Scene.{option} (e.g. to {int(need * 1.5) + 1})")
@@ -376,22 +443,11 @@ class Simulation:
                                self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
 
     @ti.func
-    def _clear_forces(self):
-        for i in self.force:
-            self.force[i] = vec3(0.0, 0.0, 0.0)
-            self.torque[i] = vec3(0.0, 0.0, 0.0)
-        for c in self.clump_force:
-            self.clump_force[c] = vec3(0.0, 0.0, 0.0)
-            self.clump_torque[c] = vec3(0.0, 0.0, 0.0)
-        for b in self.wall_force:
-            self.wall_force[b] = vec3(0.0, 0.0, 0.0)
-            self.wall_torque[b] = vec3(0.0, 0.0, 0.0)
-            self.wall_stiffness[b] = 0.0
-
-    @ti.func
     def _sphere_sphere_contacts(self):
+        """Row contacts: the force on i summed in row order, the partner's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         for i in self.position:
+            force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
             for s in range(self.sphere_count[i]):
                 h = self.sphere_contacts[i, s]
                 j = h.partner
@@ -409,13 +465,31 @@ class Simulation:
                     h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
                                        0.5 * dt * n.dot(wi + wj), dt, bond_new)
                     self.sphere_contacts[i, s] = h
-                    if h.touching != 0:
-                        f1 = force_on_body1(h)
-                        m2 = moment_on_body2(h)
-                        self.force[i] += f1
-                        self.force[j] -= f1
-                        self.torque[i] += (ri - 0.5 * penetration) * n.cross(f1) - m2
-                        self.torque[j] += (rj - 0.5 * penetration) * n.cross(f1) + m2
+                f1, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+                if h.touching != 0:
+                    f1 = force_on_body1(h)
+                    m2 = moment_on_body2(h)
+                    n = h.normal
+                    force_i += f1
+                    torque_i += (ri - 0.5 * penetration) * n.cross(f1) - m2
+                    torque_j = (rj - 0.5 * penetration) * n.cross(f1) + m2
+                self.pair_force[i, s] = f1
+                self.pair_torque[i, s] = torque_j
+            self.force[i] = force_i
+            self.torque[i] = torque_i
+
+    @ti.func
+    def _gather_partner_forces(self):
+        """Each sphere adds the forces of the rows that name it, in sorted (i, s) order."""
+        for j in self.position:
+            force_j, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+            for r in range(self.partner_count[j]):
+                code = self.partner_rows[j, r]
+                i, s = code // self.k_spheres, code % self.k_spheres
+                force_j -= self.pair_force[i, s]
+                torque_j += self.pair_torque[i, s]
+            self.force[j] += force_j
+            self.torque[j] += torque_j
 
     @ti.func
     def _face_point(self, i, f):
@@ -437,8 +511,10 @@ class Simulation:
 
     @ti.func
     def _sphere_wall_contacts(self):
+        """Wall contacts: the force on i summed in row order, the wall's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         for i in self.position:
+            force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
             for s in range(self.wall_count[i]):
                 h = self.wall_contacts[i, s]
                 f = h.partner
@@ -461,16 +537,48 @@ class Simulation:
                     h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
                                        dt, bond_new)
                     self.wall_contacts[i, s] = h
-                    if h.touching != 0:
-                        f1 = force_on_body1(h)
-                        m2 = moment_on_body2(h)
-                        lever = r - 0.5 * penetration
-                        self.force[i] -= f1
-                        self.torque[i] += lever * n.cross(f1) + m2
-                        contact_point = self.position[i] - lever * n
-                        self.wall_force[b] += f1
-                        self.wall_stiffness[b] += phys.kn
-                        self.wall_torque[b] += (contact_point - self.wall_reference[b]).cross(f1) - m2
+                f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
+                if h.touching != 0:
+                    f1 = force_on_body1(h)
+                    m2 = moment_on_body2(h)
+                    n = h.normal
+                    lever = r - 0.5 * penetration
+                    force_i -= f1
+                    torque_i += lever * n.cross(f1) + m2
+                    contact_point = self.position[i] - lever * n
+                    b = self.face_body[f]
+                    torque_wall = (contact_point - self.wall_reference[b]).cross(f1) - m2
+                    kn = self._wall_pair_physics(i, b).kn
+                self.wall_entry_force[i, s] = f1
+                self.wall_entry_torque[i, s] = torque_wall
+                self.wall_entry_stiffness[i, s] = kn
+            self.force[i] += force_i
+            self.torque[i] += torque_i
+
+    @ti.func
+    def _sum_wall_forces(self):
+        """Wall force, torque and stiffness summed in a fixed order: per chunk of
+        SUM_CHUNK spheres in parallel, then the chunks in order."""
+        for c in range(self.n_chunks):
+            for b in range(self.n_walls):
+                self.wall_partial_force[c, b] = vec3(0.0, 0.0, 0.0)
+                self.wall_partial_torque[c, b] = vec3(0.0, 0.0, 0.0)
+                self.wall_partial_stiffness[c, b] = 0.0
+            for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
+                for s in range(self.wall_count[i]):
+                    b = self.face_body[self.wall_contacts[i, s].partner]
+                    self.wall_partial_force[c, b] += self.wall_entry_force[i, s]
+                    self.wall_partial_torque[c, b] += self.wall_entry_torque[i, s]
+                    self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[i, s]
+        for b in range(self.n_walls):
+            force, torque, stiffness = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
+            for c in range(self.n_chunks):
+                force += self.wall_partial_force[c, b]
+                torque += self.wall_partial_torque[c, b]
+                stiffness += self.wall_partial_stiffness[c, b]
+            self.wall_force[b] = force
+            self.wall_torque[b] = torque
+            self.wall_stiffness[b] = stiffness
 
     @ti.kernel
     def _bond_touching(self):
@@ -522,13 +630,15 @@ class Simulation:
 
     @ti.func
     def _gather_clump_forces(self):
-        """Member forces into their clump: F = sum f, M = sum (t + (x - x_clump) x f)."""
-        for i in self.position:
-            c = self.clump[i]
-            if c >= 0:
+        """Member forces into their clump in member order: F = sum f, M = sum (t + (x - x_clump) x f)."""
+        for c in self.clump_position:
+            force, torque = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+            for i in range(self.member_first[c], self.member_first[c] + self.member_count[c]):
                 f = self.force[i]
-                self.clump_force[c] += f
-                self.clump_torque[c] += self.torque[i] + (self.position[i] - self.clump_position[c]).cross(f)
+                force += f
+                torque += self.torque[i] + (self.position[i] - self.clump_position[c]).cross(f)
+            self.clump_force[c] = force
+            self.clump_torque[c] = torque
 
     @ti.func
     def _integrate_clumps(self):
@@ -617,10 +727,11 @@ class Simulation:
     @ti.kernel
     def _advance(self) -> ti.i32:
         """One step: forces from the contacts, then motion. Returns 1 when the next step must rebuild."""
-        self._clear_forces()
         self._sphere_sphere_contacts()
+        self._gather_partner_forces()
         if ti.static(self.n_faces > 0):
             self._sphere_wall_contacts()
+            self._sum_wall_forces()
         self._integrate()
         if ti.static(self.n_clumps > 0):
             self._gather_clump_forces()
@@ -789,6 +900,17 @@ class Simulation:
         """The current spheres as a Packing (clump ids in the fifth column)."""
         from tidem.packing import Packing
         return Packing(self.positions(), self.radii(), self.clump.to_numpy())
+
+    def unbalanced_force(self) -> float:
+        """YADE's unbalancedForce over the free spheres (-): mean |contact force +
+        weight| / mean |contact force| over the contacts; inf with no contacts."""
+        free = self.clump.to_numpy() < 0
+        net = self.forces()[free] + self.masses()[free, None] * np.asarray(self.scene.gravity)
+        c = self.contacts()
+        if not len(c["normal_force"]) or not free.any():
+            return math.inf
+        contact = np.linalg.norm(c["normal_force"][:, None] * c["normal"] + c["shear_force"], axis=1)
+        return float(np.mean(np.linalg.norm(net, axis=1)) / max(np.mean(contact), 1e-300))
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy (J) of free spheres and clumps, real masses."""
