@@ -2,14 +2,21 @@
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 
+from geometry.polyhedra import face_planes
 from tidem.packing import Packing
 
 
-def random_cloud(lower, upper, radius_range: tuple[float, float], count: int, seed: int = 0,
-                 max_tries: int = 200) -> Packing:
-    """Place up to `count` spheres with radii uniform in radius_range (m) inside the box
-    [lower, upper] (m) without overlap, by random sequential addition on a cell grid.
+def random_cloud(lower, upper, radius_range: tuple[float, float], count: int | None = None, seed: int = 0,
+                 max_tries: int = 200, obstacles: list[trimesh.Trimesh] = (),
+                 solid_volume: float | None = None) -> Packing:
+    """Spheres with radii uniform in radius_range (m) placed without overlap inside the
+    box [lower, upper] (m) by random sequential addition on a cell grid, largest
+    first, so that the radii keep their uniform distribution. How many: `count`,
+    or as many as make up `solid_volume` (m3). No sphere enters a convex obstacle
+    (a rock block): its centre must lie at least its radius outside one of the
+    obstacle's face planes (conservative near edges).
 
     Returns what fits: fewer spheres than asked when the box is too full
     (random sequential addition jams near a solid fraction of about 0.3).
@@ -21,12 +28,16 @@ def random_cloud(lower, upper, radius_range: tuple[float, float], count: int, se
     if np.any(hi - lo <= 2 * r_max):
         raise ValueError(f"box {lo.tolist()}..{hi.tolist()} is smaller than the largest sphere")
     rng = np.random.default_rng(seed)
+    wanted = _radii(rng, r_min, r_max, count, solid_volume)
     cell = 2 * r_max
     grid: dict[tuple, list[int]] = {}
     centers, radii = [], []
+    planes = [face_planes(m) for m in obstacles]
+    hull_centers = np.array([m.centroid for m in obstacles]).reshape(-1, 3)
+    hull_radii = np.array([np.max(np.linalg.norm(m.vertices - m.centroid, axis=1)) for m in obstacles])
     misses = 0
-    while len(radii) < count and misses < max_tries * max(count, 1):
-        r = rng.uniform(r_min, r_max)
+    while len(radii) < len(wanted) and misses < max_tries * len(wanted):
+        r = wanted[len(radii)]
         c = rng.uniform(lo + r, hi - r)
         key = tuple((c // cell).astype(int))
         clear = True
@@ -37,6 +48,12 @@ def random_cloud(lower, upper, radius_range: tuple[float, float], count: int, se
                         if np.sum((centers[k] - c) ** 2) < (radii[k] + r) ** 2:
                             clear = False
                             break
+        if clear:
+            for k in np.flatnonzero(np.sum((hull_centers - c) ** 2, axis=1) < (hull_radii + r) ** 2):
+                normals, offsets = planes[k]
+                if np.max(normals @ c - offsets) < r:
+                    clear = False
+                    break
         if not clear:
             misses += 1
             continue
@@ -44,3 +61,16 @@ def random_cloud(lower, upper, radius_range: tuple[float, float], count: int, se
         centers.append(c)
         radii.append(r)
     return Packing(np.array(centers).reshape(-1, 3), np.array(radii), None)
+
+
+def _radii(rng, r_min: float, r_max: float, count: int | None, solid_volume: float | None) -> np.ndarray:
+    """Uniform radii, largest first: `count` of them, or enough to reach solid_volume (m3)."""
+    if (count is None) == (solid_volume is None):
+        raise ValueError("give either count or solid_volume")
+    if count is not None:
+        return np.sort(rng.uniform(r_min, r_max, int(count)))[::-1]
+    radii = np.zeros(0)
+    while np.sum(4 / 3 * np.pi * radii ** 3) < solid_volume:
+        radii = np.append(radii, rng.uniform(r_min, r_max, 1000))
+    volume = np.cumsum(4 / 3 * np.pi * radii ** 3)
+    return np.sort(radii[:int(np.searchsorted(volume, solid_volume)) + 1])[::-1]

@@ -16,7 +16,7 @@ def tidem(*args):
 def test_help_lists_the_subcommands():
     out = tidem("--help")
     assert out.returncode == 0
-    for command in ("run", "bench"):
+    for command in ("run", "sample", "bench"):
         assert command in out.stdout
 
 
@@ -67,6 +67,16 @@ def test_run_writes_the_interface_files(tmp_path):
     frame = pd.read_csv(tmp_path / "run" / "sigma_20" / "shear.csv")
     assert frame["shear_strain"].iloc[-1] >= 0.04
     assert frame["shear_stress"].max() == test["peak_shear_stress"]
+    # --resume keeps what is finished; `sample` reuses the cached sample of the run
+    args = (str(tmp_path / "tiny.toml"), "--arch", "cpu")
+    again = tidem("run", *args, "--out", str(tmp_path / "run"), "--resume")
+    assert again.returncode == 0, again.stderr
+    assert "finished before, kept" in again.stderr
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["tests"] == summary["tests"]
+    sample = tidem("sample", *args, "--out", str(tmp_path / "sample"), "--quiet")
+    assert sample.returncode == 0, sample.stderr
+    assert sample.stdout.startswith("reused cached sample")
+    assert (tmp_path / "sample" / "sample.txt").read_text() == (tmp_path / "run" / "sample.txt").read_text()
 
 
 def test_run_rejects_a_bad_case_before_computing(tmp_path):
@@ -75,3 +85,9 @@ def test_run_rejects_a_bad_case_before_computing(tmp_path):
     assert out.returncode == 2
     assert "[soil] radius_max = 0.005 must be >= radius_min = 0.007" in out.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_resume_without_a_run_says_so(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY_CASE)
+    out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "empty"), "--resume")
+    assert out.returncode == 2 and "holds no run to resume" in out.stderr

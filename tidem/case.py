@@ -48,6 +48,41 @@ class Soil:
     alpha_kr: float = 2.0
     eta_roll: float = 0.1
     preparation_friction_deg: float = 5.0
+    preparation_stress_kpa: float = 2.0
+
+
+@dataclass(frozen=True)
+class Rock:
+    """Rock blocks of an S-RM sample (content 0: a soil sample). content is the
+    blocks' volume / the sample's volume; the gradation is a sieve curve
+    (distribution "sieve": sieve_sizes, m, and passing_percent by volume) or a
+    named curve over [size_min, size_max] (m); sizes by size_measure. Each block
+    is a rigid clump of spheres with radii in [radius_min, radius_max] (m),
+    its mass from its polyhedron's volume and the rock density (Table 2).
+    friction_deg: rock-rock (an assumption: Table 2 gives none);
+    interface_friction_deg: soil-rock (Table 2: 5 deg, no cohesion);
+    clearance: the least gap between blocks and to the walls when placed (m)."""
+
+    content: float = 0.0
+    distribution: str = "sieve"
+    sieve_sizes: tuple = (0.04, 0.06, 0.08, 0.10, 0.12)
+    passing_percent: tuple = (0.0, 20.0, 50.0, 80.0, 100.0)
+    size_min: float = 0.04
+    size_max: float = 0.12
+    size_measure: str = "equivalent"
+    vertices_min: int = 10
+    vertices_max: int = 20
+    elongation: float = 0.8
+    flatness: float = 0.8
+    angularity: float = 0.2
+    radius_min: float = 0.006
+    radius_max: float = 0.0095
+    density: float = 2650.0
+    young_mpa: float = 600.0
+    poisson: float = 0.1
+    friction_deg: float = 18.0
+    interface_friction_deg: float = 5.0
+    clearance: float = 0.002
 
 
 @dataclass(frozen=True)
@@ -83,6 +118,7 @@ class Case:
     soil: Soil
     wall: Wall
     test: Test
+    rock: Rock = Rock()
 
 
 # allowed ranges: key -> (low, high); strings: tuple of choices
@@ -91,7 +127,15 @@ RANGES = {
     "soil": {"radius_min": (1e-5, 1.0), "radius_max": (1e-5, 1.0), "void_ratio": (0.2, 3.0),
              "density": (1.0, 1e5), "young_mpa": (1e-3, 1e6), "poisson": (0.0, 1.0),
              "friction_deg": (0.0, 89.0), "cohesion_kpa": (0.0, 1e5), "rolling": None,
-             "alpha_kr": (0.0, 100.0), "eta_roll": (-1.0, 10.0), "preparation_friction_deg": (0.0, 89.0)},
+             "alpha_kr": (0.0, 100.0), "eta_roll": (-1.0, 10.0), "preparation_friction_deg": (0.0, 89.0),
+             "preparation_stress_kpa": (0.01, 1e4)},
+    "rock": {"content": (0.0, 0.6), "distribution": ("sieve", "uniform", "fuller"), "sieve_sizes": (1e-4, 10.0),
+             "passing_percent": (0.0, 100.0), "size_min": (1e-4, 10.0), "size_max": (1e-4, 10.0),
+             "size_measure": ("equivalent", "sieve"), "vertices_min": (4, 200), "vertices_max": (4, 200),
+             "elongation": (0.1, 1.0), "flatness": (0.1, 1.0), "angularity": (0.0, 0.49),
+             "radius_min": (1e-5, 1.0), "radius_max": (1e-5, 1.0), "density": (1.0, 1e5),
+             "young_mpa": (1e-3, 1e6), "poisson": (0.0, 1.0), "friction_deg": (0.0, 89.0),
+             "interface_friction_deg": (0.0, 89.0), "clearance": (0.0, 1.0)},
     "wall": {"young_gpa": (1e-6, 1e4), "poisson": (0.0, 1.0), "friction_deg": (0.0, 89.0)},
     "test": {"normal_stresses_kpa": (0.1, 1e5), "shear_strain_end": (0.001, 0.5),
              "inertial_number": (1e-7, 1e-2), "damping": (0.0, 0.9), "timestep_safety": (0.01, 1.0),
@@ -99,7 +143,7 @@ RANGES = {
              "unbalanced_force_max": (1e-5, 1.0), "cohesion_stage": ("consolidated", "prepared", "none"),
              "log_every_strain": (1e-5, 0.1), "seed": (0, 2 ** 31 - 1)},
 }
-SECTIONS = {"box": Box, "soil": Soil, "wall": Wall, "test": Test}
+SECTIONS = {"box": Box, "soil": Soil, "wall": Wall, "test": Test, "rock": Rock}
 
 
 def _checked(section: str, key: str, value, default):
@@ -154,13 +198,42 @@ def parse_case(data: dict, name: str = "case") -> Case:
 
 
 def _check_consistency(case: Case) -> None:
-    soil, box = case.soil, case.box
+    soil, box, rock = case.soil, case.box, case.rock
     if soil.radius_max < soil.radius_min:
         raise CaseError(f"[soil] radius_max = {soil.radius_max} must be >= radius_min = {soil.radius_min}")
+    if rock.content > 0:
+        _check_rock(rock, box)
     smallest = min(box.length, box.width, box.height / 2)
     if smallest < 4 * soil.radius_max:
         raise CaseError(f"[box] is too small for the particles: the smallest box dimension (half height "
                         f"included) {smallest} m must be at least 4 x radius_max = {4 * soil.radius_max} m")
+
+
+def _check_rock(rock: Rock, box: Box) -> None:
+    if rock.radius_max < rock.radius_min:
+        raise CaseError(f"[rock] radius_max = {rock.radius_max} must be >= radius_min = {rock.radius_min}")
+    if rock.vertices_max < rock.vertices_min:
+        raise CaseError(f"[rock] vertices_max = {rock.vertices_max} must be >= vertices_min = {rock.vertices_min}")
+    if rock.distribution == "sieve":
+        sizes, passing = rock.sieve_sizes, rock.passing_percent
+        if len(sizes) < 2 or len(sizes) != len(passing):
+            raise CaseError(f"[rock] sieve_sizes ({len(sizes)} values) and passing_percent ({len(passing)}) "
+                            f"need the same length, at least 2")
+        if any(b <= a for a, b in zip(sizes, sizes[1:])):
+            raise CaseError(f"[rock] sieve_sizes {list(sizes)} must increase")
+        if any(b < a for a, b in zip(passing, passing[1:])) or passing[0] != 0 or passing[-1] != 100:
+            raise CaseError(f"[rock] passing_percent {list(passing)} must rise from 0 to 100")
+        smallest, largest = sizes[0], sizes[-1]
+    else:
+        if rock.size_max <= rock.size_min:
+            raise CaseError(f"[rock] size_max = {rock.size_max} must be > size_min = {rock.size_min}")
+        smallest, largest = rock.size_min, rock.size_max
+    if smallest < 3 * rock.radius_min:
+        raise CaseError(f"[rock] the smallest block size {smallest} m must be at least 3 x radius_min = "
+                        f"{3 * rock.radius_min} m so that a member sphere fits in every block")
+    if largest > 0.5 * min(box.length, box.width, box.height):
+        raise CaseError(f"[rock] the largest block size {largest} m must be at most half the smallest box "
+                        f"dimension ({0.5 * min(box.length, box.width, box.height)} m)")
 
 
 def load_case(path: str | Path | None = None) -> Case:

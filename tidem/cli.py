@@ -28,7 +28,7 @@ def _run(args) -> int:
     backend.init(args.arch)
     from tidem.protocol.direct_shear import run_case
     out = Path(args.out or f"runs/{case.name}")
-    summary = run_case(case, out, args.sigma, quiet=args.quiet)
+    summary = run_case(case, out, args.sigma, quiet=args.quiet, resume=args.resume)
     for test in summary["tests"]:
         print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: peak {test['peak_shear_stress'] / 1e3:7.2f} kPa "
               f"at strain {test['strain_at_peak']:.3f}, residual {test['residual_shear_stress'] / 1e3:6.2f} kPa, "
@@ -41,6 +41,37 @@ def _run(args) -> int:
     return 0
 
 
+def _sample(args) -> int:
+    import shutil
+    from pathlib import Path
+
+    from tidem.case import load_case
+    from tidem.engine import backend
+    case = load_case(args.case)
+    backend.init(args.arch)
+    from geometry.sample import cached_sample
+    from tidem.protocol.direct_shear import progress_printer
+    say = (lambda message: None) if args.quiet else progress_printer()
+    sample, folder, built = cached_sample(case, progress=lambda m: say(f"sample: {m}"))
+    out = Path(args.out or f"runs/{case.name}/sample")
+    if out.resolve() != folder.resolve():
+        out.mkdir(parents=True, exist_ok=True)
+        for path in folder.iterdir():
+            shutil.copyfile(path, out / path.name)
+    r = sample.report
+    print(f"{'built' if built else 'reused cached'} sample {folder.name}: {r['spheres']} spheres "
+          f"({r['soil_spheres']} soil, {r['rock_spheres']} in {r['blocks']} blocks), void ratio "
+          f"{r['void_ratio']:.3f} (target {r['void_ratio_target']:g}"
+          f"{'' if r['void_ratio_reached'] else ', not reached'}), coordination "
+          f"{r['compaction']['coordination_number']:.2f}")
+    if r["blocks"]:
+        print(f"rock content {100 * r['rock_content']:.2f} % (target {100 * r['rock_content_target']:g} %), "
+              f"grading within {r['grading_max_deviation_percent']:.1f} % passing, block fill fraction "
+              f"{r['fill_fraction_mean']:.3f} (min {r['fill_fraction_min']:.3f}), protrusion {r['protrusion_max']:.1e} m")
+    print(f"build time {r['build_seconds']:.1f} s; files in {out}/ (sample.txt: x y z r clump)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tidem", description=__doc__)
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND")
@@ -50,7 +81,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa), overriding the case")
     run.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--resume", action="store_true",
+                     help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.set_defaults(func=_run)
+    sample = sub.add_parser("sample", help="build (or reuse from the cache) a case's sample and export it")
+    sample.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
+    sample.add_argument("--out", help="export folder (default runs/<case name>/sample)")
+    sample.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
+    sample.add_argument("--quiet", action="store_true", help="no progress output")
+    sample.set_defaults(func=_sample)
     bench = sub.add_parser("bench", help="time the engine on a sphere packing (x y z r file)")
     bench.add_argument("--packing", required=True, help="sphere packing text file (x y z r [clump])")
     bench.add_argument("--steps", type=int, default=200, help="timed steps (default 200)")
@@ -73,7 +112,8 @@ def main(argv=None) -> int:
         print(f"tidem {args.command}: error: {err}", file=sys.stderr)
         return 2
     except (RuntimeError, KeyboardInterrupt) as err:
-        print(f"tidem {args.command}: stopped: {err or 'interrupted'}; what was written so far is kept",
+        hint = "; continue with the same command and --resume" if args.command == "run" else ""
+        print(f"tidem {args.command}: stopped: {err or 'interrupted'}; what was written so far is kept{hint}",
               file=sys.stderr)
         return 3
 

@@ -4,10 +4,13 @@ import dataclasses
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from tidem.case import CaseError, load_case, parse_case
-from tidem.protocol.direct_shear import DirectShearTest, curve_summary, mohr_coulomb, prepare_sample
+from tidem.engine import checkpoint as checkpoint_io
+from geometry.sample import build_sample
+from tidem.protocol.direct_shear import DirectShearTest, curve_summary, mohr_coulomb
 
 TINY = {
     "name": "tiny",
@@ -20,14 +23,14 @@ TINY = {
 @pytest.fixture(scope="module")
 def tiny_sample():
     case = parse_case(TINY)
-    packing, report = prepare_sample(case)
-    return case, packing, report
+    sample = build_sample(case)
+    return case, sample, sample.report
 
 
-def sheared(case, packing, sigma=20e3, tmp_path=None, strain_end=None):
+def sheared(case, sample, sigma=20e3, tmp_path=None, strain_end=None):
     if strain_end is not None:
         case = dataclasses.replace(case, test=dataclasses.replace(case.test, shear_strain_end=strain_end))
-    test = DirectShearTest(case, packing, sigma)
+    test = DirectShearTest(case, sample, sigma)
     consolidation = test.consolidate()
     frame = test.shear(tmp_path / "shear.csv")
     return test, consolidation, frame
@@ -46,9 +49,9 @@ def inside_box(test, margin=1e-9):
 
 
 def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stress(tiny_sample, tmp_path):
-    case, packing, report = tiny_sample
-    assert report["count"] == len(packing) > 200
-    test, consolidation, frame = sheared(case, packing, tmp_path=tmp_path)
+    case, sample, report = tiny_sample
+    assert report["spheres"] == len(sample.packing) > 150
+    test, consolidation, frame = sheared(case, sample, tmp_path=tmp_path)
     s = curve_summary(frame, 20e3)
     assert consolidation["stress_error"] < case.test.consolidation_tolerance
     assert s["final_shear_strain"] >= 0.25
@@ -56,8 +59,9 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     assert s["servo_error_mean"] < 0.02 and s["servo_error_max"] < 0.10
     # both boxes report the same shear force (the sample's inertia is small)
     assert s["box_force_disagreement_mean"] < 0.03
-    # the curve rises from zero: the shear resistance builds up with strain
-    assert abs(frame["shear_stress"].iloc[0]) < 0.1 * s["peak_shear_stress"] and s["strain_at_peak"] > 0.005
+    # the curve starts near zero (what remains is the imbalance of the lateral pressures on the
+    # upper box's x walls after consolidation) and builds up with strain
+    assert abs(frame["shear_stress"].iloc[0]) < 0.2 * s["peak_shear_stress"] and s["strain_at_peak"] > 0.005
     # no particle ever leaves the split box
     assert inside_box(test).all()
     written = (tmp_path / "shear.csv").read_text().splitlines()[0].split(",")
@@ -65,13 +69,13 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
 
 
 def test_frictionless_cohesionless_sample_shears_at_a_much_lower_stress_ratio(tiny_sample, tmp_path):
-    case, packing, _ = tiny_sample
+    case, sample, _ = tiny_sample
     smooth = dataclasses.replace(case, soil=dataclasses.replace(case.soil, friction_deg=0.0),
                                  wall=dataclasses.replace(case.wall, friction_deg=0.0))
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    _, _, rough = sheared(case, packing, tmp_path=tmp_path / "a", strain_end=0.05)
-    _, _, slick = sheared(smooth, packing, tmp_path=tmp_path / "b", strain_end=0.05)
+    _, _, rough = sheared(case, sample, tmp_path=tmp_path / "a", strain_end=0.05)
+    _, _, slick = sheared(smooth, sample, tmp_path=tmp_path / "b", strain_end=0.05)
     ratio_rough = curve_summary(rough, 20e3)["peak_shear_stress"] / 20e3
     ratio_slick = curve_summary(slick, 20e3)["peak_shear_stress"] / 20e3
     assert ratio_slick < 0.6 * ratio_rough
@@ -92,6 +96,13 @@ def test_mohr_coulomb_fit_recovers_a_line():
     ({"box": {"length": 0.03}}, r"\[box\] is too small for the particles"),
     ({"test": {"cohesion_stage": "later"}}, r"\[test\] cohesion_stage = 'later' must be one of"),
     ({"tests": {}}, r"unknown section\(s\) \['tests'\]"),
+    ({"rock": {"content": 0.3, "sieve_sizes": [0.05, 0.04], "passing_percent": [0, 100]}},
+     r"\[rock\] sieve_sizes \[0.05, 0.04\] must increase"),
+    ({"rock": {"content": 0.3, "sieve_sizes": [0.01, 0.05], "passing_percent": [0, 100]}},
+     r"\[rock\] the smallest block size 0.01 m must be at least 3 x radius_min"),
+    ({"rock": {"content": 0.7}}, r"\[rock\] content = 0.7 is outside the allowed range \[0.0, 0.6\]"),
+    ({"rock": {"content": 0.3, "distribution": "fuller", "size_min": 0.05, "size_max": 0.3}},
+     r"\[rock\] the largest block size 0.3 m must be at most half"),
 ])
 def test_bad_cases_are_rejected_naming_the_key(data, message):
     with pytest.raises(CaseError, match=message):
@@ -109,3 +120,34 @@ def test_the_shipped_cases_load():
     for path in sorted(Path(__file__).parents[2].joinpath("cases").glob("*.toml")):
         case = load_case(path)
         assert case.box.length > 0 and case.test.normal_stresses_kpa
+
+
+def test_resume_after_an_interruption_reproduces_the_uninterrupted_curve(tiny_sample, tmp_path):
+    case, sample, _ = tiny_sample
+    case = dataclasses.replace(case, test=dataclasses.replace(case.test, shear_strain_end=0.03))
+    consolidated = DirectShearTest(case, sample, 20e3)
+    consolidated.consolidate()
+    checkpoint_io.save(consolidated.sim, tmp_path / "consolidated.npz")
+
+    def from_consolidated():
+        test = DirectShearTest(case, sample, 20e3)
+        checkpoint_io.load(test.sim, tmp_path / "consolidated.npz")
+        return test
+
+    expected = from_consolidated().shear(tmp_path / "whole.csv", checkpoint=tmp_path / "whole.npz",
+                                         checkpoint_every=2)
+
+    def interrupt_after_three_rows(message, count=[0]):
+        count[0] += 1
+        if count[0] == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        from_consolidated().shear(tmp_path / "part.csv", progress=interrupt_after_three_rows,
+                                  checkpoint=tmp_path / "part.npz", checkpoint_every=2)
+    # a new test object, as a new process after the crash would build it
+    resumed = DirectShearTest(case, sample, 20e3).shear(tmp_path / "part.csv", checkpoint=tmp_path / "part.npz",
+                                                        checkpoint_every=2)
+    assert len(expected) >= 6
+    pd.testing.assert_frame_equal(resumed, expected, check_exact=True)
+    assert (tmp_path / "part.csv").read_text() == (tmp_path / "whole.csv").read_text()

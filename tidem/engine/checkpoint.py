@@ -7,6 +7,7 @@ broken checkpoint behind.
 """
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -20,9 +21,10 @@ def _fields(sim) -> dict:
             if isinstance(value, (ti.ScalarField, ti.MatrixField, ti.StructField))}
 
 
-def save(sim, path: str | os.PathLike) -> None:
-    """Write the simulation's state to path (.npz)."""
-    arrays = {}
+def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
+    """Write the simulation's state to path (.npz), with `extra` (a JSON-able dict of the
+    caller's own state) in the same file, so the two can never disagree."""
+    arrays = {"extra": np.array(json.dumps(extra or {}))}
     for name, field in _fields(sim).items():
         data = field.to_numpy()
         if isinstance(data, dict):
@@ -43,8 +45,9 @@ def save(sim, path: str | os.PathLike) -> None:
         raise
 
 
-def load(sim, path: str | os.PathLike) -> None:
-    """Restore a state saved by :func:`save` into a Simulation of the same scene."""
+def load(sim, path: str | os.PathLike) -> dict:
+    """Restore a state saved by :func:`save` into a Simulation of the same scene; returns
+    the saved `extra` dict."""
     with np.load(path) as data:
         try:
             for name, field in _fields(sim).items():
@@ -58,4 +61,6 @@ def load(sim, path: str | os.PathLike) -> None:
         except (KeyError, ValueError, AssertionError) as err:
             raise ValueError(f"checkpoint {path} does not match this scene ({err})") from None
         time_, steps, rebuilds, need = data["clock"]
+        extra = json.loads(str(data["extra"])) if "extra" in data.files else {}
     sim.time, sim.step_count, sim.rebuild_count, sim._need_rebuild = float(time_), int(steps), int(rebuilds), bool(need)
+    return extra

@@ -1,0 +1,292 @@
+"""Soil and soil-rock mixture (S-RM) samples for the direct shear box, built from a case.
+
+Steps (all from the case's seed, so a build is deterministic):
+1. rock blocks (random convex polyhedra) drawn to the rock content and gradation;
+2. the blocks placed without overlap in a tall deposition domain over the box
+   footprint, each filled with non-overlapping member spheres;
+3. a loose cloud of soil spheres around them (radii uniform), as many as fill the
+   box (L x W x H) at the target void ratio once the blocks' volume is taken out;
+4. compaction under gravity and a servo platen with the preparation friction,
+   stopping at the box height (the target void ratio) or, when the target is
+   denser than the material can go, at rest under the preparation stress;
+   then the soil is scaled to what fills the box at the void ratio reached and
+   compacted once more (the report says the target was missed); what still
+   stands above H is trimmed (soil spheres with centres above H, blocks with
+   centroids above H).
+
+Rock content is block volume / sample volume (L W H). The void ratio is
+(sample volume - solid volume) / solid volume, solids being the soil spheres
+and the block polyhedra (the parts below H); the soil matrix void ratio leaves
+the blocks out of both.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import trimesh
+from scipy.spatial import ConvexHull
+
+from geometry.cloud import random_cloud
+from geometry.compaction import Clump, compact
+from geometry.filling import fill_polyhedron, protrusion
+from geometry.gradation import Gradation, draw_blocks
+from geometry.placement import place_blocks
+from geometry.polyhedra import BlockShape, block_size, equivalent_diameter, random_polyhedron
+from tidem.case import Case
+from tidem.case_materials import rock_material, soil_material, wall_material
+from tidem.packing import Packing, read_packing, write_packing
+
+SAMPLE_FORMAT = 1  # bump when a change to the builder changes the samples it makes
+CLOUD_SOLID_FRACTION = 0.22  # loose enough for random sequential addition
+
+
+@dataclass
+class Sample:
+    """Spheres (rock members carry their block's clump id 0..K-1), the blocks'
+    polyhedra in their final pose, and the build report."""
+
+    packing: Packing
+    blocks: list[trimesh.Trimesh]
+    report: dict
+
+    @property
+    def block_volumes(self) -> np.ndarray:
+        return np.array([b.volume for b in self.blocks])
+
+
+def gradation_of(case: Case) -> Gradation:
+    rock = case.rock
+    if rock.distribution == "sieve":
+        return Gradation(rock.sieve_sizes, rock.passing_percent)
+    return Gradation.named(rock.distribution, rock.size_min, rock.size_max)
+
+
+def sphere_volume_below(centers: np.ndarray, radii: np.ndarray, height: float) -> float:
+    """Total volume (m3) of the parts of the spheres below z = height."""
+    h = np.clip(height - (centers[:, 2] - radii), 0.0, 2 * radii)  # cap height from the bottom
+    return float(np.sum(math.pi * h ** 2 * (3 * radii - h) / 3))
+
+
+def block_volume_below(mesh: trimesh.Trimesh, height: float) -> float:
+    """Volume (m3) of the part of a convex block below z = height (the hull of its
+    vertices below and its edges' crossings of the plane)."""
+    lo, hi = mesh.bounds[:, 2]
+    if height >= hi:
+        return float(mesh.volume)
+    if height <= lo:
+        return 0.0
+    v = mesh.vertices
+    a, b = v[mesh.edges_unique[:, 0]], v[mesh.edges_unique[:, 1]]
+    crossing = (a[:, 2] - height) * (b[:, 2] - height) < 0
+    t = (height - a[crossing, 2]) / (b[crossing, 2] - a[crossing, 2])
+    points = np.vstack([v[v[:, 2] <= height], a[crossing] + t[:, None] * (b[crossing] - a[crossing])])
+    return float(ConvexHull(points).volume)
+
+
+def build_sample(case: Case, progress=None) -> Sample:
+    """Build the case's sample (see the module docstring); progress(message) if given."""
+    say = progress or (lambda message: None)
+    started = time.perf_counter()
+    box, soil, rock = case.box, case.soil, case.rock
+    rng = np.random.default_rng(case.test.seed)
+    area, volume = box.length * box.width, box.length * box.width * box.height
+    rock_volume = rock.content * volume
+    shape = BlockShape(rock.vertices_min, rock.vertices_max, rock.elongation, rock.flatness, rock.angularity)
+    blocks = []
+    if rock_volume > 0:
+        say("drawing rock blocks")
+        blocks = draw_blocks(gradation_of(case), rock_volume,
+                             lambda size: random_polyhedron(rng, size, shape, rock.size_measure), rng)
+    soil_solid = (volume - sum(b.volume for b in blocks)) / (1 + soil.void_ratio)
+    cloud_height = (sum(b.volume for b in blocks) + soil_solid / CLOUD_SOLID_FRACTION) / area
+    say(f"placing {len(blocks)} blocks")
+    blocks = place_blocks(blocks, (0, 0, 0), (box.length, box.width, cloud_height), rock.clearance, rng)
+    clumps, protrusions = [], []
+    for k, block in enumerate(blocks):
+        centers, radii = fill_polyhedron(block, rock.radius_min, rock.radius_max, rng)
+        protrusions.append(protrusion(block, centers, radii))
+        if len(radii) == 0:
+            raise RuntimeError(f"block {k} (size {block_size(block, rock.size_measure):.4f} m) holds no sphere "
+                               f"of radius {rock.radius_min} m: lower [rock] radius_min or raise the block sizes")
+        clumps.append(Clump(centers, radii, float(block.volume)))
+        if k % 50 == 0:
+            say(f"filling blocks with spheres: {k + 1} of {len(blocks)}")
+    materials = (soil_material(case, soil.preparation_friction_deg, cohesion=False, rolling=False),
+                 rock_material(case, min(rock.friction_deg, soil.preparation_friction_deg)),
+                 wall_material(case, friction_deg=0.0))
+    cloud_seed = int(rng.integers(2 ** 31))
+    geometry_seconds = time.perf_counter() - started
+    for attempt in (1, 2):
+        say(f"loose cloud of soil spheres ({soil_solid:.4g} m3 of solids)")
+        cloud = random_cloud((0, 0, 0), (box.length, box.width, cloud_height), (soil.radius_min, soil.radius_max),
+                             seed=cloud_seed, obstacles=blocks, solid_volume=soil_solid)
+        missing = soil_solid - float(np.sum(4 / 3 * np.pi * cloud.radii ** 3))
+        if missing > 0:
+            raise RuntimeError(f"the loose cloud holds {missing:.3g} m3 less soil than the target "
+                               f"({soil_solid:.3g} m3)")
+        compacted = compact(
+            cloud, clumps, box.length, box.width, box.height, *materials,
+            interface_friction_deg=rock.interface_friction_deg, stress=soil.preparation_stress_kpa * 1e3,
+            progress=lambda step, height, err, ratio: say(f"compaction: step {step}, platen {height:.4f} m, "
+                                                          f"unbalanced force {ratio:.2e}"))
+        if compacted.report["target_reached"] or attempt == 2:
+            break
+        # the target is denser than this preparation can make: as much soil as fills the box
+        # at the void ratio it did reach, then compact again
+        soil_solid *= (volume - rock_volume_of(clumps)) / (area * compacted.platen_height - rock_volume_of(clumps))
+    compacted.report["passes"] = attempt
+    for k, block in enumerate(blocks):
+        transform = np.eye(4)
+        transform[:3, :3], transform[:3, 3] = compacted.rotations[k], compacted.translations[k]
+        block.apply_transform(transform)
+    packing, blocks = _trimmed(compacted.packing, blocks, box.height)
+    report = _report(case, Sample(packing, blocks, {}), compacted.report)
+    if protrusions:
+        report["protrusion_max"] = max(protrusions)
+    report.update({"geometry_seconds": geometry_seconds,
+                   "build_seconds": time.perf_counter() - started})
+    return Sample(packing, blocks, report)
+
+
+def rock_volume_of(clumps: list[Clump]) -> float:
+    return float(sum(c.volume for c in clumps))
+
+
+def _trimmed(packing: Packing, blocks: list, height: float) -> tuple[Packing, list]:
+    """Drop soil spheres with centres above height and blocks whose centroid is above it."""
+    keep_block = np.array([b.centroid[2] <= height for b in blocks], bool)
+    new_id = np.cumsum(keep_block) - 1
+    clump = packing.clumps
+    member = clump >= 0
+    keep = np.where(member, keep_block[np.maximum(clump, 0)] if len(blocks) else False,
+                    packing.centers[:, 2] <= height)
+    clumps = np.where(member, new_id[np.maximum(clump, 0)] if len(blocks) else -1, -1)[keep]
+    return (Packing(packing.centers[keep], packing.radii[keep], clumps),
+            [b for b, k in zip(blocks, keep_block) if k])
+
+
+def _report(case: Case, sample: Sample, compaction: dict) -> dict:
+    box, rock = case.box, case.rock
+    packing, blocks = sample.packing, sample.blocks
+    free = packing.clumps < 0
+    height = min(box.height, float(np.max(packing.centers[:, 2] + packing.radii)))
+    sample_volume = box.length * box.width * height
+    soil = sphere_volume_below(packing.centers[free], packing.radii[free], height)
+    rock_below = sum(block_volume_below(b, height) for b in blocks)
+    report = {
+        "format": SAMPLE_FORMAT, "spheres": len(packing), "soil_spheres": int(free.sum()),
+        "rock_spheres": int((~free).sum()), "blocks": len(blocks), "sample_height": height,
+        "void_ratio": (sample_volume - soil - rock_below) / (soil + rock_below),
+        "soil_matrix_void_ratio": (sample_volume - soil - rock_below) / soil,
+        "void_ratio_target": case.soil.void_ratio,
+        "compaction": compaction,
+    }
+    report["void_ratio_reached"] = bool(abs(report["void_ratio"] - case.soil.void_ratio) <= 0.02)
+    if blocks:
+        volumes = np.array([b.volume for b in blocks])
+        sizes = np.array([block_size(b, rock.size_measure) for b in blocks])
+        grading = gradation_of(case)
+        achieved = grading.passing_of(sizes, volumes)
+        fills = block_table(sample)["fill_fraction"]
+        report.update({
+            "rock_content": rock_below / sample_volume, "rock_content_target": rock.content,
+            "grading_sizes": list(grading.sizes), "grading_passing_target": list(grading.passing),
+            "grading_passing_achieved": achieved.tolist(),
+            "grading_max_deviation_percent": float(np.max(np.abs(achieved - np.asarray(grading.passing)))),
+            "fill_fraction_mean": float(np.mean(fills)), "fill_fraction_min": float(np.min(fills)),
+        })
+    return report
+
+
+def sample_inputs(case: Case) -> dict:
+    """What a sample depends on (its cache key is a hash of this)."""
+    soil = asdict(case.soil)
+    geometric = {k: soil[k] for k in ("radius_min", "radius_max", "void_ratio", "density", "young_mpa", "poisson",
+                                      "preparation_friction_deg", "preparation_stress_kpa")}
+    return {"format": SAMPLE_FORMAT, "box": asdict(case.box), "soil": geometric, "rock": asdict(case.rock),
+            "wall": asdict(case.wall), "seed": case.test.seed}
+
+
+def sample_key(case: Case) -> str:
+    text = json.dumps(sample_inputs(case), sort_keys=True, default=list)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def write_sample(sample: Sample, directory: Path) -> None:
+    """sample.txt (x y z r clump), blocks.csv (a row per block), blocks.npz (the block meshes,
+    exact), blocks.obj (the same for viewers), sample.json (the report);
+    written to a temporary folder and renamed into place."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=directory.parent, prefix=directory.name + ".tmp"))
+    write_packing(tmp / "sample.txt", sample.packing)
+    block_table(sample).to_csv(tmp / "blocks.csv", index=False)
+    if sample.blocks:
+        scene = trimesh.Scene({f"block_{k:05d}": b for k, b in enumerate(sample.blocks)})
+        scene.export(tmp / "blocks.obj")  # for viewers
+        np.savez(tmp / "blocks.npz", vertices=np.vstack([b.vertices for b in sample.blocks]),
+                 faces=np.vstack([b.faces for b in sample.blocks]),
+                 vertex_counts=[len(b.vertices) for b in sample.blocks],
+                 face_counts=[len(b.faces) for b in sample.blocks])
+    (tmp / "sample.json").write_text(json.dumps(sample.report, indent=2, default=float))
+    for path in tmp.iterdir():
+        os.chmod(path, 0o644)
+    os.chmod(tmp, 0o755)
+    if directory.exists():
+        shutil.rmtree(directory)
+    os.replace(tmp, directory)
+
+
+def block_table(sample: Sample) -> pd.DataFrame:
+    """One row per block: id, volume, sizes, faces, member spheres, centroid."""
+    clumps = sample.packing.clumps
+    rows = []
+    for k, b in enumerate(sample.blocks):
+        members = clumps == k
+        rows.append({"block": k, "volume_m3": b.volume, "equivalent_diameter_m": equivalent_diameter(b),
+                     "sieve_size_m": block_size(b, "sieve"), "faces": len(b.faces), "vertices": len(b.vertices),
+                     "spheres": int(members.sum()),
+                     "fill_fraction": float(np.sum(4 / 3 * math.pi * sample.packing.radii[members] ** 3) / b.volume),
+                     "x_m": b.centroid[0], "y_m": b.centroid[1], "z_m": b.centroid[2]})
+    return pd.DataFrame(rows, columns=["block", "volume_m3", "equivalent_diameter_m", "sieve_size_m", "faces",
+                                       "vertices", "spheres", "fill_fraction", "x_m", "y_m", "z_m"])
+
+
+def read_sample(directory: Path) -> Sample:
+    directory = Path(directory)
+    packing = read_packing(directory / "sample.txt")
+    blocks = []
+    if (directory / "blocks.npz").exists():
+        with np.load(directory / "blocks.npz") as data:
+            v_end, f_end = np.cumsum(data["vertex_counts"]), np.cumsum(data["face_counts"])
+            for k in range(len(v_end)):
+                v0, f0 = v_end[k] - data["vertex_counts"][k], f_end[k] - data["face_counts"][k]
+                blocks.append(trimesh.Trimesh(data["vertices"][v0:v_end[k]], data["faces"][f0:f_end[k]],
+                                              process=False))
+    return Sample(packing, blocks, json.loads((directory / "sample.json").read_text()))
+
+
+def cache_root() -> Path:
+    """Sample cache folder: $TIDEM_CACHE/samples, default ~/.cache/tidem/samples."""
+    return Path(os.environ.get("TIDEM_CACHE", Path.home() / ".cache" / "tidem")) / "samples"
+
+
+def cached_sample(case: Case, progress=None) -> tuple[Sample, Path, bool]:
+    """The case's sample from the cache, built and stored there when missing.
+    Returns the sample, its folder and whether it was built now."""
+    directory = cache_root() / f"{case.name}-{sample_key(case)}"
+    if (directory / "sample.json").exists():
+        return read_sample(directory), directory, False
+    sample = build_sample(case, progress)
+    write_sample(sample, directory)
+    return sample, directory, True
