@@ -25,11 +25,14 @@ class CaseError(ValueError):
 
 @dataclass(frozen=True)
 class Box:
-    """Shear box interior: length (x, shear direction), width (y), height (z), m."""
+    """Shear box interior: length (x, shear direction), width (y), height (z), m; gap: the
+    opening between the half boxes at the shear plane (m, less than the smallest sphere's
+    diameter, so that no sphere leaks out)."""
 
     length: float = 0.2
     width: float = 0.2
     height: float = 0.2
+    gap: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,7 @@ class Test:
     cohesion_stage: str = "consolidated"
     log_every_strain: float = 0.0025
     seed: int = 1
+    density_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,7 @@ class Case:
 
 # allowed ranges: key -> (low, high); strings: tuple of choices
 RANGES = {
-    "box": {"length": (0.01, 10.0), "width": (0.01, 10.0), "height": (0.01, 10.0)},
+    "box": {"length": (0.01, 10.0), "width": (0.01, 10.0), "height": (0.01, 10.0), "gap": (0.0, 1.0)},
     "soil": {"radius_min": (1e-5, 1.0), "radius_max": (1e-5, 1.0), "void_ratio": (0.2, 3.0),
              "density": (1.0, 1e5), "young_mpa": (1e-3, 1e6), "poisson": (0.0, 1.0),
              "friction_deg": (0.0, 89.0), "cohesion_kpa": (0.0, 1e5), "rolling": None,
@@ -141,7 +145,7 @@ RANGES = {
              "inertial_number": (1e-7, 1e-2), "damping": (0.0, 0.9), "timestep_safety": (0.01, 1.0),
              "servo_gain": (0.001, 1.0), "consolidation_tolerance": (1e-6, 0.5),
              "unbalanced_force_max": (1e-5, 1.0), "cohesion_stage": ("consolidated", "prepared", "none"),
-             "log_every_strain": (1e-5, 0.1), "seed": (0, 2 ** 31 - 1)},
+             "log_every_strain": (1e-5, 0.1), "seed": (0, 2 ** 31 - 1), "density_scale": (1.0, 1e8)},
 }
 SECTIONS = {"box": Box, "soil": Soil, "wall": Wall, "test": Test, "rock": Rock}
 
@@ -201,6 +205,9 @@ def _check_consistency(case: Case) -> None:
     soil, box, rock = case.soil, case.box, case.rock
     if soil.radius_max < soil.radius_min:
         raise CaseError(f"[soil] radius_max = {soil.radius_max} must be >= radius_min = {soil.radius_min}")
+    if box.gap >= 2 * soil.radius_min:
+        raise CaseError(f"[box] gap = {box.gap} m must be below the smallest sphere diameter "
+                        f"2 x radius_min = {2 * soil.radius_min} m, or spheres leak out between the boxes")
     if rock.content > 0:
         _check_rock(rock, box)
     smallest = min(box.length, box.width, box.height / 2)

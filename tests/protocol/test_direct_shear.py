@@ -51,6 +51,8 @@ def inside_box(test, margin=1e-9):
 def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stress(tiny_sample, tmp_path):
     case, sample, report = tiny_sample
     assert report["spheres"] == len(sample.packing) > 150
+    # with a gap between the halves just below the smallest sphere diameter
+    case = dataclasses.replace(case, box=dataclasses.replace(case.box, gap=0.9 * 2 * case.soil.radius_min))
     test, consolidation, frame = sheared(case, sample, tmp_path=tmp_path)
     s = curve_summary(frame, 20e3)
     assert consolidation["stress_error"] < case.test.consolidation_tolerance
@@ -100,6 +102,7 @@ def test_mohr_coulomb_fit_recovers_a_line():
      r"\[rock\] sieve_sizes \[0.05, 0.04\] must increase"),
     ({"rock": {"content": 0.3, "sieve_sizes": [0.01, 0.05], "passing_percent": [0, 100]}},
      r"\[rock\] the smallest block size 0.01 m must be at least 3 x radius_min"),
+    ({"box": {"gap": 0.02}}, r"\[box\] gap = 0.02 m must be below the smallest sphere diameter"),
     ({"rock": {"content": 0.7}}, r"\[rock\] content = 0.7 is outside the allowed range \[0.0, 0.6\]"),
     ({"rock": {"content": 0.3, "distribution": "fuller", "size_min": 0.05, "size_max": 0.3}},
      r"\[rock\] the largest block size 0.3 m must be at most half"),
@@ -151,3 +154,20 @@ def test_resume_after_an_interruption_reproduces_the_uninterrupted_curve(tiny_sa
     assert len(expected) >= 6
     pd.testing.assert_frame_equal(resumed, expected, check_exact=True)
     assert (tmp_path / "part.csv").read_text() == (tmp_path / "whole.csv").read_text()
+
+
+def test_density_scaling_lengthens_the_step_and_is_reported(tiny_sample):
+    case, sample, _ = tiny_sample
+    scaled = dataclasses.replace(case, test=dataclasses.replace(case.test, density_scale=100.0))
+    plain, heavy = DirectShearTest(case, sample, 20e3), DirectShearTest(scaled, sample, 20e3)
+    assert heavy.sim.dt == pytest.approx(10.0 * plain.sim.dt, rel=1e-12)
+    assert heavy.shear_speed == plain.shear_speed  # the same real rate, 10 x fewer steps
+
+
+def test_the_gap_opens_the_box_walls_at_the_shear_plane():
+    from tidem.protocol.shear_box import ShearBox
+    walls = {w.name: w for w in ShearBox(0.2, 0.2, 0.2, top=0.25, overhang=0.05, gap=0.004).wall_bodies(0, 0.21)}
+    assert walls["lower_x0"].vertices[:, 2].max() == pytest.approx(0.098)
+    assert walls["upper_x0"].vertices[:, 2].min() == pytest.approx(0.102)
+    assert walls["plate_x1"].vertices[:, 2].max() == pytest.approx(0.098)
+    assert walls["plate_x0"].vertices[:, 2].min() == pytest.approx(0.102)

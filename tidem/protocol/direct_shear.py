@@ -51,8 +51,9 @@ class DirectShearTest:
         packing = sample.packing
         top = float(np.max(packing.centers[:, 2] + packing.radii))
         self.box = ShearBox(box.length, box.width, box.height, top=top + 2 * case.soil.radius_max,
-                            overhang=0.3 * box.length + 2 * case.soil.radius_max)
-        scene = Scene(gravity=(0, 0, -9.81), damping=case.test.damping, timestep_safety=case.test.timestep_safety)
+                            overhang=0.3 * box.length + 2 * case.soil.radius_max, gap=box.gap)
+        scene = Scene(gravity=(0, 0, -9.81), damping=case.test.damping, timestep_safety=case.test.timestep_safety,
+                      density_scale=case.test.density_scale)
         soil = scene.add_material(soil_material(case))
         rock = scene.add_material(rock_material(case))
         wall = scene.add_material(wall_material(case))
@@ -71,7 +72,8 @@ class DirectShearTest:
         self.platen = self.sim.wall_index("platen")
         self.target_force = normal_stress * self.box.area
         d_mean = packing.radii[free].mean() * 2
-        # shear speed (relative, m/s) from the inertial number I = (v / H) d sqrt(rho / sigma)
+        # shear speed (relative, m/s) from the inertial number I = (v / H) d sqrt(rho / sigma), real rho;
+        # with density scaling the test's own inertial number is I sqrt(density_scale)
         self.shear_speed = case.test.inertial_number * box.height / (d_mean * math.sqrt(case.soil.density / normal_stress))
         self.d_mean = d_mean
 
@@ -115,7 +117,8 @@ class DirectShearTest:
         end_disp = t.shear_strain_end * self.box.length
         steps_total = int(math.ceil(end_disp / (self.shear_speed * sim.dt)))
         log_steps = max(1, int(round(t.log_every_strain * self.box.length / (self.shear_speed * sim.dt))))
-        inertial = self.shear_speed / self.box.height * self.d_mean * math.sqrt(self.case.soil.density / self.normal_stress)
+        inertial = (self.shear_speed / self.box.height * self.d_mean
+                    * math.sqrt(self.case.soil.density * self.case.test.density_scale / self.normal_stress))
         if checkpoint is not None and checkpoint.exists():
             state = checkpoint_io.load(sim, checkpoint)
             if state.get("normal_stress") != self.normal_stress:
