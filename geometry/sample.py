@@ -134,6 +134,8 @@ def build_sample(case: Case, progress=None) -> Sample:
         if missing > 0:
             raise RuntimeError(f"the loose cloud holds {missing:.3g} m3 less soil than the target "
                                f"({soil_solid:.3g} m3)")
+        say(f"compacting {len(cloud)} soil spheres and {len(clumps)} blocks "
+            f"({sum(len(c.radii) for c in clumps)} member spheres)")
         compacted = compact(
             cloud, clumps, box.length, box.width, box.height, *materials,
             interface_friction_deg=rock.interface_friction_deg, stress=soil.preparation_stress_kpa * 1e3,

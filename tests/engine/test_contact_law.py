@@ -111,7 +111,6 @@ def test_twisting_and_bending_moments_elastic_then_plastic():
                    alpha_ktw=1.5, eta_roll=eta, eta_twist=eta)
     r, omega, steps = 0.01, 0.01, 50
     ks = 0.5 * 40e6 * r
-    fn = 40e6 * r * 1e-4
     # twisting about the contact normal (x)
     sim = Simulation(pair_scene(mat))
     sim.set_velocity(1, angular_velocity=(omega, 0, 0))

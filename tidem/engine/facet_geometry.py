@@ -1,7 +1,7 @@
 """Closest point of a sphere centre on a triangle (face, edge or vertex region)."""
 import taichi as ti
 
-from tidem.engine.types import real, vec3
+from tidem.engine.types import vec3
 
 
 @ti.func
