@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from tidem.engine import Material, Scene, Simulation, walls
 from tidem.packing import Packing
@@ -49,13 +50,6 @@ def _open_box(length: float, width: float, height: float, material: int) -> list
             rect("side_x1", (length, 0, 0), (0, width, 0), (0, 0, height), material),
             rect("side_y0", (0, 0, 0), (length, 0, 0), (0, 0, height), material),
             rect("side_y1", (0, width, 0), (length, 0, 0), (0, 0, height), material)]
-
-
-def _rotation(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 def compact(soil: Packing, clumps: list[Clump], length: float, width: float, target_height: float,
@@ -114,13 +108,12 @@ def compact(soil: Packing, clumps: list[Clump], length: float, width: float, tar
     rotations, translations = np.zeros((len(clumps), 3, 3)), np.zeros((len(clumps), 3))
     if clumps:
         end = sim.clump_state()
-        for k in range(len(clumps)):
-            r0, r1 = _rotation(start["orientation"][k]), _rotation(end["orientation"][k])
-            rotations[k] = r1 @ r0.T
-            translations[k] = end["position"][k] - rotations[k] @ start["position"][k]
+        turn = Rotation.from_quat(np.roll(end["orientation"], -1, axis=1))  # (w, x, y, z) -> (x, y, z, w)
+        rotations = (turn * Rotation.from_quat(np.roll(start["orientation"], -1, axis=1)).inv()).as_matrix()
+        translations = end["position"] - np.einsum("kij,kj->ki", rotations, start["position"])
     contacts = sim.contacts()
     bodies = len(soil) + len(clumps)
     report = {"steps": sim.step_count, "dt": sim.dt, "platen_height": height, "target_height": target_height,
-              "target_reached": frozen, "stress_error": error, "unbalanced_force": ratio,
+              "platen_at_target_height": frozen, "stress_error": error, "unbalanced_force": ratio,
               "coordination_number": 2.0 * int(np.sum(contacts["normal_force"] > 0)) / max(bodies, 1)}
     return Compacted(sim.packing(), rotations, translations, height, report)

@@ -107,17 +107,18 @@ def build_sample(case: Case, progress=None) -> Sample:
         say("drawing rock blocks")
         blocks = draw_blocks(gradation_of(case), rock_volume,
                              lambda size: random_polyhedron(rng, size, shape, rock.size_measure), rng)
-    soil_solid = (volume - sum(b.volume for b in blocks)) / (1 + soil.void_ratio)
-    cloud_height = (sum(b.volume for b in blocks) + soil_solid / CLOUD_SOLID_FRACTION) / area
+    block_volume = float(sum(b.volume for b in blocks))
+    soil_solid = (volume - block_volume) / (1 + soil.void_ratio)
+    cloud_height = (block_volume + soil_solid / CLOUD_SOLID_FRACTION) / area
     say(f"placing {len(blocks)} blocks")
     blocks = place_blocks(blocks, (0, 0, 0), (box.length, box.width, cloud_height), rock.clearance, rng)
     clumps, protrusions = [], []
     for k, block in enumerate(blocks):
         centers, radii = fill_polyhedron(block, rock.radius_min, rock.radius_max, rng)
-        protrusions.append(protrusion(block, centers, radii))
         if len(radii) == 0:
             raise RuntimeError(f"block {k} (size {block_size(block, rock.size_measure):.4f} m) holds no sphere "
                                f"of radius {rock.radius_min} m: lower [rock] radius_min or raise the block sizes")
+        protrusions.append(protrusion(block, centers, radii))
         clumps.append(Clump(centers, radii, float(block.volume)))
         if k % 50 == 0:
             say(f"filling blocks with spheres: {k + 1} of {len(blocks)}")
@@ -141,11 +142,11 @@ def build_sample(case: Case, progress=None) -> Sample:
             interface_friction_deg=rock.interface_friction_deg, stress=soil.preparation_stress_kpa * 1e3,
             progress=lambda step, height, err, ratio: say(f"compaction: step {step}, platen {height:.4f} m, "
                                                           f"unbalanced force {ratio:.2e}"))
-        if compacted.report["target_reached"] or attempt == 2:
+        if compacted.report["platen_at_target_height"] or attempt == 2:
             break
         # the target is denser than this preparation can make: as much soil as fills the box
         # at the void ratio it did reach, then compact again
-        soil_solid *= (volume - rock_volume_of(clumps)) / (area * compacted.platen_height - rock_volume_of(clumps))
+        soil_solid *= (volume - block_volume) / (area * compacted.platen_height - block_volume)
     compacted.report["passes"] = attempt
     for k, block in enumerate(blocks):
         transform = np.eye(4)
@@ -160,20 +161,15 @@ def build_sample(case: Case, progress=None) -> Sample:
     return Sample(packing, blocks, report)
 
 
-def rock_volume_of(clumps: list[Clump]) -> float:
-    return float(sum(c.volume for c in clumps))
-
-
 def _trimmed(packing: Packing, blocks: list, height: float) -> tuple[Packing, list]:
     """Drop soil spheres with centres above height and blocks whose centroid is above it."""
     keep_block = np.array([b.centroid[2] <= height for b in blocks], bool)
-    new_id = np.cumsum(keep_block) - 1
-    clump = packing.clumps
-    member = clump >= 0
-    keep = np.where(member, keep_block[np.maximum(clump, 0)] if len(blocks) else False,
-                    packing.centers[:, 2] <= height)
-    clumps = np.where(member, new_id[np.maximum(clump, 0)] if len(blocks) else -1, -1)[keep]
-    return (Packing(packing.centers[keep], packing.radii[keep], clumps),
+    clumps = packing.clumps.copy()
+    member = clumps >= 0
+    keep = packing.centers[:, 2] <= height
+    keep[member] = keep_block[clumps[member]]
+    clumps[member] = (np.cumsum(keep_block) - 1)[clumps[member]]  # renumbered 0..kept-1
+    return (Packing(packing.centers[keep], packing.radii[keep], clumps[keep]),
             [b for b, k in zip(blocks, keep_block) if k])
 
 

@@ -52,7 +52,7 @@ def test_an_unreachable_void_ratio_is_reported_not_hidden():
     s = samples.build_sample(case)
     r = s.report
     # e = 0.3 is denser than a random packing of spheres (solid fraction 0.77 > 0.64)
-    assert not r["compaction"]["target_reached"] and not r["void_ratio_reached"]
+    assert not r["compaction"]["platen_at_target_height"] and not r["void_ratio_reached"]
     assert r["void_ratio"] > 0.45
     assert r["sample_height"] <= 0.1 + 1e-12 and np.all(s.packing.centers[:, 2] <= 0.1)
 
@@ -63,7 +63,7 @@ def test_a_loose_target_is_reached():
                        "soil": {"radius_min": 0.007, "radius_max": 0.011, "void_ratio": 0.95,
                                 "preparation_friction_deg": 20.0}})
     r = samples.build_sample(case).report
-    assert r["compaction"]["target_reached"]
+    assert r["compaction"]["platen_at_target_height"]
     assert r["void_ratio"] == pytest.approx(0.95, abs=0.05)
 
 

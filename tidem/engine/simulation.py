@@ -455,6 +455,7 @@ class Simulation:
                 d = self.position[j] - self.position[i]
                 dist = d.norm()
                 penetration = ri + rj - dist
+                f1, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
                 if penetration > 0.0 or h.touching != 0:
                     n = d / dist
                     phys = self._sphere_pair_physics(i, j)
@@ -465,14 +466,12 @@ class Simulation:
                     h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
                                        0.5 * dt * n.dot(wi + wj), dt, bond_new)
                     self.sphere_contacts[i, s] = h
-                f1, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-                if h.touching != 0:
-                    f1 = force_on_body1(h)
-                    m2 = moment_on_body2(h)
-                    n = h.normal
-                    force_i += f1
-                    torque_i += (ri - 0.5 * penetration) * n.cross(f1) - m2
-                    torque_j = (rj - 0.5 * penetration) * n.cross(f1) + m2
+                    if h.touching != 0:
+                        f1 = force_on_body1(h)
+                        m2 = moment_on_body2(h)
+                        force_i += f1
+                        torque_i += (ri - 0.5 * penetration) * n.cross(f1) - m2
+                        torque_j = (rj - 0.5 * penetration) * n.cross(f1) + m2
                 self.pair_force[i, s] = f1
                 self.pair_torque[i, s] = torque_j
             self.force[i] = force_i
@@ -525,6 +524,7 @@ class Simulation:
                 penetration = r - dist
                 if self._is_duplicate(i, s, q):
                     penetration = -1.0
+                f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
                 if penetration > 0.0 or h.touching != 0:
                     n = self.face_normal[f]
                     if dist > 1e-12 * r:
@@ -537,18 +537,15 @@ class Simulation:
                     h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
                                        dt, bond_new)
                     self.wall_contacts[i, s] = h
-                f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
-                if h.touching != 0:
-                    f1 = force_on_body1(h)
-                    m2 = moment_on_body2(h)
-                    n = h.normal
-                    lever = r - 0.5 * penetration
-                    force_i -= f1
-                    torque_i += lever * n.cross(f1) + m2
-                    contact_point = self.position[i] - lever * n
-                    b = self.face_body[f]
-                    torque_wall = (contact_point - self.wall_reference[b]).cross(f1) - m2
-                    kn = self._wall_pair_physics(i, b).kn
+                    if h.touching != 0:
+                        f1 = force_on_body1(h)
+                        m2 = moment_on_body2(h)
+                        lever = r - 0.5 * penetration
+                        force_i -= f1
+                        torque_i += lever * n.cross(f1) + m2
+                        contact_point = self.position[i] - lever * n
+                        torque_wall = (contact_point - self.wall_reference[b]).cross(f1) - m2
+                        kn = phys.kn
                 self.wall_entry_force[i, s] = f1
                 self.wall_entry_torque[i, s] = torque_wall
                 self.wall_entry_stiffness[i, s] = kn

@@ -238,8 +238,9 @@ def _run_one(case: Case, sample: Sample, sigma_kpa: float, run_dir: Path, resume
     if resume and result_file.exists():
         say(f"sigma {sigma_kpa:g} kPa: finished before, kept\n")
         return json.loads(result_file.read_text())
-    for stale in (result_file, checkpoint) if not resume else ():
-        stale.unlink(missing_ok=True)
+    if not resume:
+        result_file.unlink(missing_ok=True)
+        checkpoint.unlink(missing_ok=True)
     test = DirectShearTest(case, sample, sigma_kpa * 1e3)
     prefix = f"sigma {sigma_kpa:g} kPa: "
     started = time.perf_counter()
