@@ -4,6 +4,8 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
+import pytest
 
 from geometry.cloud import random_cloud
 from tidem.packing import write_packing
@@ -63,10 +65,20 @@ def test_run_writes_the_interface_files(tmp_path):
     for key in ("sigma_n", "peak_shear_stress", "strain_at_peak", "residual_shear_stress", "max_dilation"):
         assert key in test
     assert test["sigma_n"] == 20e3
-    import pandas as pd
     frame = pd.read_csv(tmp_path / "run" / "sigma_20" / "shear.csv")
     assert frame["shear_strain"].iloc[-1] >= 0.04
     assert frame["shear_stress"].max() == test["peak_shear_stress"]
+    # the analyses ran on the snapshots (start, 2.5 %, end) and are in the summary
+    analysis = tmp_path / "run" / "sigma_20" / "analysis"
+    for name in ("rotation_profile", "rotation_section", "volumetric_strain_profile", "bands", "fabric", "rose",
+                 "shear_surface"):
+        assert len(pd.read_csv(analysis / f"{name}.csv")) > 0, name
+    assert pd.read_csv(analysis / "fabric.csv")["shear_strain"].tolist() == pytest.approx([0, 0.025, 0.04], abs=1e-3)
+    assert test["analysis"]["snapshots"] == 3 and test["analysis"]["dilation_zone_width"] > 0
+    again = tidem("analyze", str(tmp_path / "run"))
+    assert again.returncode == 0, again.stderr
+    assert "dilation zone" in again.stdout
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["tests"][0]["analysis"] == test["analysis"]
     # --resume keeps what is finished; `sample` reuses the cached sample of the run
     args = (str(tmp_path / "tiny.toml"), "--arch", "cpu")
     again = tidem("run", *args, "--out", str(tmp_path / "run"), "--resume")

@@ -99,7 +99,8 @@ class Wall:
 
 @dataclass(frozen=True)
 class Test:
-    """Protocol settings (shared/spec/direct-shear.md)."""
+    """Protocol settings (shared/spec/direct-shear.md); snapshot_every_strain: shear strain
+    between particle snapshots (0: none)."""
 
     normal_stresses_kpa: tuple = (13.9, 25.2, 32.0)
     shear_strain_end: float = 0.25
@@ -111,6 +112,7 @@ class Test:
     unbalanced_force_max: float = 0.05
     cohesion_stage: str = "consolidated"
     log_every_strain: float = 0.0025
+    snapshot_every_strain: float = 0.025
     seed: int = 1
     density_scale: float = 1.0
 
@@ -145,7 +147,7 @@ RANGES = {
              "inertial_number": (1e-7, 1e-2), "damping": (0.0, 0.9), "timestep_safety": (0.01, 1.0),
              "servo_gain": (0.001, 1.0), "consolidation_tolerance": (1e-6, 0.5),
              "unbalanced_force_max": (1e-5, 1.0), "cohesion_stage": ("consolidated", "prepared", "none"),
-             "log_every_strain": (1e-5, 0.1), "seed": (0, 2 ** 31 - 1), "density_scale": (1.0, 1e8)},
+             "log_every_strain": (1e-5, 0.1), "snapshot_every_strain": (0.0, 0.5), "seed": (0, 2 ** 31 - 1), "density_scale": (1.0, 1e8)},
 }
 SECTIONS = {"box": Box, "soil": Soil, "wall": Wall, "test": Test, "rock": Rock}
 

@@ -41,6 +41,27 @@ def _run(args) -> int:
     return 0
 
 
+def _analyze(args) -> int:
+    from pathlib import Path
+
+    from tidem.analysis.analyze import analyze_run
+    results = analyze_run(Path(args.run_dir))
+    def mm(width):
+        return "not found" if width is None else f"{1e3 * width:.0f} mm"
+
+    def in_d(width):
+        return "" if width is None else f" ({width:.1f} d)"
+
+    for name, a in results.items():
+        print(f"{name}: rotation zone {mm(a['rotation_zone_width'])}{in_d(a['rotation_zone_width_in_d'])}, "
+              f"dilation zone {mm(a['dilation_zone_width'])}{in_d(a['dilation_zone_width_in_d'])}, "
+              f"d = {1e3 * a['mean_soil_diameter']:.1f} mm; force anisotropy peak "
+              f"{a['force_anisotropy_peak']:.2f} at strain {a['anisotropy_peak_strain']:.3f}; shear surface "
+              f"roughness {1e3 * a['shear_surface']['std_z']:.1f} mm")
+    print(f"tables in {args.run_dir}/sigma_*/analysis/")
+    return 0
+
+
 def _sample(args) -> int:
     import shutil
     from pathlib import Path
@@ -84,6 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.set_defaults(func=_run)
+    analyze = sub.add_parser("analyze", help="rotation, Voronoi strain, fabric and shear surface of a run's snapshots")
+    analyze.add_argument("run_dir", help="a run directory (--out of `tidem run`), finished or interrupted")
+    analyze.set_defaults(func=_analyze)
     sample = sub.add_parser("sample", help="build (or reuse from the cache) a case's sample and export it")
     sample.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
     sample.add_argument("--out", help="export folder (default runs/<case name>/sample)")

@@ -9,11 +9,12 @@ then rename).
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from tidem.io_atomic import atomic_path
 
 
 @dataclass
@@ -72,14 +73,7 @@ def write_packing(path: str | os.PathLike, packing: Packing) -> None:
     """Write atomically; the clump column only if some sphere belongs to a clump."""
     path = Path(path)
     with_clumps = bool(np.any(packing.clumps >= 0))
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            for c, r, k in zip(packing.centers, packing.radii, packing.clumps):
-                line = f"{c[0]:.17g} {c[1]:.17g} {c[2]:.17g} {r:.17g}"
-                fh.write(line + (f" {int(k)}\n" if with_clumps else "\n"))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "w") as fh:
+        for c, r, k in zip(packing.centers, packing.radii, packing.clumps):
+            line = f"{c[0]:.17g} {c[1]:.17g} {c[2]:.17g} {r:.17g}"
+            fh.write(line + (f" {int(k)}\n" if with_clumps else "\n"))

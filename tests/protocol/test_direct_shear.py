@@ -7,6 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tidem.analysis import snapshot as snapshot_io
+from tidem.analysis.fabric import fabric_summary
+from tidem.analysis.voronoi import StepDomain, cell_volumes
 from tidem.case import CaseError, load_case, parse_case
 from tidem.engine import checkpoint as checkpoint_io
 from geometry.sample import build_sample
@@ -27,12 +30,12 @@ def tiny_sample():
     return case, sample, sample.report
 
 
-def sheared(case, sample, sigma=20e3, tmp_path=None, strain_end=None):
+def sheared(case, sample, sigma=20e3, tmp_path=None, strain_end=None, snapshots=None):
     if strain_end is not None:
         case = dataclasses.replace(case, test=dataclasses.replace(case.test, shear_strain_end=strain_end))
     test = DirectShearTest(case, sample, sigma)
     consolidation = test.consolidate()
-    frame = test.shear(tmp_path / "shear.csv")
+    frame = test.shear(tmp_path / "shear.csv", snapshots=snapshots)
     return test, consolidation, frame
 
 
@@ -53,7 +56,7 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     assert report["spheres"] == len(sample.packing) > 150
     # with a gap between the halves just below the smallest sphere diameter
     case = dataclasses.replace(case, box=dataclasses.replace(case.box, gap=0.9 * 2 * case.soil.radius_min))
-    test, consolidation, frame = sheared(case, sample, tmp_path=tmp_path)
+    test, consolidation, frame = sheared(case, sample, tmp_path=tmp_path, snapshots=tmp_path / "snapshots")
     s = curve_summary(frame, 20e3)
     assert consolidation["stress_error"] < case.test.consolidation_tolerance
     assert s["final_shear_strain"] >= 0.25
@@ -68,6 +71,17 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     assert inside_box(test).all()
     written = (tmp_path / "shear.csv").read_text().splitlines()[0].split(",")
     assert written[:7] == ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp"]
+    # snapshots every 2.5 % of strain, from the start to the end
+    snaps = [snapshot_io.read(p) for p in snapshot_io.in_run(tmp_path)]
+    strains = np.array([float(snap["shear_strain"]) for snap in snaps])
+    np.testing.assert_allclose(strains, np.arange(11) * 0.025, atol=case.test.log_every_strain / 10)
+    # after consolidation the contact forces point along the load (vertical, 90 deg from +x); the
+    # shear turns them towards the compression direction of the simple shear (135 deg)
+    first, last = (fabric_summary(s["contact_normal"], s["contact_normal_force"]) for s in (snaps[0], snaps[-1]))
+    assert abs(first["theta_f_deg"] - 90) < 15 and last["theta_f_deg"] > 110
+    # the Voronoi cells of the sheared sample fill the stepped box exactly
+    end = StepDomain.of(snaps[-1])
+    assert cell_volumes(snaps[-1]["position"], snaps[-1]["radius"], end).sum() == pytest.approx(end.volume, rel=1e-9)
 
 
 def test_frictionless_cohesionless_sample_shears_at_a_much_lower_stress_ratio(tiny_sample, tmp_path):

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import taichi as ti
+
+from tidem.io_atomic import atomic_path
 
 
 def _fields(sim) -> dict:
@@ -35,14 +36,8 @@ def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
         arrays[f"tri_vertex.{k}"] = vertex.to_numpy()
     arrays["clock"] = np.array([sim.time, sim.step_count, sim.rebuild_count, float(sim._need_rebuild)])
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp.npz")
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".tmp.npz") as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def load(sim, path: str | os.PathLike) -> dict:

@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import sys
-import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -25,20 +23,14 @@ from geometry.sample import Sample, cached_sample
 from tidem.case import Case
 from tidem.case_materials import rock_material, soil_material, wall_material
 from tidem.engine import Scene, Simulation
+from tidem.analysis import snapshot as snapshot_io
+from tidem.analysis.analyze import analyze_test
 from tidem.engine import checkpoint as checkpoint_io
+from tidem.io_atomic import atomic_write_text
 from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
                "shear_stress_lower", "inertial_number"]
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write text to path through a temporary file and a rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
 
 
 class DirectShearTest:
@@ -59,7 +51,8 @@ class DirectShearTest:
         wall = scene.add_material(wall_material(case))
         scene.materials.set_pair(soil, rock, friction_deg=case.rock.interface_friction_deg, is_cohesive=False,
                                  moment_law=False)
-        for body in self.box.wall_bodies(wall, platen_height=top + 0.25 * case.soil.radius_min):
+        self.platen_height = top + 0.25 * case.soil.radius_min
+        for body in self.box.wall_bodies(wall, platen_height=self.platen_height):
             scene.add_wall(body)
         free = packing.clumps < 0
         scene.add_spheres(packing.centers[free], packing.radii[free], soil)
@@ -67,6 +60,7 @@ class DirectShearTest:
             members = packing.clumps == k
             scene.add_clump(packing.centers[members], packing.radii[members], rock, volume=volume)
         self.sim = Simulation(scene)
+        self.block_volumes = np.asarray(sample.block_volumes, dtype=float)
         self.upper = [self.sim.wall_index(n) for n in UPPER]
         self.lower = [self.sim.wall_index(n) for n in LOWER]
         self.platen = self.sim.wall_index("platen")
@@ -105,13 +99,15 @@ class DirectShearTest:
         return {"steps": sim.step_count, "stress_error": error, "unbalanced_force": ratio}
 
     def shear(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
-              checkpoint_every: int = 10) -> pd.DataFrame:
+              checkpoint_every: int = 10, snapshots: Path | None = None) -> pd.DataFrame:
         """Move the boxes apart at the shear speed to the end strain, logging to out_csv.
 
         With `checkpoint` (an .npz path) the whole state is saved there at the start
         and every checkpoint_every log rows; if that file exists already, the shear
         continues from it instead, and (the engine being deterministic) the curve is
-        the same as that of an uninterrupted shear.
+        the same as that of an uninterrupted shear. With `snapshots` (a folder), a
+        snapshot (tidem/analysis/snapshot.py) is written at the start, every
+        [test] snapshot_every_strain and at the end.
         """
         t, sim = self.case.test, self.sim
         end_disp = t.shear_strain_end * self.box.length
@@ -136,12 +132,20 @@ class DirectShearTest:
             if checkpoint is not None:
                 checkpoint_io.save(sim, checkpoint, state)
         rows = state["rows"]
+        snapshot_rows = max(1, int(round(t.snapshot_every_strain / t.log_every_strain)))
+        if snapshots is not None:
+            snapshots.mkdir(exist_ok=True)
+            if len(rows) == 1:
+                self._snapshot(snapshots, state, 0)
         clock, done_at_start = time.perf_counter(), state["done"]
         while state["done"] < steps_total:
             n = min(log_steps, steps_total - state["done"])
             sim.run(n)
             state["done"] += n
             rows.append(self._row(state, inertial))
+            k = len(rows) - 1
+            if snapshots is not None and (k % snapshot_rows == 0 or state["done"] == steps_total):
+                self._snapshot(snapshots, state, k * t.log_every_strain if k % snapshot_rows == 0 else rows[-1][3])
             frame = pd.DataFrame(rows, columns=CSV_COLUMNS)
             atomic_write_text(out_csv, frame.to_csv(index=False))
             if checkpoint is not None and (len(rows) - 1) % checkpoint_every == 0:
@@ -151,6 +155,24 @@ class DirectShearTest:
                 progress(f"shear strain {100 * rows[-1][3]:5.1f} % of {100 * t.shear_strain_end:g} %, "
                          f"{left:5.0f} s left")
         return pd.DataFrame(rows, columns=CSV_COLUMNS)
+
+    def box_state(self) -> dict[str, np.ndarray]:
+        """The moved box now: x range of each half, width, floor, platen and shear plane heights (m)."""
+        disp = self.sim.wall_displacements()
+        upper, lower = disp[self.platen, 0], disp[self.sim.wall_index("floor"), 0]
+        L = self.box.length
+        return {"upper_x": np.array([upper, L + upper]), "lower_x": np.array([lower, L + lower]),
+                "width": np.array(self.box.width), "floor_z": np.array(disp[self.sim.wall_index("floor"), 2]),
+                "platen_z": np.array(self.platen_height + disp[self.platen, 2]),
+                "shear_plane_z": np.array(self.box.shear_plane)}
+
+    def _snapshot(self, folder: Path, state: dict, nominal_strain: float) -> None:
+        disp = self.sim.wall_displacements() - np.asarray(state["start_disp"])
+        shear_disp = disp[self.platen, 0] - disp[self.sim.wall_index("floor"), 0]
+        scalars = {"step": self.sim.step_count - state["step0"], "shear_strain": shear_disp / self.box.length,
+                   "shear_disp": shear_disp, "normal_stress": self.normal_stress}
+        snapshot_io.write(folder / snapshot_io.name_for(nominal_strain),
+                          snapshot_io.capture(self.sim, self.block_volumes, {**self.box_state(), **scalars}))
 
     def _row(self, state: dict, inertial: float) -> list:
         sim = self.sim
@@ -220,8 +242,12 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     for name in ("sample.txt", "sample.json", "blocks.csv", "blocks.npz", "blocks.obj"):
         if (folder / name).exists():
             shutil.copyfile(folder / name, out / name)
-    results = [_run_one(case, sample, sigma_kpa, out / f"sigma_{sigma_kpa:g}", resume, say)
-               for sigma_kpa in (normal_stresses_kpa or case.test.normal_stresses_kpa)]
+    sigmas = normal_stresses_kpa or case.test.normal_stresses_kpa
+    results = [_run_one(case, sample, sigma_kpa, out / f"sigma_{sigma_kpa:g}", resume, say) for sigma_kpa in sigmas]
+    if case.test.snapshot_every_strain > 0:
+        for sigma_kpa, result in zip(sigmas, results):
+            say(f"sigma {sigma_kpa:g} kPa: analyses of the snapshots\n")
+            result["analysis"] = analyze_test(out / f"sigma_{sigma_kpa:g}")
     summary = {"case": case.name, "settings": settings, "sample": sample.report, "sample_folder": str(folder),
                "tests": results}
     if len(results) >= 2:
@@ -251,7 +277,8 @@ def _run_one(case: Case, sample: Sample, sigma_kpa: float, run_dir: Path, resume
     else:
         consolidation = test.consolidate(progress=lambda m: say(prefix + m))
         atomic_write_text(consolidation_file, json.dumps(consolidation))
-    frame = test.shear(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint)
+    frame = test.shear(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint,
+                       snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None)
     result = curve_summary(frame, sigma_kpa * 1e3)
     result.update({"consolidation": consolidation, "shear_speed": test.shear_speed, "dt": test.sim.dt,
                    "steps": test.sim.step_count, "wall_seconds_this_process": time.perf_counter() - started,
