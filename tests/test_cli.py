@@ -75,6 +75,7 @@ def test_run_writes_the_interface_files(tmp_path):
         assert len(pd.read_csv(analysis / f"{name}.csv")) > 0, name
     assert pd.read_csv(analysis / "fabric.csv")["shear_strain"].tolist() == pytest.approx([0, 0.025, 0.04], abs=1e-3)
     assert test["analysis"]["snapshots"] == 3 and test["analysis"]["dilation_zone_width"] > 0
+    assert (tmp_path / "run" / "plots" / "shear_curves.png").stat().st_size > 10000
     again = tidem("analyze", str(tmp_path / "run"))
     assert again.returncode == 0, again.stderr
     assert "dilation zone" in again.stdout

@@ -108,6 +108,7 @@ class Test:
     damping: float = 0.2
     timestep_safety: float = 0.3
     servo_gain: float = 0.6
+    servo_integral_gain: float = 0.09
     consolidation_tolerance: float = 0.01
     unbalanced_force_max: float = 0.05
     cohesion_stage: str = "consolidated"
@@ -145,7 +146,7 @@ RANGES = {
     "wall": {"young_gpa": (1e-6, 1e4), "poisson": (0.0, 1.0), "friction_deg": (0.0, 89.0)},
     "test": {"normal_stresses_kpa": (0.1, 1e5), "shear_strain_end": (0.001, 0.5),
              "inertial_number": (1e-7, 1e-2), "damping": (0.0, 0.9), "timestep_safety": (0.01, 1.0),
-             "servo_gain": (0.001, 1.0), "consolidation_tolerance": (1e-6, 0.5),
+             "servo_gain": (0.001, 1.0), "servo_integral_gain": (0.0, 1.0), "consolidation_tolerance": (1e-6, 0.5),
              "unbalanced_force_max": (1e-5, 1.0), "cohesion_stage": ("consolidated", "prepared", "none"),
              "log_every_strain": (1e-5, 0.1), "snapshot_every_strain": (0.0, 0.5), "seed": (0, 2 ** 31 - 1), "density_scale": (1.0, 1e8)},
 }

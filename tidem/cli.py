@@ -45,7 +45,9 @@ def _analyze(args) -> int:
     from pathlib import Path
 
     from tidem.analysis.analyze import analyze_run
+    from tidem.report.plots import all_plots
     results = analyze_run(Path(args.run_dir))
+    plots = all_plots(Path(args.run_dir))
     def mm(width):
         return "not found" if width is None else f"{1e3 * width:.0f} mm"
 
@@ -58,7 +60,7 @@ def _analyze(args) -> int:
               f"d = {1e3 * a['mean_soil_diameter']:.1f} mm; force anisotropy peak "
               f"{a['force_anisotropy_peak']:.2f} at strain {a['anisotropy_peak_strain']:.3f}; shear surface "
               f"roughness {1e3 * a['shear_surface']['std_z']:.1f} mm")
-    print(f"tables in {args.run_dir}/sigma_*/analysis/")
+    print(f"tables in {args.run_dir}/sigma_*/analysis/, {len(plots)} figures in {args.run_dir}/plots/")
     return 0
 
 
@@ -105,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.set_defaults(func=_run)
-    analyze = sub.add_parser("analyze", help="rotation, Voronoi strain, fabric and shear surface of a run's snapshots")
+    analyze = sub.add_parser("analyze", help="rotation, Voronoi strain, fabric and shear surface of a run's snapshots, and its figures")
     analyze.add_argument("run_dir", help="a run directory (--out of `tidem run`), finished or interrupted")
     analyze.set_defaults(func=_analyze)
     sample = sub.add_parser("sample", help="build (or reuse from the cache) a case's sample and export it")

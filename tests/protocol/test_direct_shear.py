@@ -60,8 +60,9 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     s = curve_summary(frame, 20e3)
     assert consolidation["stress_error"] < case.test.consolidation_tolerance
     assert s["final_shear_strain"] >= 0.25
-    # the servo: the mean error over the shear within 2 %, the worst logged point within 10 %
-    assert s["servo_error_mean"] < 0.02 and s["servo_error_max"] < 0.10
+    # the PI servo: the mean error over the shear within 0.1 %, the worst logged point within 0.5 %
+    # (a proportional servo alone lags the dilation by 1 to 2 %)
+    assert s["servo_error_mean"] < 1e-3 and s["servo_error_max"] < 5e-3
     # both boxes report the same shear force (the sample's inertia is small)
     assert s["box_force_disagreement_mean"] < 0.03
     # the curve starts near zero (what remains is the imbalance of the lateral pressures on the

@@ -239,6 +239,8 @@ class Simulation:
         self.servo_target = ti.field(real, shape=nb)
         self.servo_max_speed = ti.field(real, shape=nb)
         self.servo_gain = ti.field(real, shape=nb)
+        self.servo_integral_gain = ti.field(real, shape=nb)
+        self.servo_integral = ti.field(real, shape=nb)  # the integral term's speed (m/s)
         self.wall_names = [w.name for w in walls]
         if walls:
             verts = np.array(tri_v)
@@ -680,8 +682,11 @@ class Simulation:
 
     @ti.func
     def _servo_walls(self):
-        """Servo-controlled walls: the speed along the servo axis (the direction that
-        unloads the wall) is gain x force error / (contact stiffness x dt), capped."""
+        """Servo-controlled walls, a PI law on the force error e (N) along the servo axis
+        (the direction that unloads the wall): speed = g e / (k dt) + sum of h e / (k dt)
+        over the steps (k: the wall's contact stiffness, N/m), both terms capped; the
+        integral term removes the lag of a proportional servo behind a steady motion
+        such as dilation."""
         dt = self.dt_now[None]
         for b in range(self.n_walls):
             if self.servo_on[b] != 0:
@@ -690,7 +695,13 @@ class Simulation:
                 cap = self.servo_max_speed[b]
                 speed = -cap
                 if self.wall_stiffness[b] > 0.0:
-                    speed = ti.math.clamp(self.servo_gain[b] * error / (self.wall_stiffness[b] * dt), -cap, cap)
+                    relative = error / (self.wall_stiffness[b] * dt)
+                    integral = ti.math.clamp(self.servo_integral[b] + self.servo_integral_gain[b] * relative,
+                                             -cap, cap)
+                    self.servo_integral[b] = integral
+                    speed = ti.math.clamp(self.servo_gain[b] * relative + integral, -cap, cap)
+                else:
+                    self.servo_integral[b] = 0.0
                 v = self.wall_velocity[b]
                 self.wall_velocity[b] = v - v.dot(axis) * axis + speed * axis
 
@@ -788,18 +799,24 @@ class Simulation:
         """Prescribe the translation velocity (m/s) of a wall body."""
         self.wall_velocity[self.wall_index(name)] = vec3(*velocity)
 
-    def set_wall_servo(self, name: str, axis, target_force: float, max_speed: float, gain: float = 0.2) -> None:
+    def set_wall_servo(self, name: str, axis, target_force: float, max_speed: float, gain: float = 0.2,
+                       integral_gain: float = 0.0) -> None:
         """Servo-control wall `name` along the unit `axis` (pointing away from the particles)
         so that the particles push it along axis with target_force (N); max_speed (m/s)
-        caps the servo speed; gain (-) is the fraction of the force error corrected per step."""
-        if not (target_force >= 0 and max_speed > 0 and 0 < gain <= 1):
-            raise ValueError("servo: target_force must be >= 0 N, max_speed > 0 m/s, gain in (0, 1]")
+        caps the servo speed; gain (-) is the fraction of the force error corrected per step;
+        integral_gain (-) the fraction added per step to the integral term (g^2 / 4 damps a
+        wall on a spring critically; 0: a proportional servo)."""
+        if not (target_force >= 0 and max_speed > 0 and 0 < gain <= 1 and 0 <= integral_gain <= 1):
+            raise ValueError("servo: target_force must be >= 0 N, max_speed > 0 m/s, gain in (0, 1], "
+                             "integral_gain in [0, 1]")
         b = self.wall_index(name)
         a = np.asarray(axis, float)
         self.servo_axis[b] = vec3(*(a / np.linalg.norm(a)))
         self.servo_target[b] = float(target_force)
         self.servo_max_speed[b] = float(max_speed)
         self.servo_gain[b] = float(gain)
+        self.servo_integral_gain[b] = float(integral_gain)
+        self.servo_integral[b] = 0.0
         self.servo_on[b] = 1
 
     def release_wall_servo(self, name: str) -> None:

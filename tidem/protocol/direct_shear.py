@@ -27,6 +27,7 @@ from tidem.analysis import snapshot as snapshot_io
 from tidem.analysis.analyze import analyze_test
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.io_atomic import atomic_write_text
+from tidem.report.plots import all_plots
 from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
@@ -79,7 +80,8 @@ class DirectShearTest:
         t = self.case.test
         sim = self.sim
         max_speed = 0.02 * self.case.soil.radius_min / sim.dt
-        sim.set_wall_servo("platen", (0, 0, 1), self.target_force, max_speed, t.servo_gain)
+        sim.set_wall_servo("platen", (0, 0, 1), self.target_force, max_speed, t.servo_gain,
+                           t.servo_integral_gain)
         if t.cohesion_stage == "prepared":
             sim.set_cohesion_now()
         error, ratio = math.inf, math.inf
@@ -254,6 +256,7 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
         summary["envelope"] = mohr_coulomb(np.array([r["sigma_n"] for r in results]),
                                            np.array([r["peak_shear_stress"] for r in results]))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
+    all_plots(out)
     return summary
 
 

@@ -1,0 +1,1 @@
+"""Plots, renders and the run report (headless)."""
