@@ -3,6 +3,8 @@ import json
 import subprocess
 import sys
 
+import imageio.v3 as iio
+import meshio
 import numpy as np
 import pandas as pd
 import pytest
@@ -76,6 +78,17 @@ def test_run_writes_the_interface_files(tmp_path):
     assert pd.read_csv(analysis / "fabric.csv")["shear_strain"].tolist() == pytest.approx([0, 0.025, 0.04], abs=1e-3)
     assert test["analysis"]["snapshots"] == 3 and test["analysis"]["dilation_zone_width"] > 0
     assert (tmp_path / "run" / "plots" / "shear_curves.png").stat().st_size > 10000
+    # renders: a cross-section animation with a frame per snapshot, VTK files ParaView reads, the report
+    renders = tmp_path / "run" / "renders"
+    assert len(iio.imread(renders / "20kPa_section_rotation.gif", index=None)) == 3
+    assert (renders / "20kPa_section_rotation.mp4").stat().st_size > 1000
+    particles = meshio.read(tmp_path / "run" / "sigma_20" / "vtk" / "particles_strain_0.0400.vtu")
+    assert len(particles.points) == json.loads((tmp_path / "run" / "sample.json").read_text())["spheres"]
+    assert {"radius", "rotation", "displacement", "volumetric_strain"} <= set(particles.point_data)
+    report = (tmp_path / "run" / "report.html").read_text()
+    for text in ("<h2>Results</h2>", "<h2>Localization</h2>", "<h2>Warnings</h2>", "data:image/gif;base64,",
+                 "shear curves"):
+        assert text in report, text
     again = tidem("analyze", str(tmp_path / "run"))
     assert again.returncode == 0, again.stderr
     assert "dilation zone" in again.stdout

@@ -246,6 +246,15 @@ def _check_rock(rock: Rock, box: Box) -> None:
                         f"dimension ({0.5 * min(box.length, box.width, box.height)} m)")
 
 
+def check_normal_stresses(values_kpa, where: str = "--sigma") -> tuple:
+    """Normal stresses (kPa) given outside a case file, checked against [test] normal_stresses_kpa's range."""
+    low, high = RANGES["test"]["normal_stresses_kpa"]
+    for value in values_kpa:
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+            raise CaseError(f"{where} {value!r} kPa is outside the allowed range [{low:g}, {high:g}] kPa")
+    return tuple(float(v) for v in values_kpa)
+
+
 def load_case(path: str | Path | None = None) -> Case:
     """Read a case TOML file; None gives the embedded default quick soil case."""
     if path is None:

@@ -1,6 +1,5 @@
 """The servo-controlled wall (Simulation.set_wall_servo, the _servo_walls kernel) against
 its analytic behaviour on one linear contact."""
-import numpy as np
 import pytest
 
 from tidem.engine import Material, Scene, Simulation, walls

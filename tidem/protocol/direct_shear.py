@@ -20,14 +20,12 @@ import numpy as np
 import pandas as pd
 
 from geometry.sample import Sample, cached_sample
-from tidem.case import Case
+from tidem.case import Case, check_normal_stresses
 from tidem.case_materials import rock_material, soil_material, wall_material
 from tidem.engine import Scene, Simulation
 from tidem.analysis import snapshot as snapshot_io
-from tidem.analysis.analyze import analyze_test
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.io_atomic import atomic_write_text
-from tidem.report.plots import all_plots
 from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
@@ -38,6 +36,7 @@ class DirectShearTest:
     """One normal stress on one sample: consolidate, then shear (SI units)."""
 
     def __init__(self, case: Case, sample: Sample, normal_stress: float):
+        check_normal_stresses([normal_stress / 1e3], "normal stress")
         self.case = case
         self.normal_stress = normal_stress
         box = case.box
@@ -244,19 +243,14 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     for name in ("sample.txt", "sample.json", "blocks.csv", "blocks.npz", "blocks.obj"):
         if (folder / name).exists():
             shutil.copyfile(folder / name, out / name)
-    sigmas = normal_stresses_kpa or case.test.normal_stresses_kpa
-    results = [_run_one(case, sample, sigma_kpa, out / f"sigma_{sigma_kpa:g}", resume, say) for sigma_kpa in sigmas]
-    if case.test.snapshot_every_strain > 0:
-        for sigma_kpa, result in zip(sigmas, results):
-            say(f"sigma {sigma_kpa:g} kPa: analyses of the snapshots\n")
-            result["analysis"] = analyze_test(out / f"sigma_{sigma_kpa:g}")
+    results = [_run_one(case, sample, sigma_kpa, out / f"sigma_{sigma_kpa:g}", resume, say)
+               for sigma_kpa in (normal_stresses_kpa or case.test.normal_stresses_kpa)]
     summary = {"case": case.name, "settings": settings, "sample": sample.report, "sample_folder": str(folder),
                "tests": results}
     if len(results) >= 2:
         summary["envelope"] = mohr_coulomb(np.array([r["sigma_n"] for r in results]),
                                            np.array([r["peak_shear_stress"] for r in results]))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
-    all_plots(out)
     return summary
 
 
