@@ -24,11 +24,14 @@ def _run(args) -> int:
 
     from tidem.case import load_case
     from tidem.engine import backend
+    from tidem.case import check_normal_stresses
     case = load_case(args.case)  # all case errors before any computation
+    if args.sigma:
+        check_normal_stresses(args.sigma)
     backend.init(args.arch)
-    from tidem.protocol.direct_shear import run_case
+    from tidem.pipeline import run_and_report
     out = Path(args.out or f"runs/{case.name}")
-    summary = run_case(case, out, args.sigma, quiet=args.quiet, resume=args.resume)
+    summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume, render=not args.no_render)
     for test in summary["tests"]:
         print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: peak {test['peak_shear_stress'] / 1e3:7.2f} kPa "
               f"at strain {test['strain_at_peak']:.3f}, residual {test['residual_shear_stress'] / 1e3:6.2f} kPa, "
@@ -37,8 +40,22 @@ def _run(args) -> int:
         env = summary["envelope"]
         print(f"Mohr-Coulomb envelope: c = {env['cohesion'] / 1e3:.2f} kPa, phi = {env['friction_deg']:.1f} deg "
               f"(r2 = {env['r2']:.3f})")
-    print(f"results in {out}/")
+    for test in summary["tests"]:
+        a = test.get("analysis")
+        if a:
+            print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: {_zones(a)}")
+    print(f"results in {out}/" + ("" if args.no_render else f", report {out}/report.html"))
     return 0
+
+
+def _zones(a: dict) -> str:
+    """One line of a normal stress's analyses (tidem/analysis/analyze.py headline)."""
+    def width(key):
+        value = a[key]
+        return "not found" if value is None else f"{1e3 * value:.0f} mm ({a[key + '_in_d']:.1f} d)"
+    return (f"rotation zone {width('rotation_zone_width')}, dilation zone {width('dilation_zone_width')}, "
+            f"d = {1e3 * a['mean_soil_diameter']:.1f} mm; force anisotropy peak {a['force_anisotropy_peak']:.2f} "
+            f"at strain {a['anisotropy_peak_strain']:.3f}; shear surface roughness {1e3 * a['shear_surface']['std_z']:.1f} mm")
 
 
 def _analyze(args) -> int:
@@ -48,19 +65,73 @@ def _analyze(args) -> int:
     from tidem.report.plots import all_plots
     results = analyze_run(Path(args.run_dir))
     plots = all_plots(Path(args.run_dir))
-    def mm(width):
-        return "not found" if width is None else f"{1e3 * width:.0f} mm"
-
-    def in_d(width):
-        return "" if width is None else f" ({width:.1f} d)"
-
     for name, a in results.items():
-        print(f"{name}: rotation zone {mm(a['rotation_zone_width'])}{in_d(a['rotation_zone_width_in_d'])}, "
-              f"dilation zone {mm(a['dilation_zone_width'])}{in_d(a['dilation_zone_width_in_d'])}, "
-              f"d = {1e3 * a['mean_soil_diameter']:.1f} mm; force anisotropy peak "
-              f"{a['force_anisotropy_peak']:.2f} at strain {a['anisotropy_peak_strain']:.3f}; shear surface "
-              f"roughness {1e3 * a['shear_surface']['std_z']:.1f} mm")
+        print(f"{name}: {_zones(a)}")
     print(f"tables in {args.run_dir}/sigma_*/analysis/, {len(plots)} figures in {args.run_dir}/plots/")
+    return 0
+
+
+def _render(args) -> int:
+    from pathlib import Path
+
+    from tidem.engine import backend
+    backend.init(args.arch)
+    from tidem.render.run_renders import render_run
+    written = render_run(Path(args.run_dir), width=args.width, animate=not args.no_animations)
+    print(f"{len(written['pictures'])} pictures and {len(written['animations'])} animations in "
+          f"{args.run_dir}/renders/, VTK in sigma_*/vtk/, report {written['report'][0]}")
+    return 0
+
+
+def _gallery(args) -> int:
+    from pathlib import Path
+
+    from tidem.engine import backend
+    backend.init(args.arch)
+    from tidem.render.gallery import make_gallery
+    copied = make_gallery(Path(args.out), Path(args.runs), quiet=args.quiet)
+    print(f"{len(copied)} gallery files in {args.out}/")
+    return 0
+
+
+def _sweep(args) -> int:
+    from pathlib import Path
+
+    from tidem.sweep.executor import run_sweep, sweep_table
+    from tidem.sweep.spec import case_data_of, grid
+    specs = grid(case_data_of(args.case), args.set or [], args.sigma or ())  # every run checked first
+    out = Path(args.out or f"runs/sweep-{specs[0].case().name}")
+
+    def progress(done, total, record):
+        if record and not args.quiet:
+            state = record["status"] if record["status"] == "done" else f"FAILED: {record['error']}"
+            print(f"[{done}/{total}] {record['overrides']}: {state}", file=sys.stderr)
+    records = run_sweep(specs, out / "runs", jobs=args.jobs, scheduler=args.scheduler, arch=args.arch,
+                        progress=progress)
+    table = sweep_table(records)
+    from tidem.io_atomic import atomic_write_text
+    atomic_write_text(out / "sweep.csv", table.to_csv(index=False))
+    print(table.drop(columns=["key"]).to_string(index=False))
+    print(f"table in {out}/sweep.csv; runs cached in {out}/runs/")
+    return 0 if all(r["status"] == "done" for r in records) else 3
+
+
+def _calibrate(args) -> int:
+    from pathlib import Path
+
+    from tidem.sweep.calibrate import calibrate, parse_bounds
+    from tidem.sweep.spec import case_data_of
+    data = case_data_of(args.case)
+    out = Path(args.out or f"runs/calibrate-{data['name']}")
+    report = calibrate(data, args.observed, parse_bounds(args.params), out, args.holdout_sigma or (),
+                       jobs=args.jobs, scheduler=args.scheduler, max_evaluations=args.max_evaluations)
+    for name, p in report["parameters"].items():
+        print(f"{name} = {p['value']:.4g} +- {p['std']:.2g} (bounds {p['bounds'][0]:g}:{p['bounds'][1]:g})")
+    for part in ("calibration", "holdout"):
+        for sigma, e in report.get(part, {}).items():
+            print(f"{part} {sigma} kPa: curve error {100 * e['curve_rms_relative']:.1f} % of the peak, "
+                  f"peak error {100 * e['peak_relative_error']:+.1f} %")
+    print(f"{report['runs']} runs; report in {out}/calibration.json, figures {out}/fit_*.png")
     return 0
 
 
@@ -106,10 +177,46 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
+    run.add_argument("--no-render", action="store_true", help="skip the renders, animations and report")
     run.set_defaults(func=_run)
     analyze = sub.add_parser("analyze", help="rotation, Voronoi strain, fabric and shear surface of a run's snapshots, and its figures")
     analyze.add_argument("run_dir", help="a run directory (--out of `tidem run`), finished or interrupted")
     analyze.set_defaults(func=_analyze)
+    render = sub.add_parser("render", help="pictures, animations, VTK files and the HTML report of a run")
+    render.add_argument("run_dir", help="a run directory with snapshots (analysed: volumetric strain pictures too)")
+    render.add_argument("--width", type=int, default=640, help="picture width in pixels (default 640)")
+    render.add_argument("--no-animations", action="store_true", help="pictures, VTK and report only")
+    render.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
+    render.set_defaults(func=_render)
+    gallery = sub.add_parser("gallery", help="the renders/ gallery of the quick cases (runs them unless finished)")
+    gallery.add_argument("--out", default="renders", help="gallery folder (default renders)")
+    gallery.add_argument("--runs", default="runs", help="where the quick cases' runs are or go (default runs)")
+    gallery.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
+    gallery.add_argument("--quiet", action="store_true", help="no progress output")
+    gallery.set_defaults(func=_gallery)
+    sweep = sub.add_parser("sweep", help="runs of every combination of --set values (local processes or Dask)")
+    sweep.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
+    sweep.add_argument("--set", action="append", metavar="SECTION.KEY=V1,V2,...",
+                       help="values of a case key to sweep (repeat for a grid)")
+    sweep.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa) of every run")
+    sweep.add_argument("--out", help="sweep folder (default runs/sweep-<case>): sweep.csv and the cached runs")
+    sweep.add_argument("--jobs", type=int, help="local processes (default: all cores)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
+    sweep.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend of each run (default cpu)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress output")
+    sweep.set_defaults(func=_sweep)
+    calib = sub.add_parser("calibrate", help="fit micro-parameters to observed curves")
+    calib.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
+    calib.add_argument("--observed", required=True, help="TOML/JSON index of the observed curves")
+    calib.add_argument("--params", required=True, nargs="+", metavar="SECTION.KEY=LO:HI",
+                       help="parameters to fit and their bounds")
+    calib.add_argument("--holdout-sigma", type=float, nargs="+", metavar="KPA",
+                       help="observed normal stresses kept out of the fit and predicted")
+    calib.add_argument("--max-evaluations", type=int, default=12, help="optimizer iterations (default 12)")
+    calib.add_argument("--out", help="folder (default runs/calibrate-<case>)")
+    calib.add_argument("--jobs", type=int, help="local processes (default: all cores)")
+    calib.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
+    calib.set_defaults(func=_calibrate)
     sample = sub.add_parser("sample", help="build (or reuse from the cache) a case's sample and export it")
     sample.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
     sample.add_argument("--out", help="export folder (default runs/<case name>/sample)")

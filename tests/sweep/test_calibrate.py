@@ -1,0 +1,49 @@
+"""Calibration (tidem/sweep/calibrate.py): the loss, the observed-data reader, and a twin
+calibration that recovers a known friction angle."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from tidem.case import CaseError
+from tidem.sweep.calibrate import calibrate, curve_residuals, observed_from_run, parse_bounds, read_observed
+from tidem.sweep.executor import run_sweep
+from tidem.sweep.spec import RunSpec
+
+from tests.sweep.test_executor import TINY
+
+
+def test_identical_curves_have_zero_residuals_and_a_shift_shows_in_them():
+    strain = np.linspace(0, 0.1, 21)
+    frame = pd.DataFrame({"shear_strain": strain, "shear_stress": 1e4 * np.tanh(strain / 0.02),
+                          "normal_disp": 1e-3 * strain})
+    assert np.all(curve_residuals(frame, frame) == 0)
+    shifted = frame.assign(shear_stress=frame["shear_stress"] * 1.1)
+    r = curve_residuals(shifted, frame)
+    # 10 % of each stress over the peak, weighted by 1 / sqrt(21); the displacement part is zero
+    np.testing.assert_allclose(r[:21], 0.1 * frame["shear_stress"] / frame["shear_stress"].max() / np.sqrt(21))
+    assert np.all(r[21:] == 0)
+
+
+def test_bounds_are_parsed_and_checked():
+    assert parse_bounds(["soil.friction_deg=10:30", "soil.cohesion_kpa=0:5"]) == {
+        "soil.friction_deg": (10.0, 30.0), "soil.cohesion_kpa": (0.0, 5.0)}
+    with pytest.raises(CaseError, match="lo < hi"):
+        parse_bounds(["soil.friction_deg=30:10"])
+
+
+@pytest.mark.slow
+def test_a_twin_calibration_recovers_the_friction_angle(tmp_path):
+    """Twin data: tidem at friction 24 deg (two normal stresses) with 2 % noise; the fit on
+    20 kPa starts at 15 deg within 10:40 and must land within 2 deg of 24; 40 kPa is held
+    out and predicted within 10 % of its peak."""
+    true = RunSpec(TINY, {"soil.friction_deg": 24.0, "test.shear_strain_end": 0.05}, (20.0, 40.0))
+    run_sweep([true], tmp_path / "truth", jobs=1)
+    index = observed_from_run(tmp_path / "truth" / true.key() / "run", tmp_path / "observed" / "observed.toml",
+                              noise=0.02)
+    assert sorted(read_observed(index).curves) == [20.0, 40.0]
+    data = {**TINY, "test": {**TINY["test"], "shear_strain_end": 0.05}}
+    report = calibrate(data, index, {"soil.friction_deg": (10.0, 40.0)}, tmp_path / "fit", holdout_kpa=[40.0],
+                       jobs=2, max_evaluations=6, start={"soil.friction_deg": 15.0})
+    fitted = report["parameters"]["soil.friction_deg"]
+    assert abs(fitted["value"] - 24.0) < 2.0
+    assert abs(report["holdout"]["40"]["peak_relative_error"]) < 0.10

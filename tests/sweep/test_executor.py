@@ -1,0 +1,64 @@
+"""The sweep executor (tidem/sweep/executor.py): local pool and Dask give the same runs,
+a finished run is never redone, a failed run is reported without stopping the others."""
+import json
+
+import pytest
+
+from tidem.case import CaseError
+from tidem.sweep.executor import run_sweep, sweep_table
+from tidem.sweep.spec import RunSpec, grid
+
+# a tiny test: few spheres, 2 % of shear strain, no snapshots
+TINY = {"name": "tiny-sweep", "box": {"length": 0.1, "width": 0.1, "height": 0.1},
+        "soil": {"radius_min": 0.007, "radius_max": 0.011, "cohesion_kpa": 0.0, "rolling": False},
+        "test": {"normal_stresses_kpa": [20.0], "shear_strain_end": 0.02, "inertial_number": 2e-3,
+                 "log_every_strain": 0.005, "snapshot_every_strain": 0.0}}
+
+
+@pytest.fixture(scope="module")
+def pool_runs(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("pool")
+    specs = grid(TINY, ["soil.friction_deg=10,30"])
+    return specs, cache, run_sweep(specs, cache, jobs=2)
+
+
+def test_the_grid_is_every_combination_and_checked_first():
+    specs = grid(TINY, ["soil.friction_deg=10,20,30", "wall.friction_deg=0,8"])
+    assert len(specs) == 6 and len({s.key() for s in specs}) == 6
+    assert specs[1].overrides == {"soil.friction_deg": 10, "wall.friction_deg": 8}
+    with pytest.raises(CaseError, match=r"\[soil\] friction_deg = 95 is outside the allowed range"):
+        grid(TINY, ["soil.friction_deg=10,95"])
+
+
+def test_local_pool_runs_and_tabulates(pool_runs):
+    specs, _, records = pool_runs
+    assert [r["status"] for r in records] == ["done", "done"]
+    table = sweep_table(records)
+    assert list(table["soil.friction_deg"]) == [10, 30]
+    # more friction, more strength: the sweep reports what each run gave
+    assert table["peak_20kPa"].iloc[1] > table["peak_20kPa"].iloc[0]
+
+
+def test_a_dask_cluster_gives_the_same_results_as_the_local_pool(pool_runs, tmp_path):
+    from dask.distributed import LocalCluster
+    specs, _, records = pool_runs
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        on_dask = run_sweep(specs, tmp_path, scheduler=cluster.scheduler_address)
+    # the engine is deterministic: bitwise the same results (all but the wall-clock times)
+    def results(records):
+        return [[{k: v for k, v in t.items() if k != "wall_seconds_this_process"} for t in r["tests"]]
+                for r in records]
+    assert results(on_dask) == results(records)
+    assert not any(r["cached"] for r in on_dask)
+
+
+def test_a_stopped_sweep_resumes_without_redoing_finished_runs(pool_runs):
+    specs, cache, records = pool_runs
+    first = json.loads((cache / specs[0].key() / "record.json").read_text())
+    # as if the sweep had stopped after its first two runs: add a failing run and start it again
+    failing = RunSpec(TINY, {"soil.friction_deg": 10}, normal_stresses_kpa=(-5.0,))
+    again = run_sweep(specs + [failing], cache, jobs=2)
+    assert [r["cached"] for r in again] == [True, True, False]
+    assert again[0]["wall_seconds"] == first["wall_seconds"]  # read back, not rerun
+    assert again[2]["status"] == "failed" and "normal stress -5.0 kPa is outside the allowed range" in again[2]["error"]
+    assert (cache / failing.key() / "error.txt").exists() and not (cache / failing.key() / "record.json").exists()

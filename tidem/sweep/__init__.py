@@ -1,0 +1,2 @@
+"""Sweeps of independent runs (a local process pool or a Dask cluster) and the
+calibration of micro-parameters against measured curves."""

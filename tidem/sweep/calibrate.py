@@ -1,0 +1,243 @@
+"""Calibration of micro-parameters against measured shear curves (the paper's manual
+fit of friction, cohesion and the soil-rock interface, done by an optimizer).
+
+Observed data (shared/spec/interfaces.md): a TOML or JSON file naming one CSV per
+normal stress (columns shear_strain, shear_stress in Pa, optionally normal_disp in m)
+and the box size:
+
+    box_length = 0.2        # m
+    box_width = 0.2         # m
+    [[curve]]
+    sigma_kpa = 13.9
+    file = "obs_13.9.csv"   # relative to the TOML file
+
+Loss (stated): for each calibration normal stress, the model's shear stress at the
+observed strains minus the observed, divided by the observed peak, and (when
+observed) the same for the normal displacement divided by its largest observed
+magnitude; each curve's residuals are weighted by 1/sqrt(its point count), so every
+curve counts the same. scipy.optimize.least_squares (trust region reflective)
+minimises the sum of squares over the parameters scaled to [0, 1] within their
+bounds; the Jacobian is a forward difference of `step` (a fraction of each range,
+large enough to see through the run-to-run scatter of a DEM), its runs done in
+parallel by the sweep executor (cached: no point is run twice). Uncertainty: the
+Gauss-Newton covariance s^2 (J^T J)^-1 at the fit, s^2 = 2 cost / (residuals -
+parameters).
+"""
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+
+from tidem.case import CaseError
+from tidem.sweep.executor import run_sweep
+from tidem.sweep.spec import RunSpec
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10
+    import tomli as tomllib
+
+
+@dataclass(frozen=True)
+class Observed:
+    """Measured curves by normal stress (kPa) and the box they were measured in (m)."""
+
+    curves: dict
+    box_length: float
+    box_width: float
+
+
+def read_observed(path: str | Path) -> Observed:
+    """Observed curves from their TOML/JSON index (format in the module docstring)."""
+    path = Path(path)
+    text = path.read_text()
+    data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
+    for key in ("box_length", "box_width", "curve"):
+        if key not in data:
+            raise CaseError(f"{path}: the observed data needs '{key}'")
+    curves = {}
+    for entry in data["curve"]:
+        frame = pd.read_csv(path.parent / entry["file"])
+        missing = {"shear_strain", "shear_stress"} - set(frame.columns)
+        if missing:
+            raise CaseError(f"{entry['file']}: missing column(s) {sorted(missing)}")
+        curves[float(entry["sigma_kpa"])] = frame
+    return Observed(curves, float(data["box_length"]), float(data["box_width"]))
+
+
+def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0, seed: int = 0) -> Path:
+    """Observed data made from a tidem run (twin data): each normal stress's shear_strain,
+    shear_stress and normal_disp, with Gaussian noise of `noise` x the curve's peak added to
+    the stress; written beside the TOML index `index`."""
+    run_dir, index = Path(run_dir), Path(index)
+    index.parent.mkdir(parents=True, exist_ok=True)
+    case = json.loads((run_dir / "case.json").read_text())
+    rng = np.random.default_rng(seed)
+    lines = [f"box_length = {case['box']['length']}", f"box_width = {case['box']['width']}"]
+    for folder in sorted(run_dir.glob("sigma_*")):
+        frame = pd.read_csv(folder / "shear.csv")[["shear_strain", "shear_stress", "normal_disp"]]
+        frame["shear_stress"] += noise * frame["shear_stress"].max() * rng.standard_normal(len(frame))
+        name = f"observed_{folder.name}.csv"
+        frame.to_csv(index.parent / name, index=False)
+        lines += ["[[curve]]", f"sigma_kpa = {folder.name.removeprefix('sigma_')}", f'file = "{name}"']
+    index.write_text("\n".join(lines) + "\n")
+    return index
+
+
+def parse_bounds(texts: list[str]) -> dict[str, tuple[float, float]]:
+    """--params name=lo:hi,... as {name: (lo, hi)}."""
+    bounds = {}
+    for text in ",".join(texts).split(","):
+        name, sep, span = text.partition("=")
+        lo, colon, hi = span.partition(":")
+        try:
+            low, high = float(lo), float(hi)
+        except ValueError:
+            low = high = None
+        if not sep or not colon or low is None or not low < high:
+            raise CaseError(f"--params {text!r}: write it as section.key=lo:hi with lo < hi")
+        bounds[name.strip()] = (low, high)
+    return bounds
+
+
+def curve_residuals(model: pd.DataFrame, observed: pd.DataFrame) -> np.ndarray:
+    """The loss's residuals of one normal stress (module docstring)."""
+    strain = observed["shear_strain"].to_numpy()
+    strain = strain[strain <= model["shear_strain"].iloc[-1]]
+    weight = 1.0 / np.sqrt(max(len(strain), 1))
+    tau = np.interp(strain, model["shear_strain"], model["shear_stress"])
+    observed_tau = observed["shear_stress"].to_numpy()[: len(strain)]
+    parts = [(tau - observed_tau) / np.max(np.abs(observed["shear_stress"])) * weight]
+    if "normal_disp" in observed:
+        disp = np.interp(strain, model["shear_strain"], model["normal_disp"])
+        scale = max(np.max(np.abs(observed["normal_disp"])), 1e-12)
+        parts.append((disp - observed["normal_disp"].to_numpy()[: len(strain)]) / scale * weight)
+    return np.concatenate(parts)
+
+
+class Calibration:
+    """The fit of `bounds` (section.key -> (lo, hi)) to the observed curves at `sigmas` (kPa)."""
+
+    def __init__(self, case_data: dict, observed: Observed, bounds: dict, sigmas: list[float], cache: Path,
+                 jobs: int | None = None, scheduler: str | None = None, step: float = 0.05, progress=None):
+        missing = [s for s in sigmas if s not in observed.curves]
+        if missing:
+            raise CaseError(f"no observed curve at {missing} kPa (observed: {sorted(observed.curves)})")
+        self.case_data, self.observed, self.bounds, self.sigmas = case_data, observed, bounds, list(sigmas)
+        self.cache, self.jobs, self.scheduler, self.step, self.progress = Path(cache), jobs, scheduler, step, progress
+        self.names = list(bounds)
+        self.low = np.array([bounds[n][0] for n in self.names])
+        self.span = np.array([bounds[n][1] - bounds[n][0] for n in self.names])
+        self.runs = 0
+        self._spec(np.full(len(self.names), 0.5), self.sigmas)  # bad names or ranges fail before any run
+
+    def values(self, u: np.ndarray) -> dict:
+        return {n: float(v) for n, v in zip(self.names, self.low + np.clip(u, 0, 1) * self.span)}
+
+    def _spec(self, u, sigmas) -> RunSpec:
+        spec = RunSpec(self.case_data, self.values(u), tuple(sigmas))
+        spec.case()  # checks the overrides like a case file
+        return spec
+
+    def curves(self, points: list[np.ndarray], sigmas) -> list[dict]:
+        """The model's curves {sigma_kpa: frame} at each point (runs in parallel, cached)."""
+        specs = [self._spec(u, sigmas) for u in points]
+        records = run_sweep(specs, self.cache, self.jobs, self.scheduler, progress=self.progress)
+        failed = [r for r in records if r["status"] != "done"]
+        if failed:
+            raise RuntimeError(f"calibration run {failed[0]['overrides']} failed: {failed[0]['error']}")
+        self.runs += sum(not r["cached"] for r in records)
+        return [{s: pd.read_csv(self.cache / spec.key() / "run" / f"sigma_{s:g}" / "shear.csv") for s in sigmas}
+                for spec in specs]
+
+    def residuals_of(self, curves: dict) -> np.ndarray:
+        return np.concatenate([curve_residuals(curves[s], self.observed.curves[s]) for s in self.sigmas])
+
+    def _fun(self, u):
+        return self.residuals_of(self.curves([u], self.sigmas)[0])
+
+    def _jac(self, u):
+        steps = [np.minimum(u + self.step * np.eye(len(u))[k], 1.0) for k in range(len(u))]
+        curves = self.curves([u] + steps, self.sigmas)
+        base = self.residuals_of(curves[0])
+        columns = [(self.residuals_of(c) - base) / (s[k] - u[k] if s[k] != u[k] else -self.step)
+                   for k, (c, s) in enumerate(zip(curves[1:], steps))]
+        return np.stack(columns, axis=1)
+
+    def fit(self, start: dict | None = None, max_evaluations: int = 12) -> dict:
+        """Fitted values, their standard errors and the fit's residual norm."""
+        u0 = np.full(len(self.names), 0.5) if start is None else np.array(
+            [(start[n] - lo) / sp for n, lo, sp in zip(self.names, self.low, self.span)])
+        result = least_squares(self._fun, u0, jac=self._jac, bounds=(0.0, 1.0), method="trf",
+                               max_nfev=max_evaluations, x_scale=1.0)
+        dof = max(len(result.fun) - len(u0), 1)
+        s2 = 2 * result.cost / dof
+        try:
+            covariance = s2 * np.linalg.inv(result.jac.T @ result.jac)
+            std = np.sqrt(np.diag(covariance)) * self.span
+        except np.linalg.LinAlgError:
+            std = np.full(len(u0), np.inf)
+        return {"values": self.values(result.x), "std": dict(zip(self.names, map(float, std))),
+                "rms_residual": float(np.sqrt(np.mean(result.fun ** 2))), "optimizer_status": int(result.status),
+                "optimizer_message": str(result.message), "function_evaluations": int(result.nfev),
+                "u": result.x.tolist()}
+
+
+def curve_errors(model: pd.DataFrame, observed: pd.DataFrame) -> dict:
+    """Relative RMS error of the shear stress curve and the relative peak error."""
+    strain = observed["shear_strain"].to_numpy()
+    strain = strain[strain <= model["shear_strain"].iloc[-1]]
+    tau = np.interp(strain, model["shear_strain"], model["shear_stress"])
+    observed_tau = observed["shear_stress"].to_numpy()[: len(strain)]
+    peak = float(np.max(observed["shear_stress"]))
+    return {"curve_rms_relative": float(np.sqrt(np.mean((tau - observed_tau) ** 2)) / peak),
+            "peak_relative_error": float(model["shear_stress"].max() / peak - 1.0)}
+
+
+def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Path, holdout_kpa=(),
+              jobs: int | None = None, scheduler: str | None = None, max_evaluations: int = 12,
+              start: dict | None = None, progress=None) -> dict:
+    """Fit `bounds` on the observed normal stresses not held out, predict the held-out ones;
+    writes OUT/calibration.json and OUT/fit_calibration.png, OUT/fit_holdout.png; returns the report."""
+    from tidem.report.plots import shear_curves
+    from tidem.io_atomic import atomic_write_text
+    observed = read_observed(observed_path)
+    case = RunSpec(case_data).case()
+    if not (np.isclose(case.box.length, observed.box_length) and np.isclose(case.box.width, observed.box_width)):
+        raise CaseError(f"the observed box is {observed.box_length} x {observed.box_width} m, the case's "
+                        f"{case.box.length} x {case.box.width} m: stresses would not compare")
+    holdout = [float(s) for s in holdout_kpa]
+    unknown = [s for s in holdout if s not in observed.curves]
+    if unknown:
+        raise CaseError(f"--holdout-sigma {unknown}: no observed curve there (observed: {sorted(observed.curves)})")
+    sigmas = [s for s in sorted(observed.curves) if s not in holdout]
+    if not sigmas:
+        raise CaseError("every observed normal stress is held out: nothing to calibrate on")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fitter = Calibration(case_data, observed, bounds, sigmas, out / "runs", jobs, scheduler, progress=progress)
+    fit = fitter.fit(start, max_evaluations)
+    u = np.array(fit["u"])
+    report = {"parameters": {n: {"value": fit["values"][n], "std": fit["std"][n], "bounds": list(bounds[n])}
+                             for n in fitter.names},
+              "calibration_sigmas_kpa": sigmas, "holdout_sigmas_kpa": holdout, "fit": fit,
+              "loss": "shear stress (and normal displacement) residuals at the observed strains over the observed "
+                      "peak (largest displacement), each curve weighted by 1/sqrt(points)"}
+    for part, part_sigmas in (("calibration", sigmas), ("holdout", holdout)):
+        if not part_sigmas:
+            continue
+        model = fitter.curves([u], part_sigmas)[0]
+        report[part] = {f"{s:g}": curve_errors(model[s], observed.curves[s]) for s in part_sigmas}
+        run_dir = out / "runs" / fitter._spec(u, part_sigmas).key() / "run"
+        plt_fig = shear_curves(run_dir, out / f"fit_{part}.png", observed={s: observed.curves[s] for s in part_sigmas})
+        import matplotlib.pyplot as plt
+        plt.close(plt_fig)
+    report["runs"] = fitter.runs
+    atomic_write_text(out / "calibration.json", json.dumps(report, indent=2))
+    return report

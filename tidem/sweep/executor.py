@@ -1,0 +1,111 @@
+"""Run many specifications, each in its own process (Taichi is process-global), on a
+local process pool or, given a scheduler address, on a Dask cluster (dask.distributed).
+
+Results are cached on disk under CACHE/<spec key>/ (the run directory, and
+record.json once it finished), so a finished run is never redone: a sweep killed
+half way continues where it stopped when started again. A failed run is reported
+with its error (CACHE/<key>/error.txt) and does not stop the others; it is tried
+again next time.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from tidem.io_atomic import atomic_write_text
+from tidem.sweep.spec import RunSpec
+
+
+def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None = None) -> dict:
+    """Run one specification in this process (a pool or Dask worker): the direct shear test
+    into run_dir; returns its record (key, overrides, tests, envelope, wall seconds)."""
+    from tidem.engine import backend
+    backend.init(arch, threads=threads)
+    from tidem.protocol.direct_shear import run_case
+    started = time.perf_counter()
+    summary = run_case(spec.case(), Path(run_dir), list(spec.sigmas()), quiet=True)
+    return {"key": spec.key(), "overrides": spec.overrides, "status": "done", "tests": summary["tests"],
+            "envelope": summary.get("envelope"), "wall_seconds": time.perf_counter() - started}
+
+
+def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None) -> dict:
+    try:
+        return run_spec(spec, run_dir, arch, threads)
+    except Exception as err:  # reported in the sweep's table, never hidden
+        return {"key": spec.key(), "overrides": spec.overrides, "status": "failed",
+                "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
+
+
+def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, scheduler: str | None = None,
+              arch: str = "cpu", progress=None) -> list[dict]:
+    """Records of all specs in their order: cached ones read back, the others run (jobs local
+    processes, default all cores / 1 thread each, or on the Dask scheduler at `scheduler`,
+    e.g. tcp://host:8786). progress(done, total, record) after each run."""
+    cache = Path(cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    records, todo = {}, []
+    for spec in specs:
+        key = spec.key()
+        record_file = cache / key / "record.json"
+        if record_file.exists():
+            records[key] = {**json.loads(record_file.read_text()), "cached": True}
+        elif key not in {s.key() for s in todo}:
+            todo.append(spec)
+    done = len(specs) - len(todo)
+    if progress:
+        progress(done, len(specs), None)
+
+    def finished(record):
+        nonlocal done
+        folder = cache / record["key"]
+        folder.mkdir(exist_ok=True)
+        if record["status"] == "done":
+            atomic_write_text(folder / "record.json", json.dumps(record, indent=2, default=float))
+            (folder / "error.txt").unlink(missing_ok=True)
+        else:
+            atomic_write_text(folder / "error.txt", record["traceback"])
+        records[record["key"]] = {**record, "cached": False}
+        done += 1
+        if progress:
+            progress(done, len(specs), record)
+
+    if todo and scheduler:
+        from dask.distributed import Client, as_completed as dask_completed
+        with Client(scheduler) as client:
+            futures = [client.submit(_safe_run, spec, str(cache / spec.key() / "run"), arch, 1, pure=False)
+                       for spec in todo]
+            for future in dask_completed(futures):
+                finished(future.result())
+    elif todo:
+        jobs = jobs or os.cpu_count() or 1
+        threads = max(1, (os.cpu_count() or 1) // jobs)
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
+            futures = [pool.submit(_safe_run, spec, str(cache / spec.key() / "run"), arch, threads) for spec in todo]
+            for future in as_completed(futures):
+                finished(future.result())
+    return [records[spec.key()] for spec in specs]
+
+
+def sweep_table(records: list[dict]):
+    """One row per run: key, status, the overrides, per normal stress the peak and residual
+    shear stress (Pa) and the maximum dilation (m), the envelope's cohesion (Pa) and
+    friction angle (deg), the error of a failed run."""
+    import pandas as pd
+    rows = []
+    for record in records:
+        row = {"key": record["key"], "status": record["status"], **record["overrides"]}
+        for test in record.get("tests", []):
+            s = f"{test['sigma_n'] / 1e3:g}kPa"
+            row.update({f"peak_{s}": test["peak_shear_stress"], f"residual_{s}": test["residual_shear_stress"],
+                        f"max_dilation_{s}": test["max_dilation"]})
+        env = record.get("envelope") or {}
+        row.update({"cohesion": env.get("cohesion"), "friction_deg": env.get("friction_deg"),
+                    "error": record.get("error", "")})
+        rows.append(row)
+    return pd.DataFrame(rows)
