@@ -15,11 +15,12 @@ Loss (stated): for each calibration normal stress, the model's shear stress at t
 observed strains minus the observed, divided by the observed peak, and (when
 observed) the same for the normal displacement divided by its largest observed
 magnitude; each curve's residuals are weighted by 1/sqrt(its point count), so every
-curve counts the same. scipy.optimize.least_squares (trust region reflective)
+curve counts the same. scipy.optimize.least_squares (dogbox trust region)
 minimises the sum of squares over the parameters scaled to [0, 1] within their
-bounds; the Jacobian is a forward difference of `step` (a fraction of each range,
-large enough to see through the run-to-run scatter of a DEM), its runs done in
-parallel by the sweep executor (cached: no point is run twice). Uncertainty: the
+bounds; the Jacobian is a central difference of half-width `step` (10 % of each
+range: a DEM's response is smooth only at that scale, below it the run-to-run
+scatter of a chaotic packing dominates), its runs done in parallel by the sweep
+executor (cached: no point is run twice). Uncertainty: the
 Gauss-Newton covariance s^2 (J^T J)^-1 at the fit, s^2 = 2 cost / (residuals -
 parameters).
 """
@@ -125,7 +126,7 @@ class Calibration:
     """The fit of `bounds` (section.key -> (lo, hi)) to the observed curves at `sigmas` (kPa)."""
 
     def __init__(self, case_data: dict, observed: Observed, bounds: dict, sigmas: list[float], cache: Path,
-                 jobs: int | None = None, scheduler: str | None = None, step: float = 0.05, progress=None):
+                 jobs: int | None = None, scheduler: str | None = None, step: float = 0.1, progress=None):
         missing = [s for s in sigmas if s not in observed.curves]
         if missing:
             raise CaseError(f"no observed curve at {missing} kPa (observed: {sorted(observed.curves)})")
@@ -163,18 +164,20 @@ class Calibration:
         return self.residuals_of(self.curves([u], self.sigmas)[0])
 
     def _jac(self, u):
-        steps = [np.minimum(u + self.step * np.eye(len(u))[k], 1.0) for k in range(len(u))]
-        curves = self.curves([u] + steps, self.sigmas)
-        base = self.residuals_of(curves[0])
-        columns = [(self.residuals_of(c) - base) / (s[k] - u[k] if s[k] != u[k] else -self.step)
-                   for k, (c, s) in enumerate(zip(curves[1:], steps))]
-        return np.stack(columns, axis=1)
+        """Central differences of half-width `step` (one-sided at a bound), all runs in one batch."""
+        eye = np.eye(len(u))
+        ups = [np.minimum(u + self.step * eye[k], 1.0) for k in range(len(u))]
+        downs = [np.maximum(u - self.step * eye[k], 0.0) for k in range(len(u))]
+        curves = self.curves(ups + downs, self.sigmas)
+        n = len(u)
+        return np.stack([(self.residuals_of(curves[k]) - self.residuals_of(curves[n + k])) / (ups[k][k] - downs[k][k])
+                         for k in range(n)], axis=1)
 
     def fit(self, start: dict | None = None, max_evaluations: int = 12) -> dict:
         """Fitted values, their standard errors and the fit's residual norm."""
         u0 = np.full(len(self.names), 0.5) if start is None else np.array(
             [(start[n] - lo) / sp for n, lo, sp in zip(self.names, self.low, self.span)])
-        result = least_squares(self._fun, u0, jac=self._jac, bounds=(0.0, 1.0), method="trf",
+        result = least_squares(self._fun, u0, jac=self._jac, bounds=(0.0, 1.0), method="dogbox",
                                max_nfev=max_evaluations, x_scale=1.0)
         dof = max(len(result.fun) - len(u0), 1)
         s2 = 2 * result.cost / dof
