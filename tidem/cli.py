@@ -135,6 +135,35 @@ def _calibrate(args) -> int:
     return 0
 
 
+def _crosscheck(args) -> int:
+    import shutil
+    from pathlib import Path
+
+    from tidem.case import load_case
+    case = load_case(args.case)
+    if shutil.which(args.yade) is None:
+        print(f"tidem crosscheck: {args.yade!r} not found. YADE is not installed: apt-get install yade "
+              f"(Debian/Ubuntu, YADE 2023.02a), then run again", file=sys.stderr)
+        return 2
+    from tidem.engine import backend
+    backend.init("cpu")
+    from tidem.crosscheck.direct_shear import crosscheck_yade
+    sigmas = sorted(case.test.normal_stresses_kpa)
+    if args.quick:
+        sigmas = [sigmas[0], sigmas[-1]] if len(sigmas) > 1 else sigmas
+    out = Path(args.out or f"runs/crosscheck-{case.name}")
+    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    comparison = crosscheck_yade(case, out, sigmas, yade=args.yade, threads=args.threads, say=say)
+    for row in comparison["rows"]:
+        unit, scale = ("s", 1.0) if row["quantity"] == "seconds" else (
+            ("mm", 1e3) if row["quantity"] == "max_dilation" else ("kPa", 1e-3))
+        seed = "" if row["quantity"] == "seconds" else f", other seed {scale * row['tidem_other_seed']:.2f}"
+        print(f"{row['sigma_kpa']:g} kPa {row['quantity']}: tidem {scale * row['tidem']:.2f} {unit}, "
+              f"YADE {scale * row['yade']:.2f} {unit} ({100 * row['yade_vs_tidem']:+.1f} %){seed}")
+    print(f"comparison in {out}/comparison.json, comparison.csv, comparison.png")
+    return 0
+
+
 def _sample(args) -> int:
     import shutil
     from pathlib import Path
@@ -217,6 +246,15 @@ def build_parser() -> argparse.ArgumentParser:
     calib.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     calib.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
     calib.set_defaults(func=_calibrate)
+    cross = sub.add_parser("crosscheck", help="the same direct shear test in tidem and in another engine")
+    cross.add_argument("engine", choices=["yade"], help="the engine to compare with")
+    cross.add_argument("--case", help="case TOML file, soil only (default: the embedded quick soil case)")
+    cross.add_argument("--quick", action="store_true", help="only the lowest and highest normal stresses")
+    cross.add_argument("--out", help="folder (default runs/crosscheck-<case>)")
+    cross.add_argument("--threads", type=int, default=2, help="YADE threads (-j, default 2)")
+    cross.add_argument("--yade", default="yade", help="the YADE executable (default yade)")
+    cross.add_argument("--quiet", action="store_true", help="no progress output")
+    cross.set_defaults(func=_crosscheck)
     sample = sub.add_parser("sample", help="build (or reuse from the cache) a case's sample and export it")
     sample.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
     sample.add_argument("--out", help="export folder (default runs/<case name>/sample)")

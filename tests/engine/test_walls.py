@@ -157,7 +157,7 @@ def settled_box(side_friction_deg):
     return Simulation(scene)
 
 
-@pytest.mark.parametrize("side_friction", [0.0, 8.0])
+@pytest.mark.parametrize("side_friction", [0.0, pytest.param(8.0, marks=pytest.mark.slow)])
 def test_settled_column_loads_the_walls_with_its_weight(side_friction):
     sim = settled_box(side_friction)
     weight = sim.masses().sum() * G

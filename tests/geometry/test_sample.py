@@ -39,6 +39,7 @@ def test_srm_sample_reaches_its_rock_content_with_rigid_blocks_inside_their_poly
     assert 0.2 < r["void_ratio"] < 1.2 and r["soil_matrix_void_ratio"] > r["void_ratio"]
 
 
+@pytest.mark.slow  # the bitwise resume and Dask-vs-pool tests exercise the same determinism by default
 def test_sample_build_is_deterministic_from_the_seed(srm):
     again = samples.build_sample(parse_case(TINY_SRM))
     assert np.array_equal(again.packing.centers, srm.packing.centers)

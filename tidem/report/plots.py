@@ -31,10 +31,13 @@ def _tests(run_dir: Path) -> list[tuple[float, Path]]:
     return sorted(folders)
 
 
-def shear_curves(run_dir: Path, out: Path, observed: dict[float, pd.DataFrame] | None = None) -> plt.Figure:
+def shear_curves(run_dir: Path, out: Path, observed: dict[float, pd.DataFrame] | None = None,
+                 observed_label: str = "observed", title: str = "") -> plt.Figure:
     """Fig. 7/8: shear stress (kPa) and normal displacement (mm) against shear strain (%),
     one curve per normal stress; observed points (shear_strain, shear_stress[, normal_disp]) when given."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True)
+    if title:
+        top.set_title(title)
     for sigma, folder in _tests(run_dir):
         frame = pd.read_csv(folder / "shear.csv")
         line, = top.plot(100 * frame["shear_strain"], frame["shear_stress"] / 1e3, label=f"{sigma:g} kPa")
@@ -42,7 +45,7 @@ def shear_curves(run_dir: Path, out: Path, observed: dict[float, pd.DataFrame] |
         seen = (observed or {}).get(sigma)
         if seen is not None:
             top.plot(100 * seen["shear_strain"], seen["shear_stress"] / 1e3, "o", color=line.get_color(), ms=4,
-                     mfc="none", label=f"{sigma:g} kPa observed")
+                     mfc="none", label=f"{sigma:g} kPa {observed_label}")
             if "normal_disp" in seen:
                 bottom.plot(100 * seen["shear_strain"], 1e3 * seen["normal_disp"], "o", color=line.get_color(),
                             ms=4, mfc="none")

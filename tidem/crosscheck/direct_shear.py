@@ -1,0 +1,150 @@
+"""`tidem crosscheck yade`: the direct shear test of a case in tidem and in YADE on the
+same sample, and the comparison of their curves.
+
+tidem writes the sample (YADE's sphere format) and a scene file with the case's
+materials, the split box as named facets, gravity, damping, tidem's time step and
+protocol (servo law and gains, consolidation criteria, cohesion stage, shear speed
+and steps per normal stress); tidem/crosscheck/yade_direct_shear.py builds the same
+scene in YADE (`yade -jN -n -x`). tidem runs the same tests on the same sample and,
+for scale, on a sample of another packing seed: a difference between the engines
+is judged against that seed scatter. Soil samples only (rock blocks would need
+YADE clumps of the same members; not done).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from geometry.sample import cached_sample
+from tidem.case import Case, CaseError
+from tidem.case_materials import soil_material, wall_material
+from tidem.io_atomic import atomic_write_text
+from tidem.packing import write_packing
+from tidem.protocol.direct_shear import LOWER, UPPER, DirectShearTest, curve_summary, mohr_coulomb
+
+YADE_SCRIPT = Path(__file__).with_name("yade_direct_shear.py")
+INSTALL_HINT = "YADE is not installed: apt-get install yade (Debian/Ubuntu, YADE 2023.02a), then run again"
+
+
+def _material(m) -> dict:
+    return {"young": m.young, "poisson": m.poisson, "friction_deg": m.friction_deg, "density": m.density,
+            "is_cohesive": m.is_cohesive, "normal_cohesion": m.normal_cohesion, "shear_cohesion": m.shear_cohesion,
+            "moment_law": m.moment_law, "alpha_kr": m.alpha_kr, "alpha_ktw": m.alpha_ktw, "eta_roll": m.eta_roll,
+            "eta_twist": m.eta_twist, "fragile": m.fragile}
+
+
+def scene_of(case: Case, tests: list[DirectShearTest], sample_file: Path) -> dict:
+    """The YADE scene file's content for the given tidem tests (one per normal stress)."""
+    first = tests[0]
+    t = case.test
+    walls = {body.name: body.vertices[body.triangles].tolist()
+             for body in first.box.wall_bodies(0, platen_height=first.platen_height)}
+    protocol = []
+    for test in tests:
+        dt, speed = test.sim.dt, test.shear_speed
+        protocol.append({"sigma_kpa": test.normal_stress / 1e3, "shear_speed": speed,
+                         "shear_steps": int(math.ceil(t.shear_strain_end * test.box.length / (speed * dt))),
+                         "log_steps": max(1, int(round(t.log_every_strain * test.box.length / (speed * dt))))})
+    return {"sample": str(sample_file), "soil": _material(soil_material(case)), "wall": _material(wall_material(case)),
+            "walls": walls, "upper": list(UPPER), "lower": list(LOWER), "gravity": [0.0, 0.0, -9.81],
+            "box": {"length": case.box.length, "width": case.box.width},
+            "test": {"dt": first.sim.dt, "damping": t.damping, "servo_gain": t.servo_gain,
+                     "servo_integral_gain": t.servo_integral_gain,
+                     "servo_max_speed": 0.02 * case.soil.radius_min / first.sim.dt,
+                     "consolidation_tolerance": t.consolidation_tolerance,
+                     "unbalanced_force_max": t.unbalanced_force_max, "consolidation_max_steps": 400_000,
+                     "cohesion_stage": t.cohesion_stage},
+            "tests": protocol}
+
+
+def _tidem_curves(case: Case, sample, sigmas: list[float], out: Path, say) -> tuple[list[DirectShearTest], dict]:
+    tests, seconds = [], {}
+    for sigma in sigmas:
+        started = time.perf_counter()
+        test = DirectShearTest(case, sample, sigma * 1e3)
+        test.consolidate()
+        folder = out / f"sigma_{sigma:g}"
+        folder.mkdir(parents=True, exist_ok=True)
+        test.shear(folder / "shear.csv")
+        seconds[sigma] = time.perf_counter() - started
+        say(f"tidem {out.name}: {sigma:g} kPa done in {seconds[sigma]:.0f} s")
+        tests.append(test)
+    return tests, seconds
+
+
+def _features(folder: Path, sigma: float) -> dict:
+    frame = pd.read_csv(folder / f"sigma_{sigma:g}" / "shear.csv")
+    if "inertial_number" not in frame:
+        frame["inertial_number"] = np.nan
+    s = curve_summary(frame, sigma * 1e3)
+    return {k: s[k] for k in ("peak_shear_stress", "strain_at_peak", "residual_shear_stress", "max_dilation",
+                              "servo_error_max")}
+
+
+def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yade", threads: int = 2,
+                    say=lambda message: None) -> dict:
+    """Run both engines (and tidem on a second packing seed) and write OUT/comparison.json and
+    OUT/comparison.csv; returns the comparison."""
+    if case.rock.content > 0:
+        raise CaseError("crosscheck yade: soil cases only (rock blocks are not exported to YADE)")
+    executable = shutil.which(yade)
+    if executable is None:
+        raise FileNotFoundError(INSTALL_HINT)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sample, _, _ = cached_sample(case)
+    sample_file = out / "sample.txt"
+    write_packing(sample_file, sample.packing)
+    tests, tidem_seconds = _tidem_curves(case, sample, sigmas, out / "tidem", say)
+    scene_file = out / "yade_scene.json"
+    atomic_write_text(scene_file, json.dumps(scene_of(case, tests, sample_file.resolve()), indent=1))
+    say(f"yade: running {len(sigmas)} normal stresses with {threads} threads")
+    started = time.perf_counter()
+    done = subprocess.run([executable, f"-j{threads}", "-n", "-x", str(YADE_SCRIPT), str(scene_file),
+                           str(out / "yade")], capture_output=True, text=True)
+    yade_seconds = time.perf_counter() - started
+    if done.returncode != 0:
+        raise RuntimeError(f"YADE failed (exit {done.returncode}): {done.stderr[-2000:]}")
+    timing = {t["sigma_kpa"]: t["seconds"] for t in json.loads((out / "yade" / "timing.json").read_text())}
+    other = dataclasses.replace(case, test=dataclasses.replace(case.test, seed=case.test.seed + 1))
+    other_sample, _, _ = cached_sample(other)
+    _tidem_curves(other, other_sample, sigmas, out / "tidem_other_seed", say)
+    rows = []
+    for sigma in sigmas:
+        a, b = _features(out / "tidem", sigma), _features(out / "yade", sigma)
+        c = _features(out / "tidem_other_seed", sigma)
+        for key in ("peak_shear_stress", "residual_shear_stress", "max_dilation"):
+            rows.append({"sigma_kpa": sigma, "quantity": key, "tidem": a[key], "yade": b[key],
+                         "tidem_other_seed": c[key], "yade_vs_tidem": b[key] / a[key] - 1.0,
+                         "seed_scatter": c[key] / a[key] - 1.0})
+        rows.append({"sigma_kpa": sigma, "quantity": "seconds", "tidem": tidem_seconds[sigma], "yade": timing[sigma],
+                     "tidem_other_seed": np.nan, "yade_vs_tidem": timing[sigma] / tidem_seconds[sigma] - 1.0,
+                     "seed_scatter": np.nan})
+    table = pd.DataFrame(rows)
+    atomic_write_text(out / "comparison.csv", table.to_csv(index=False))
+    comparison = {"case": case.name, "normal_stresses_kpa": sigmas, "rows": table.to_dict("records"),
+                  "yade_process_seconds": yade_seconds, "threads": threads}
+    if len(sigmas) >= 2:
+        for engine in ("tidem", "yade", "tidem_other_seed"):
+            peaks = table[table["quantity"] == "peak_shear_stress"][engine].to_numpy()
+            comparison[f"envelope_{engine}"] = mohr_coulomb(np.array(sigmas) * 1e3, peaks)
+    atomic_write_text(out / "comparison.json", json.dumps(comparison, indent=2, default=float))
+    _plot(out, sigmas)
+    return comparison
+
+
+def _plot(out: Path, sigmas: list[float]) -> None:
+    import matplotlib.pyplot as plt
+
+    from tidem.report.plots import shear_curves
+    observed = {s: pd.read_csv(out / "yade" / f"sigma_{s:g}" / "shear.csv") for s in sigmas}
+    plt.close(shear_curves(out / "tidem", out / "comparison.png", observed=observed, observed_label="YADE",
+                           title="tidem (lines) and YADE (circles) on the same sample"))
