@@ -117,3 +117,8 @@ def test_resume_without_a_run_says_so(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY_CASE)
     out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "empty"), "--resume")
     assert out.returncode == 2 and "holds no run to resume" in out.stderr
+
+
+def test_crosscheck_without_yade_says_how_to_install_it():
+    out = tidem("crosscheck", "yade", "--yade", "no-such-yade-binary")
+    assert out.returncode == 2 and "apt-get install yade" in out.stderr
