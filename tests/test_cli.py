@@ -20,7 +20,7 @@ def tidem(*args):
 def test_help_lists_the_subcommands():
     out = tidem("--help")
     assert out.returncode == 0
-    for command in ("run", "sample", "bench"):
+    for command in ("run", "analyze", "render", "gallery", "sweep", "calibrate", "crosscheck", "sample", "bench"):
         assert command in out.stdout
 
 

@@ -36,6 +36,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from tidem.case import CaseError
+from tidem.io_atomic import atomic_write_text
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
@@ -208,8 +209,9 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
               start: dict | None = None, progress=None) -> dict:
     """Fit `bounds` on the observed normal stresses not held out, predict the held-out ones;
     writes OUT/calibration.json and OUT/fit_calibration.png, OUT/fit_holdout.png; returns the report."""
+    import matplotlib.pyplot as plt
+
     from tidem.report.plots import shear_curves
-    from tidem.io_atomic import atomic_write_text
     observed = read_observed(observed_path)
     case = RunSpec(case_data).case()
     if not (np.isclose(case.box.length, observed.box_length) and np.isclose(case.box.width, observed.box_width)):
@@ -238,9 +240,8 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
         model = fitter.curves([u], part_sigmas)[0]
         report[part] = {f"{s:g}": curve_errors(model[s], observed.curves[s]) for s in part_sigmas}
         run_dir = out / "runs" / fitter._spec(u, part_sigmas).key() / "run"
-        plt_fig = shear_curves(run_dir, out / f"fit_{part}.png", observed={s: observed.curves[s] for s in part_sigmas})
-        import matplotlib.pyplot as plt
-        plt.close(plt_fig)
+        plt.close(shear_curves(run_dir, out / f"fit_{part}.png", observed={s: observed.curves[s] for s in part_sigmas},
+                               title=f"fitted {part}: tidem (lines), observed (circles)"))
     report["runs"] = fitter.runs
     atomic_write_text(out / "calibration.json", json.dumps(report, indent=2))
     return report
