@@ -122,3 +122,13 @@ def test_resume_without_a_run_says_so(tmp_path):
 def test_crosscheck_without_yade_says_how_to_install_it():
     out = tidem("crosscheck", "yade", "--yade", "no-such-yade-binary")
     assert out.returncode == 2 and "apt-get install yade" in out.stderr
+
+
+def test_sweep_and_calibrate_reject_bad_settings_before_running(tmp_path):
+    out = tidem("sweep", "--set", "soil.friction_deg=10,95", "--out", str(tmp_path / "sweep"))
+    assert out.returncode == 2 and "[soil] friction_deg = 95 is outside the allowed range" in out.stderr
+    assert not (tmp_path / "sweep").exists()
+    (tmp_path / "obs.toml").write_text("box_length = 0.2\n")
+    out = tidem("calibrate", "--observed", str(tmp_path / "obs.toml"), "--params", "soil.friction_deg=30:10",
+                "--out", str(tmp_path / "fit"))
+    assert out.returncode == 2 and "lo < hi" in out.stderr

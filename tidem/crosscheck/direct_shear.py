@@ -89,10 +89,15 @@ def _features(folder: Path, sigma: float) -> dict:
                               "servo_error_max")}
 
 
+def _relative(value: float, reference: float) -> float:
+    """value / reference - 1, NaN where the reference is 0 (a dilation that has not begun)."""
+    return value / reference - 1.0 if reference != 0 else float("nan")
+
+
 def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yade", threads: int = 2,
-                    say=lambda message: None) -> dict:
-    """Run both engines (and tidem on a second packing seed) and write OUT/comparison.json and
-    OUT/comparison.csv; returns the comparison."""
+                    seed_scatter: bool = True, say=lambda message: None) -> dict:
+    """Run both engines (and, with seed_scatter, tidem on the next packing seed's sample) and
+    write OUT/comparison.json and OUT/comparison.csv; returns the comparison."""
     if case.rock.content > 0:
         raise CaseError("crosscheck yade: soil cases only (rock blocks are not exported to YADE)")
     executable = shutil.which(yade)
@@ -114,26 +119,27 @@ def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yad
     if done.returncode != 0:
         raise RuntimeError(f"YADE failed (exit {done.returncode}): {done.stderr[-2000:]}")
     timing = {t["sigma_kpa"]: t["seconds"] for t in json.loads((out / "yade" / "timing.json").read_text())}
-    other = dataclasses.replace(case, test=dataclasses.replace(case.test, seed=case.test.seed + 1))
-    other_sample, _, _ = cached_sample(other)
-    _tidem_curves(other, other_sample, sigmas, out / "tidem_other_seed", say)
+    if seed_scatter:
+        other = dataclasses.replace(case, test=dataclasses.replace(case.test, seed=case.test.seed + 1))
+        other_sample, _, _ = cached_sample(other)
+        _tidem_curves(other, other_sample, sigmas, out / "tidem_other_seed", say)
     rows = []
     for sigma in sigmas:
         a, b = _features(out / "tidem", sigma), _features(out / "yade", sigma)
-        c = _features(out / "tidem_other_seed", sigma)
+        c = _features(out / "tidem_other_seed", sigma) if seed_scatter else {}
         for key in ("peak_shear_stress", "residual_shear_stress", "max_dilation"):
             rows.append({"sigma_kpa": sigma, "quantity": key, "tidem": a[key], "yade": b[key],
-                         "tidem_other_seed": c[key], "yade_vs_tidem": b[key] / a[key] - 1.0,
-                         "seed_scatter": c[key] / a[key] - 1.0})
+                         "tidem_other_seed": c.get(key, np.nan), "yade_vs_tidem": _relative(b[key], a[key]),
+                         "seed_scatter": _relative(c.get(key, np.nan), a[key])})
         rows.append({"sigma_kpa": sigma, "quantity": "seconds", "tidem": tidem_seconds[sigma], "yade": timing[sigma],
-                     "tidem_other_seed": np.nan, "yade_vs_tidem": timing[sigma] / tidem_seconds[sigma] - 1.0,
+                     "tidem_other_seed": np.nan, "yade_vs_tidem": _relative(timing[sigma], tidem_seconds[sigma]),
                      "seed_scatter": np.nan})
     table = pd.DataFrame(rows)
     atomic_write_text(out / "comparison.csv", table.to_csv(index=False))
     comparison = {"case": case.name, "normal_stresses_kpa": sigmas, "rows": table.to_dict("records"),
                   "yade_process_seconds": yade_seconds, "threads": threads}
     if len(sigmas) >= 2:
-        for engine in ("tidem", "yade", "tidem_other_seed"):
+        for engine in ("tidem", "yade") + (("tidem_other_seed",) if seed_scatter else ()):
             peaks = table[table["quantity"] == "peak_shear_stress"][engine].to_numpy()
             comparison[f"envelope_{engine}"] = mohr_coulomb(np.array(sigmas) * 1e3, peaks)
     atomic_write_text(out / "comparison.json", json.dumps(comparison, indent=2, default=float))
