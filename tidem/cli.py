@@ -195,6 +195,12 @@ def _sample(args) -> int:
     return 0
 
 
+def _add_executor_arguments(parser) -> None:
+    """Where a sweep's runs go: --jobs local processes or a Dask --scheduler."""
+    parser.add_argument("--jobs", type=int, help="local processes (default: all cores)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tidem", description=__doc__)
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND")
@@ -229,8 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="values of a case key to sweep (repeat for a grid)")
     sweep.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa) of every run")
     sweep.add_argument("--out", help="sweep folder (default runs/sweep-<case>): sweep.csv and the cached runs")
-    sweep.add_argument("--jobs", type=int, help="local processes (default: all cores)")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
+    _add_executor_arguments(sweep)
     sweep.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend of each run (default cpu)")
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
     sweep.set_defaults(func=_sweep)
@@ -243,8 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="observed normal stresses kept out of the fit and predicted")
     calib.add_argument("--max-evaluations", type=int, default=12, help="optimizer iterations (default 12)")
     calib.add_argument("--out", help="folder (default runs/calibrate-<case>)")
-    calib.add_argument("--jobs", type=int, help="local processes (default: all cores)")
-    calib.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
+    _add_executor_arguments(calib)
     calib.set_defaults(func=_calibrate)
     cross = sub.add_parser("crosscheck", help="the same direct shear test in tidem and in another engine")
     cross.add_argument("engine", choices=["yade"], help="the engine to compare with")

@@ -142,18 +142,21 @@ def _nan_to_none(value):
     return None if isinstance(value, float) and not np.isfinite(value) else value
 
 
+def _box_shifts(start: dict, now: dict) -> tuple[float, float]:
+    """x displacement (m) of the upper and of the lower box since the start of the shear."""
+    return float(now["upper_x"][0] - start["upper_x"][0]), float(now["lower_x"][0] - start["lower_x"][0])
+
+
 def _moved_with_upper(start: dict, now: dict) -> np.ndarray:
     """Per particle: its x displacement is closer to the upper box's than to the lower box's."""
     dx = particles_of(now).position[:, 0] - particles_of(start).position[:, 0]
-    up = float(now["upper_x"][0] - start["upper_x"][0])
-    low = float(now["lower_x"][0] - start["lower_x"][0])
+    up, low = _box_shifts(start, now)
     return np.abs(dx - up) < np.abs(dx - low)
 
 
 def _shear_surface_of(start: dict, end: dict, d_mean: float) -> pd.DataFrame:
     p0, p1 = particles_of(start), particles_of(end)
-    up = float(end["upper_x"][0] - start["upper_x"][0])
-    low = float(end["lower_x"][0] - start["lower_x"][0])
+    up, low = _box_shifts(start, end)
     x_range = (float(start["lower_x"][0]), float(start["lower_x"][1]))
     return shear_surface(p0.position, p1.position[:, 0] - p0.position[:, 0], up, low, x_range,
                          (0.0, float(start["width"])), cell=2 * d_mean)

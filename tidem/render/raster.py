@@ -53,8 +53,8 @@ class SphereRaster:
         args = (n, vec3(*camera.eye), vec3(*forward), vec3(*right), vec3(*up), camera.pixel_scale(),
                 int(camera.orthographic), vec3(*normal), offset, clipped)
         self._clear()
-        self._nearest(*args)
-        self._owners(*args)
+        self._splat(*args, False)
+        self._splat(*args, True)
         self._shade(*args)
         rgb = np.clip(self.rgb.to_numpy() * 255.0 + 0.5, 0, 255).astype(np.uint8).transpose(1, 0, 2)
         depth = self.depth.to_numpy().T.astype(float)
@@ -129,8 +129,10 @@ class SphereRaster:
         return x0, x1, y0, y1
 
     @ti.kernel
-    def _nearest(self, n: ti.i32, eye: vec3, forward: vec3, right: vec3, up: vec3, scale: real,
-                 ortho: ti.i32, normal: vec3, offset: real, clipped: ti.i32):
+    def _splat(self, n: ti.i32, eye: vec3, forward: vec3, right: vec3, up: vec3, scale: real, ortho: ti.i32,
+               normal: vec3, offset: real, clipped: ti.i32, owners: ti.template()):
+        """Every sphere over its pixels: the nearest depth (owners False), then, with the depths
+        final, the lowest sphere id at that depth (owners True)."""
         for i in range(n):
             x0, x1, y0, y1 = self._bounds(i, eye, forward, right, up, scale, ortho)
             for px in range(x0, x1 + 1):
@@ -138,19 +140,12 @@ class SphereRaster:
                     origin, direction = self._ray(px, py, eye, forward, right, up, scale, ortho)
                     t, _ = self._hit(i, origin, direction, normal, offset, clipped)
                     if t < FAR:
-                        ti.atomic_min(self.depth[px, py], t * direction.dot(forward) + (origin - eye).dot(forward))
-
-    @ti.kernel
-    def _owners(self, n: ti.i32, eye: vec3, forward: vec3, right: vec3, up: vec3, scale: real,
-                ortho: ti.i32, normal: vec3, offset: real, clipped: ti.i32):
-        for i in range(n):
-            x0, x1, y0, y1 = self._bounds(i, eye, forward, right, up, scale, ortho)
-            for px in range(x0, x1 + 1):
-                for py in range(y0, y1 + 1):
-                    origin, direction = self._ray(px, py, eye, forward, right, up, scale, ortho)
-                    t, _ = self._hit(i, origin, direction, normal, offset, clipped)
-                    if t < FAR and t * direction.dot(forward) + (origin - eye).dot(forward) == self.depth[px, py]:
-                        ti.atomic_min(self.owner[px, py], i)
+                        depth = t * direction.dot(forward) + (origin - eye).dot(forward)
+                        if ti.static(owners):
+                            if depth == self.depth[px, py]:
+                                ti.atomic_min(self.owner[px, py], i)
+                        else:
+                            ti.atomic_min(self.depth[px, py], depth)
 
     @ti.kernel
     def _shade(self, n: ti.i32, eye: vec3, forward: vec3, right: vec3, up: vec3, scale: real,

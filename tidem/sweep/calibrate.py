@@ -108,13 +108,18 @@ def parse_bounds(texts: list[str]) -> dict[str, tuple[float, float]]:
     return bounds
 
 
-def curve_residuals(model: pd.DataFrame, observed: pd.DataFrame) -> np.ndarray:
-    """The loss's residuals of one normal stress (module docstring)."""
+def _shear_stress_at_observed(model: pd.DataFrame, observed: pd.DataFrame):
+    """The observed strains the model reached, the model's and the observed shear stress there (Pa)."""
     strain = observed["shear_strain"].to_numpy()
     strain = strain[strain <= model["shear_strain"].iloc[-1]]
-    weight = 1.0 / np.sqrt(max(len(strain), 1))
     tau = np.interp(strain, model["shear_strain"], model["shear_stress"])
-    observed_tau = observed["shear_stress"].to_numpy()[: len(strain)]
+    return strain, tau, observed["shear_stress"].to_numpy()[: len(strain)]
+
+
+def curve_residuals(model: pd.DataFrame, observed: pd.DataFrame) -> np.ndarray:
+    """The loss's residuals of one normal stress (module docstring)."""
+    strain, tau, observed_tau = _shear_stress_at_observed(model, observed)
+    weight = 1.0 / np.sqrt(max(len(strain), 1))
     parts = [(tau - observed_tau) / np.max(np.abs(observed["shear_stress"])) * weight]
     if "normal_disp" in observed:
         disp = np.interp(strain, model["shear_strain"], model["normal_disp"])
@@ -195,10 +200,7 @@ class Calibration:
 
 def curve_errors(model: pd.DataFrame, observed: pd.DataFrame) -> dict:
     """Relative RMS error of the shear stress curve and the relative peak error."""
-    strain = observed["shear_strain"].to_numpy()
-    strain = strain[strain <= model["shear_strain"].iloc[-1]]
-    tau = np.interp(strain, model["shear_strain"], model["shear_stress"])
-    observed_tau = observed["shear_stress"].to_numpy()[: len(strain)]
+    strain, tau, observed_tau = _shear_stress_at_observed(model, observed)
     peak = float(np.max(observed["shear_stress"]))
     return {"curve_rms_relative": float(np.sqrt(np.mean((tau - observed_tau) ** 2)) / peak),
             "peak_relative_error": float(model["shear_stress"].max() / peak - 1.0)}
