@@ -20,7 +20,8 @@ def tidem(*args):
 def test_help_lists_the_subcommands():
     out = tidem("--help")
     assert out.returncode == 0
-    for command in ("run", "analyze", "render", "gallery", "sweep", "calibrate", "crosscheck", "sample", "bench"):
+    for command in ("run", "analyze", "render", "gallery", "sweep", "calibrate", "crosscheck", "sample", "gap",
+                    "bench"):
         assert command in out.stdout
 
 
@@ -132,3 +133,22 @@ def test_sweep_and_calibrate_reject_bad_settings_before_running(tmp_path):
     out = tidem("calibrate", "--observed", str(tmp_path / "obs.toml"), "--params", "soil.friction_deg=30:10",
                 "--out", str(tmp_path / "fit"))
     assert out.returncode == 2 and "lo < hi" in out.stderr
+
+
+def test_gap_rejects_bad_settings_before_running(tmp_path):
+    out = tidem("gap", "twin", "--effect", "cohesion", "--strength", "500", "--out", str(tmp_path / "twin"))
+    assert out.returncode == 2 and "--strength 500.0: cohesion takes 5 to 60 kPa" in out.stderr
+    assert not (tmp_path / "twin").exists()
+    strain = np.linspace(0, 0.25, 11)
+    for sigma in (13.9, 25.2):
+        pd.DataFrame({"shear_strain": strain, "shear_stress": 1e3 * sigma * np.tanh(strain / 0.02)}).to_csv(
+            tmp_path / f"o{sigma}.csv", index=False)
+    (tmp_path / "obs.toml").write_text('box_length = 0.2\nbox_width = 0.2\n[[curve]]\nsigma_kpa = 13.9\n'
+                                       'file = "o13.9.csv"\n[[curve]]\nsigma_kpa = 25.2\nfile = "o25.2.csv"\n')
+    out = tidem("gap", "diagnose", "--observed", str(tmp_path / "obs.toml"), "--effects", "breakage",
+                "--out", str(tmp_path / "d"))
+    assert out.returncode == 2 and "--effects ['breakage']: not a registered effect" in out.stderr
+    assert "rolling_resistance" in out.stderr and not (tmp_path / "d").exists()
+    out = tidem("gap", "diagnose", "--observed", str(tmp_path / "obs.toml"), "--holdout-sigma", "32",
+                "--out", str(tmp_path / "d"))
+    assert out.returncode == 2 and "--holdout-sigma [32.0]: no observed curve there" in out.stderr

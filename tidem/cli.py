@@ -10,7 +10,8 @@ from tidem.engine.backend import ARCHES
 
 def _bench(args) -> int:
     from tidem.bench import run_bench
-    result = run_bench(args.packing, steps=args.steps, arch=args.arch, warmup=args.warmup)
+    result = run_bench(args.packing, steps=args.steps, arch=args.arch, warmup=args.warmup, phases=args.phases,
+                       threads=args.threads)
     if args.json:
         print(json.dumps(result))
     else:
@@ -195,7 +196,7 @@ def _sample(args) -> int:
     return 0
 
 
-def _add_executor_arguments(parser) -> None:
+def add_executor_arguments(parser) -> None:
     """Where a sweep's runs go: --jobs local processes or a Dask --scheduler."""
     parser.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
@@ -235,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="values of a case key to sweep (repeat for a grid)")
     sweep.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa) of every run")
     sweep.add_argument("--out", help="sweep folder (default runs/sweep-<case>): sweep.csv and the cached runs")
-    _add_executor_arguments(sweep)
+    add_executor_arguments(sweep)
     sweep.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend of each run (default cpu)")
     sweep.add_argument("--quiet", action="store_true", help="no progress output")
     sweep.set_defaults(func=_sweep)
@@ -248,7 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="observed normal stresses kept out of the fit and predicted")
     calib.add_argument("--max-evaluations", type=int, default=12, help="optimizer iterations (default 12)")
     calib.add_argument("--out", help="folder (default runs/calibrate-<case>)")
-    _add_executor_arguments(calib)
+    add_executor_arguments(calib)
     calib.set_defaults(func=_calibrate)
     cross = sub.add_parser("crosscheck", help="the same direct shear test in tidem and in another engine")
     cross.add_argument("engine", choices=["yade"], help="the engine to compare with")
@@ -265,12 +266,17 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
     sample.add_argument("--quiet", action="store_true", help="no progress output")
     sample.set_defaults(func=_sample)
+    from tidem.gap.cli import add_gap_parser
+    add_gap_parser(sub)
     bench = sub.add_parser("bench", help="time the engine on a sphere packing (x y z r file)")
     bench.add_argument("--packing", required=True, help="sphere packing text file (x y z r [clump])")
     bench.add_argument("--steps", type=int, default=200, help="timed steps (default 200)")
     bench.add_argument("--warmup", type=int, default=20, help="untimed steps first, compilation included")
     bench.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--phases", action="store_true",
+                       help="also time each phase of the step (neighbour search, contacts, walls, integration)")
+    bench.add_argument("--threads", type=int, help="CPU threads (default: all cores)")
     bench.set_defaults(func=_bench)
     return parser
 

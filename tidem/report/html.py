@@ -39,13 +39,13 @@ def warnings_of(summary: dict) -> list[str]:
     return found
 
 
-def _inline(path: Path, alt: str) -> str:
+def inline_image(path: Path, alt: str) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     return f'<figure><img alt="{html.escape(alt)}" src="data:{MIME[path.suffix]};base64,{data}"/>' \
            f'<figcaption>{html.escape(alt)}</figcaption></figure>'
 
 
-def _table(rows: list[list], header: list[str]) -> str:
+def html_table(rows: list[list], header: list[str]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows)
     return f"<table><tr>{head}</tr>{body}</table>"
@@ -71,14 +71,14 @@ def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = Non
     env = summary.get("envelope")
     parts = [f"<h1>tidem run: {html.escape(str(summary.get('case', run_dir.name)))}</h1>",
              "<h2>Results</h2>",
-             _table(results, ["normal stress (kPa)", "peak (kPa)", "strain at peak", "residual (kPa)",
+             html_table(results, ["normal stress (kPa)", "peak (kPa)", "strain at peak", "residual (kPa)",
                               "max dilation (mm)", "servo error max", "inertial number"])]
     if env:
         parts.append(f"<p>Mohr-Coulomb envelope: c = {env['cohesion'] / 1e3:.2f} kPa, "
                      f"phi = {env['friction_deg']:.1f} deg (r2 = {env['r2']:.3f}, {env['points']} points)</p>")
     if bands:
         parts += ["<h2>Localization</h2>",
-                  _table(bands, ["normal stress (kPa)", "rotation zone (mm)", "dilation zone (mm)",
+                  html_table(bands, ["normal stress (kPa)", "rotation zone (mm)", "dilation zone (mm)",
                                  "mean soil diameter (mm)", "force anisotropy peak at strain",
                                  "shear surface roughness (mm)"])]
     warnings = warnings_of(summary)
@@ -87,7 +87,7 @@ def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = Non
               else "<p>none</p>"]
     figures = sorted((run_dir / "plots").glob("*.png")) + [Path(p) for p in images]
     if figures:
-        parts += ["<h2>Figures</h2>"] + [_inline(p, p.stem.replace("_", " ")) for p in figures]
+        parts += ["<h2>Figures</h2>"] + [inline_image(p, p.stem.replace("_", " ")) for p in figures]
     parts += ["<h2>Case</h2>", f"<pre>{html.escape(json.dumps(summary.get('settings', {}), indent=2))}</pre>"]
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
              "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"

@@ -19,7 +19,7 @@ import pandas as pd  # noqa: E402
 from tidem.io_atomic import atomic_path  # noqa: E402
 
 
-def _save(fig, path: Path):
+def save_figure(fig, path: Path):
     with atomic_path(path, suffix=".tmp.png") as tmp:
         fig.savefig(tmp, dpi=120, bbox_inches="tight")
     return fig
@@ -55,7 +55,7 @@ def shear_curves(run_dir: Path, out: Path, observed: dict[float, pd.DataFrame] |
     top.legend(title="normal stress")
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def envelope(run_dir: Path, out: Path) -> plt.Figure:
@@ -76,7 +76,7 @@ def envelope(run_dir: Path, out: Path) -> plt.Figure:
     ax.set_ylim(bottom=0)
     ax.legend()
     ax.grid(alpha=0.3)
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def strain_profiles(test_dir: Path, out: Path) -> plt.Figure:
@@ -92,7 +92,7 @@ def strain_profiles(test_dir: Path, out: Path) -> plt.Figure:
     ax.set_ylabel("height z (m)")
     ax.legend(title="shear strain", fontsize="small")
     ax.grid(alpha=0.3)
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def rose_diagrams(test_dir: Path, out: Path, panels: int = 4) -> plt.Figure:
@@ -112,7 +112,7 @@ def rose_diagrams(test_dir: Path, out: Path, panels: int = 4) -> plt.Figure:
         ax.set_title(f"shear strain {100 * strain:.1f} %", fontsize="medium")
         ax.set_yticklabels([])
     fig.suptitle("mean normal contact force (N) by contact direction, x-z plane (0 deg = +x)")
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def shear_surface_map(test_dir: Path, out: Path) -> plt.Figure:
@@ -129,7 +129,7 @@ def shear_surface_map(test_dir: Path, out: Path) -> plt.Figure:
     fig.colorbar(image, ax=ax, label="shear surface height z (mm)")
     ax.set_xlabel("x (m), shear direction")
     ax.set_ylabel("y (m)")
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def all_plots(run_dir: Path, out_dir: Path | None = None) -> list[Path]:

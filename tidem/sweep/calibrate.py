@@ -92,6 +92,13 @@ def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0
     return index
 
 
+def check_same_box(case, observed: Observed) -> None:
+    """CaseError unless the observed curves come from a box of the case's length and width."""
+    if not (np.isclose(case.box.length, observed.box_length) and np.isclose(case.box.width, observed.box_width)):
+        raise CaseError(f"the observed box is {observed.box_length} x {observed.box_width} m, the case's "
+                        f"{case.box.length} x {case.box.width} m: stresses would not compare")
+
+
 def parse_bounds(texts: list[str]) -> dict[str, tuple[float, float]]:
     """--params name=lo:hi,... as {name: (lo, hi)}."""
     bounds = {}
@@ -215,10 +222,7 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
 
     from tidem.report.plots import shear_curves
     observed = read_observed(observed_path)
-    case = RunSpec(case_data).case()
-    if not (np.isclose(case.box.length, observed.box_length) and np.isclose(case.box.width, observed.box_width)):
-        raise CaseError(f"the observed box is {observed.box_length} x {observed.box_width} m, the case's "
-                        f"{case.box.length} x {case.box.width} m: stresses would not compare")
+    check_same_box(RunSpec(case_data).case(), observed)
     holdout = [float(s) for s in holdout_kpa]
     unknown = [s for s in holdout if s not in observed.curves]
     if unknown:

@@ -1,0 +1,47 @@
+"""The diagnosis end to end on a tiny soil sample (tidem/gap/diagnose.py, twin.py): a twin
+made with strong rolling resistance is told from cohesion, named, and its held-out gap
+shrinks; a null twin (another seed, noise, no effect) has no significant gap. The sample's
+seed scatter is 16 % on the peaks, so only a strong effect stands out of it."""
+import json
+
+import pytest
+
+from tidem.gap.diagnose import NO_GAP, diagnose
+from tidem.gap.twin import make_twin
+
+from tests.sweep.test_executor import TINY
+
+BASE = {**TINY, "name": "tiny-gap",
+        "test": {**TINY["test"], "normal_stresses_kpa": [20.0, 40.0], "shear_strain_end": 0.03,
+                 "log_every_strain": 0.0025}}
+EFFECTS = ["rolling_resistance", "cohesion"]
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("gap-runs")
+
+
+def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
+    index = make_twin(BASE, {"soil.rolling": True, "soil.eta_roll": 0.25}, tmp_path / "twin",
+                      {"effect": "rolling_resistance"}, noise=0.02, cache=cache, jobs=2)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02,
+                 cache=cache, jobs=2)
+    assert d["verdict"] == "rolling_resistance", d["ranking"]
+    top = d["ranking"][0]
+    assert top["confirmed"] and top["explained_fraction"] >= 0.5
+    # the moment limit of eta R Fn stops rolling from eta ~0.1 on: above it the strength is not
+    # identifiable (the signature saturates), below it the effect would be weaker
+    assert top["strength"] > 0.05
+    assert d["holdout_sigmas_kpa"] == [40.0]
+    assert d["gap_before"] > 2.0 and d["shrinkage"] > 0.5
+    written = json.loads((tmp_path / "diagnosis" / "diagnosis.json").read_text())
+    assert {"verdict", "ranking", "gap_before", "gap_after", "shrinkage"} <= set(written)
+    assert (tmp_path / "diagnosis" / "report.html").stat().st_size > 10_000
+
+
+def test_a_null_twin_has_no_significant_gap(cache, tmp_path):
+    index = make_twin(BASE, {}, tmp_path / "twin", {"effect": "none"}, noise=0.02, cache=cache, jobs=2)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02,
+                 cache=cache, jobs=2)
+    assert d["verdict"] == NO_GAP, d["gap_calibration"]

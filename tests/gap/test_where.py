@@ -1,0 +1,57 @@
+"""Where the gap lies (tidem/gap/where.py) and its scale (tidem/gap/scatter.py)."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from tidem.gap.scatter import FLOOR, gap_scale, noise_std, seed_statistics
+from tidem.gap.where import gap_index, gap_table, part_of, where_summary
+
+
+def test_the_table_ranks_gaps_in_scatter_units():
+    model = {"peak@10": 20e3, "residual@10": 15e3, "cohesion": 4e3, "window_0.06_0.12@10": 18e3,
+             "strain_at_peak@10": 0.05}
+    scale = {"peak@10": 1e3, "residual@10": 2e3, "cohesion": 1e3, "window_0.06_0.12@10": 1e3,
+             "strain_at_peak@10": 0.01}
+    observed = {"peak@10": 25e3, "residual@10": 14e3, "cohesion": 4.5e3, "window_0.06_0.12@10": 18e3,
+                "strain_at_peak@10": 0.04}
+    table = gap_table(observed, model, scale)
+    assert list(table["feature"][:3]) == ["peak", "strain_at_peak", "residual"]
+    assert table["z"].iloc[0] == pytest.approx(5.0)
+    assert gap_index(dict(zip(table["feature"], table["z"]))) == pytest.approx(np.sqrt((25 + 1 + 0.25 + 0.25) / 5))
+    # observed peak at 0.04: the window 0.06-0.12 lies after it
+    assert table.set_index("feature").loc["window_0.06_0.12", "part"] == "post-peak"
+    summary = where_summary(table)
+    assert next(iter(summary["by_part"])) == "peak"
+
+
+def test_parts_of_the_curve():
+    observed = {"strain_at_peak@10": 0.07}
+    assert part_of("window_0_0.02@10", observed) == "pre-peak"
+    assert part_of("window_0.06_0.12@10", observed) == "peak"
+    assert part_of("window_0.12_0.2@10", observed) == "post-peak"
+    assert part_of("friction_deg", observed) == "envelope"
+
+
+def test_seed_scatter_is_pooled_over_the_normal_stresses_and_floored():
+    mean, std = seed_statistics([{"peak@10": 9.0, "peak@20": 18.0, "cohesion": 1.0, "residual@10": 5.0},
+                                 {"peak@10": 11.0, "peak@20": 22.0, "cohesion": 3.0, "residual@10": 5.0}])
+    assert mean["peak@10"] == 10.0 and std["peak@10"] == pytest.approx(np.sqrt(2.0))
+    scale = gap_scale(mean, std, {}, seeds=2)
+    # the same coefficient of variation at both stresses: sqrt(2)/10; one more draw: x sqrt(1 + 1/2)
+    assert scale["peak@10"] == pytest.approx(np.sqrt(1.5) * np.sqrt(2.0))
+    assert scale["peak@20"] == pytest.approx(np.sqrt(1.5) * 2 * np.sqrt(2.0))
+    assert scale["cohesion"] == pytest.approx(np.sqrt(1.5) * np.sqrt(2.0))    # not pooled
+    assert scale["residual@10"] == pytest.approx(FLOOR * 5.0)                  # no scatter: the floor
+    # pooled: 10 % at one stress and 30 % at the other give an RMS of sqrt(5) x 10 %
+    mean2, std2 = {"peak@10": 10.0, "peak@20": 20.0}, {"peak@10": 1.0, "peak@20": 6.0}
+    assert gap_scale(mean2, std2, {}, seeds=1000)["peak@10"] == pytest.approx(10 * np.sqrt(0.05), rel=1e-3)
+
+
+def test_noise_scatter_grows_with_the_noise():
+    strain = np.arange(0.0, 0.2501, 0.0025)
+    curve = pd.DataFrame({"shear_strain": strain, "shear_stress": 2e4 * np.tanh(strain / 0.02),
+                          "normal_disp": 1e-3 * strain})
+    small, large = (noise_std({10.0: curve}, n, 0.2)["residual@10"] for n in (0.01, 0.04))
+    assert noise_std({10.0: curve}, 0.0, 0.2)["residual@10"] == 0.0
+    # the residual is a mean of ~10 smoothed points: its noise scales with the noise level
+    assert large / small == pytest.approx(4.0, rel=0.35)

@@ -1,0 +1,46 @@
+"""Fitting an effect's strength to a gap (tidem/gap/which.py) on synthetic signatures."""
+import numpy as np
+import pytest
+
+from tidem.gap.which import explained_fraction, fit_strength, signature_of
+
+BASE = {"peak@10": 20e3, "peak@20": 30e3, "max_dilation@10": 2e-3}
+SCALE = {"peak@10": 1e3, "peak@20": 1e3, "max_dilation@10": 1e-4}
+
+
+def linear_effect(strength):
+    """A made-up effect: +10 kPa of peak and +1 mm of dilation per unit strength."""
+    return {"peak@10": BASE["peak@10"] + 10e3 * strength, "peak@20": BASE["peak@20"] + 10e3 * strength,
+            "max_dilation@10": BASE["max_dilation@10"] + 1e-3 * strength}
+
+
+def test_a_gap_made_by_the_effect_is_explained_at_its_strength():
+    signature = signature_of([0.0, 0.5, 1.0], [BASE, linear_effect(0.5), linear_effect(1.0)])
+    gap = {k: linear_effect(0.3)[k] - BASE[k] for k in BASE}
+    fit = fit_strength(signature, gap, SCALE)
+    assert fit["strength"] == pytest.approx(0.3, abs=1.0 / 400)   # the grid's spacing
+    assert fit["explained_fraction"] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_nonlinear_signature_is_followed_between_its_probes():
+    quadratic = lambda s: {k: BASE[k] + (v - BASE[k]) * s for k, v in linear_effect(s).items()}  # change ~ s^2
+    signature = signature_of([0.0, 0.5, 1.0], [BASE, quadratic(0.5), quadratic(1.0)])
+    gap = {k: quadratic(0.75)[k] - BASE[k] for k in BASE}
+    # piecewise linear through 0.25 and 1 at 0.5 and 1: 0.5625 is reached at s = 0.5 + 0.3125/0.75 * 0.5
+    assert fit_strength(signature, gap, SCALE)["strength"] == pytest.approx(0.5 + 0.3125 / 0.75 * 0.5, abs=0.003)
+
+
+def test_a_gap_of_another_shape_is_not_explained():
+    signature = signature_of([0.0, 1.0], [BASE, linear_effect(1.0)])
+    # peaks lower at 10 kPa and higher at 20 kPa by the same amount, no dilation change
+    gap = {"peak@10": -5e3, "peak@20": 5e3, "max_dilation@10": 0.0}
+    fit = fit_strength(signature, gap, SCALE)
+    assert fit["explained_fraction"] == pytest.approx(0.0, abs=1e-9) and fit["strength"] == 0.0
+
+
+def test_explained_fraction_definition():
+    g = np.array([3.0, 4.0])
+    assert explained_fraction(g, g) == 1.0
+    assert explained_fraction(g, np.zeros(2)) == 0.0
+    assert explained_fraction(g, 2 * g) == 0.0          # overshooting by the whole gap explains nothing
+    assert explained_fraction(g, np.array([3.0, 0.0])) == pytest.approx(1 - 16 / 25)

@@ -1,0 +1,122 @@
+"""`python -m tidem gap twin | diagnose | validate` (tidem/gap/)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tidem.case import CaseError
+
+
+def _twin(args) -> int:
+    from tidem.gap.effects import effects_for
+    from tidem.gap.twin import make_twin
+    from tidem.sweep.spec import RunSpec, case_data_of, parse_value
+    data = case_data_of(args.case)
+    case = RunSpec(data).case()
+    if bool(args.effect) == bool(args.set):
+        raise CaseError("gap twin: give either --effect NAME --strength X or --set SECTION.KEY=VALUE ...")
+    if args.effect:
+        effect = effects_for(case, [args.effect])[args.effect]
+        off, high = effect.span(case)
+        if args.strength is None or not off <= args.strength <= high:
+            raise CaseError(f"--strength {args.strength}: {args.effect} takes {off:g} to {high:g} {effect.unit}")
+        overrides, truth = effect.overrides(args.strength), {"effect": args.effect, "strength": args.strength,
+                                                              "range": [off, high]}
+    else:
+        overrides = {}
+        for text in args.set:
+            key, sep, value = text.partition("=")
+            if not sep:
+                raise CaseError(f"--set {text!r}: write it as section.key=value")
+            overrides[key.strip()] = parse_value(value.strip())
+        truth = {"effect": "overrides", "overrides": overrides}
+    index = make_twin(data, overrides, args.out, truth, seed=args.seed, noise=args.noise, sigmas=args.sigma or (),
+                      jobs=args.jobs, scheduler=args.scheduler)
+    print(f"twin data in {index} (the truth in {Path(args.out) / 'truth.json'}; do not give it to the diagnosis)")
+    return 0
+
+
+def _progress(quiet: bool):
+    def progress(done, total, record):
+        if record and not quiet:
+            state = record["status"] if record["status"] == "done" else f"FAILED: {record['error']}"
+            print(f"[{done}/{total}] {record['overrides']}: {state}", file=sys.stderr)
+    return progress
+
+
+def _diagnose(args) -> int:
+    from tidem.gap.diagnose import diagnose
+    from tidem.sweep.spec import case_data_of
+    d = diagnose(case_data_of(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
+                 args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet))
+    print(f"verdict: {d['verdict']} (calibration gap index {d['gap_calibration']:.2f}, significant from "
+          f"{d['significant_gap']:g})")
+    for r in d["ranking"]:
+        share = f"{r['explained_fraction']:.2f} confirmed" if r["confirmed"] else \
+            f"{r['predicted_explained_fraction']:.2f} predicted"
+        print(f"  {r['effect']:>20}: strength {r['strength']:.4g} {r['unit']}, explains {share}")
+    print(f"held out {d['holdout_sigmas_kpa']} kPa: gap {d['gap_before']:.2f} before, {d['gap_after']:.2f} after "
+          f"(shrinkage {100 * d['shrinkage']:.0f} %); {d['simulations']} simulations")
+    print(f"diagnosis in {args.out}/diagnosis.json, report {args.out}/report.html")
+    return 0
+
+
+def _validate(args) -> int:
+    from tidem.gap.validate import validate
+    from tidem.sweep.spec import case_data_of
+    report = validate(case_data_of(args.case), args.out, args.effects, args.seeds, args.noise, args.twin_seed,
+                      holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
+                      progress=_progress(args.quiet))
+    for row in report["twins"]:
+        strength = "" if row["true_strength"] is None else \
+            f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
+        print(f"{row['twin']:>34}: {row['verdict']:<20} {'ok' if row['correct'] else 'WRONG'}{strength}, "
+              f"held-out gap {row['gap_before']:.2f} -> {row['gap_after']:.2f}")
+    print(f"accuracy {100 * report['accuracy']:.0f} %, median held-out shrinkage "
+          f"{report['median_holdout_shrinkage']:.2f}, {report['wall_seconds']:.0f} s; "
+          f"confusion matrix in {args.out}/confusion.csv")
+    return 0
+
+
+def add_gap_parser(sub) -> None:
+    """The `gap` subcommand and its three actions."""
+    from tidem.cli import add_executor_arguments
+    gap = sub.add_parser("gap", help="diagnose the sim-to-real gap (twin, diagnose, validate)")
+    actions = gap.add_subparsers(dest="action", metavar="ACTION", required=True)
+    twin = actions.add_parser("twin", help="'measured' data from the model with a hidden effect, another seed, noise")
+    twin.add_argument("--case", help="base case TOML (default: the embedded quick soil case)")
+    twin.add_argument("--effect", help="a registered effect to switch on")
+    twin.add_argument("--strength", type=float, help="its strength, in the effect's unit")
+    twin.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                      help="instead of --effect: any case change (an effect outside the registry)")
+    twin.add_argument("--seed", type=int, default=1000, help="the twin's packing seed (default 1000)")
+    twin.add_argument("--noise", type=float, default=0.02, help="noise on the shear stress, x the peak (default 0.02)")
+    twin.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (default the case's)")
+    twin.add_argument("--out", required=True, help="folder for observed.toml, its CSVs and truth.json")
+    add_executor_arguments(twin)
+    twin.set_defaults(func=_twin)
+    diag = actions.add_parser("diagnose", help="where the gap lies, which effect explains it, how far it shrinks")
+    diag.add_argument("--observed", required=True, help="TOML/JSON index of the observed curves")
+    diag.add_argument("--case", help="base case TOML (default: the embedded quick soil case)")
+    diag.add_argument("--out", required=True, help="folder for diagnosis.json, where.csv, ranking.csv, report.html")
+    diag.add_argument("--cache", help="run cache (default OUT/runs)")
+    _common(diag)
+    diag.set_defaults(func=_diagnose)
+    val = actions.add_parser("validate", help="twins of every effect, a null and an unregistered one, diagnosed blind")
+    val.add_argument("--case", help="base case TOML (default: the embedded quick soil case)")
+    val.add_argument("--out", required=True, help="folder for validation.json, confusion.csv and the twins")
+    val.add_argument("--twin-seed", type=int, default=1000, help="the twins' packing seed (default 1000)")
+    _common(val)
+    val.set_defaults(func=_validate, noise=0.02)
+
+
+def _common(parser) -> None:
+    from tidem.cli import add_executor_arguments
+    parser.add_argument("--holdout-sigma", type=float, nargs="+", metavar="KPA",
+                        help="observed normal stresses kept out of the diagnosis (default the largest)")
+    parser.add_argument("--effects", nargs="+", metavar="NAME", help="registered effects to consider (default all)")
+    parser.add_argument("--seeds", type=int, default=3, help="packing seeds of the model's scatter (default 3)")
+    parser.add_argument("--noise", type=float, default=0.0,
+                        help="measurement noise of the shear stress, x the peak (default 0; validate: 0.02)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_executor_arguments(parser)

@@ -1,0 +1,167 @@
+"""The diagnosis of measured curves against a model (shared/spec/gap-diagnosis.md).
+
+1. Where: the model at SEEDS packing seeds gives each feature's mean and scatter; the
+   observed features' gaps in scatter units, ranked (tidem/gap/where.py).
+2. Which: every registered effect's signature from runs at two probe strengths (PROBES of
+   its range) on the base seed; its strength fitted to the gap on the calibration
+   normal stresses and the share of the gap it explains (tidem/gap/which.py); the
+   CONFIRM best re-run at their fitted strengths, and their explained share recomputed
+   from those runs (the model with the effect = the seed mean plus the change the effect
+   made on the base seed).
+3. How far: the gap index on the held-out normal stress(es) before and after adding the
+   confirmed effect.
+
+Verdict: "no significant gap" when the calibration gap index is below SIGNIFICANT_GAP;
+else the confirmed effect explaining the largest share, if that share is at least
+MIN_EXPLAINED; else "unexplained".
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tidem.case import CaseError
+from tidem.gap.effects import effects_for
+from tidem.gap.features import features_of
+from tidem.gap.model import ModelRuns
+from tidem.gap.scatter import gap_scale, noise_std, seed_statistics
+from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
+from tidem.gap.which import fit_strength, signature_of
+from tidem.io_atomic import atomic_write_text
+from tidem.sweep.calibrate import check_same_box, read_observed
+
+SEEDS = 3
+PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range above its off strength
+CONFIRM = 2
+MIN_EXPLAINED = 0.5
+NO_GAP, UNEXPLAINED = "no significant gap", "unexplained"
+
+
+def _shifted(mean: dict, change: dict) -> dict:
+    return {k: mean[k] + change.get(k, np.nan) for k in mean}
+
+
+def _difference(after: dict, before: dict) -> dict:
+    return {k: after[k] - before[k] for k in before if k in after}
+
+
+def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdout_kpa=None,
+             effect_names: list[str] | None = None, seeds: int = SEEDS, noise: float = 0.0,
+             jobs: int | None = None, scheduler: str | None = None, cache: str | Path | None = None,
+             confirm: int = CONFIRM, progress=None) -> dict:
+    """Diagnose the observed curves (observed index, tidem/sweep/calibrate.py) against the
+    case; writes OUT/diagnosis.json, OUT/where.csv, OUT/ranking.csv and the report
+    (tidem/gap/report.py); returns the diagnosis. Runs are cached in `cache` (default
+    OUT/runs). noise: the measurement noise the user states, a fraction of each curve's
+    peak shear stress. holdout_kpa: default the largest observed normal stress."""
+    out = Path(out)
+    observed = read_observed(observed_path)
+    model = ModelRuns(case_data, sorted(observed.curves), Path(cache or out / "runs"), jobs, scheduler,
+                      progress=progress)
+    check_same_box(model.case, observed)
+    sigmas = sorted(observed.curves)
+    if len(sigmas) < 2:
+        raise CaseError("the diagnosis needs observed curves at two or more normal stresses (one is held out)")
+    holdout = sorted(float(s) for s in (holdout_kpa or [sigmas[-1]]))
+    unknown = [s for s in holdout if s not in observed.curves]
+    if unknown:
+        raise CaseError(f"--holdout-sigma {unknown}: no observed curve there (observed: {sigmas})")
+    calibration = [s for s in sigmas if s not in holdout]
+    if not calibration:
+        raise CaseError("every observed normal stress is held out: nothing to diagnose on")
+    if not 2 <= seeds <= 20:
+        raise CaseError(f"--seeds {seeds}: the scatter needs 2 to 20 packing seeds")
+    if not 0.0 <= noise < 1.0:
+        raise CaseError(f"--noise {noise}: a fraction of the peak in [0, 1)")
+    effects = effects_for(model.case, effect_names)
+    spans = {n: e.span(model.case) for n, e in effects.items()}
+    roomless = [n for n, (off, high) in spans.items() if not high > off]
+    if roomless:
+        raise CaseError(f"effects {roomless}: the case is already at the top of their range {spans}")
+    seed0 = model.case.test.seed
+    seed_list = [seed0 + k for k in range(seeds)]
+    probes = {n: [off + p * (high - off) for p in PROBES] for n, (off, high) in spans.items()}
+
+    # 1. scatter and signatures: one batch of runs
+    variants = [({}, s) for s in seed_list] + [(effects[n].overrides(x), seed0) for n in effects for x in probes[n]]
+    curves = model.curves(variants)
+    per_seed, probe_curves = curves[:seeds], curves[seeds:]
+    sets = {"calibration": calibration, "holdout": holdout}
+    obs = {part: features_of({s: observed.curves[s] for s in ss}, model.case.box.length) for part, ss in sets.items()}
+    mean_all, std_all = seed_statistics([model.features(c, sigmas) for c in per_seed])
+    scale_all = gap_scale(mean_all, std_all, noise_std(per_seed[0], noise, model.case.box.length), seeds)
+    table = gap_table(features_of(observed.curves, model.case.box.length), mean_all, scale_all)
+    stats = {}
+    for part, ss in sets.items():  # scatter pooled over all normal stresses
+        mean, std = seed_statistics([model.features(c, ss) for c in per_seed])
+        noisy = noise_std({s: per_seed[0][s] for s in ss}, noise, model.case.box.length)
+        stats[part] = {"mean": mean, "scale": gap_scale(mean, std, noisy, seeds, pool=(mean_all, std_all))}
+
+    cal = stats["calibration"]
+    before_cal = gap_index(z_scores(obs["calibration"], cal["mean"], cal["scale"]))
+    significant = before_cal >= SIGNIFICANT_GAP
+
+    # 2. which effect: fitted on the calibration stresses from the signatures
+    base_cal = model.features(per_seed[0], calibration)
+    ranking, k = [], 0
+    for name in effects:
+        probe_features = [model.features(probe_curves[k + j], calibration) for j in range(len(PROBES))]
+        k += len(PROBES)
+        signature = signature_of([spans[name][0], *probes[name]], [base_cal, *probe_features])
+        fit = fit_strength(signature, _difference(obs["calibration"], cal["mean"]), cal["scale"])
+        ranking.append({"effect": name, "strength": fit["strength"], "unit": effects[name].unit,
+                        "off_strength": spans[name][0], "range": list(spans[name]),
+                        "predicted_explained_fraction": fit["explained_fraction"],
+                        "explained_fraction": fit["explained_fraction"], "confirmed": False})
+    ranking.sort(key=lambda r: -r["predicted_explained_fraction"])
+
+    # 2b. confirmation and 3. how far, by simulation at the fitted strengths
+    chosen = [r for r in ranking if r["predicted_explained_fraction"] > 0][:confirm] if significant else []
+    confirmed = model.curves([(effects[r["effect"]].overrides(r["strength"]), seed0) for r in chosen])
+    hold = stats["holdout"]
+    base_hold = model.features(per_seed[0], holdout)
+    before_hold = z_scores(obs["holdout"], hold["mean"], hold["scale"])
+    for r, c in zip(chosen, confirmed):
+        after_cal = _shifted(cal["mean"], _difference(model.features(c, calibration), base_cal))
+        after_hold = _shifted(hold["mean"], _difference(model.features(c, holdout), base_hold))
+        d_after = gap_index(z_scores(obs["calibration"], after_cal, cal["scale"]))
+        r.update(confirmed=True, explained_fraction=1.0 - d_after ** 2 / before_cal ** 2 if before_cal else 0.0,
+                 gap_after_calibration=d_after,
+                 holdout_z_after=z_scores(obs["holdout"], after_hold, hold["scale"]))
+    ranking.sort(key=lambda r: (-r["confirmed"], -r["explained_fraction"]))
+    best = ranking[0] if ranking and ranking[0]["confirmed"] else None
+    if not significant:
+        verdict = NO_GAP
+    elif best is not None and best["explained_fraction"] >= MIN_EXPLAINED:
+        verdict = best["effect"]
+    else:
+        verdict = UNEXPLAINED
+    gap_before = gap_index(before_hold)
+    after_z = ranking[0]["holdout_z_after"] if verdict not in (NO_GAP, UNEXPLAINED) else before_hold
+    gap_after = gap_index(after_z)
+    diagnosis = {
+        "verdict": verdict,
+        "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
+        "gap_before": gap_before, "gap_after": gap_after,
+        "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,
+        "gap_calibration": before_cal, "significant_gap": SIGNIFICANT_GAP, "min_explained": MIN_EXPLAINED,
+        "calibration_sigmas_kpa": calibration, "holdout_sigmas_kpa": holdout, "seeds": seed_list,
+        "noise": noise, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
+                                             for f in before_hold],
+        "where": {**where_summary(table), "top": table.head(10).to_dict("records")},
+        "simulations": model.simulations, "runs_cache": str(model.cache),
+        "definition": "gaps in units of the model's seed scatter (and stated noise); gap index = RMS z over "
+                      "features; gap_before/gap_after on the held-out normal stresses, after = seed mean plus "
+                      "the effect's change on the base seed at its fitted strength",
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "where.csv", table.to_csv(index=False))
+    import pandas as pd
+    atomic_write_text(out / "ranking.csv", pd.DataFrame(diagnosis["ranking"]).to_csv(index=False))
+    atomic_write_text(out / "diagnosis.json", json.dumps(diagnosis, indent=2, default=float))
+    from tidem.gap.report import write_diagnosis_report
+    write_diagnosis_report(out, diagnosis, table, observed.curves, per_seed,
+                           dict(zip([r["effect"] for r in chosen], confirmed)))
+    return diagnosis

@@ -1,0 +1,48 @@
+"""The model's runs for a diagnosis: the base case at several packing seeds, and with an
+effect switched on, all through the sweep executor (local processes or Dask, cached by
+the run's key, so a diagnosis stopped half way resumes and validations share runs)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from tidem.gap.features import features_of
+from tidem.sweep.executor import run_sweep
+from tidem.sweep.spec import RunSpec
+
+# diagnosis runs need curves only: no particle snapshots
+QUIET_OVERRIDES = {"test.snapshot_every_strain": 0.0}
+
+
+class ModelRuns:
+    """Runs of `case_data` (+ `base_overrides`) at `sigmas` (kPa), cached under `cache`."""
+
+    def __init__(self, case_data: dict, sigmas: list[float], cache: Path, jobs: int | None = None,
+                 scheduler: str | None = None, base_overrides: dict | None = None, progress=None):
+        self.case_data, self.sigmas, self.cache = case_data, sorted(sigmas), Path(cache)
+        self.jobs, self.scheduler, self.progress = jobs, scheduler, progress
+        self.base_overrides = {**QUIET_OVERRIDES, **(base_overrides or {})}
+        self.case = self.spec({}, None).case()
+        self.simulations = 0  # runs done by this object (not found in the cache)
+
+    def spec(self, overrides: dict, seed: int | None) -> RunSpec:
+        extra = {} if seed is None else {"test.seed": int(seed)}
+        return RunSpec(self.case_data, {**self.base_overrides, **overrides, **extra}, tuple(self.sigmas))
+
+    def curves(self, variants: list[tuple[dict, int]]) -> list[dict[float, pd.DataFrame]]:
+        """Curves {sigma_kpa: shear.csv frame} of each (overrides, seed), run in one batch."""
+        specs = [self.spec(overrides, seed) for overrides, seed in variants]
+        for spec in specs:
+            spec.case()  # a bad override fails here, before any run
+        records = run_sweep(specs, self.cache, self.jobs, self.scheduler, progress=self.progress)
+        failed = [r for r in records if r["status"] != "done"]
+        if failed:
+            raise RuntimeError(f"model run {failed[0]['overrides']} failed: {failed[0]['error']}")
+        self.simulations += sum(not r["cached"] for r in records)
+        return [{s: pd.read_csv(self.cache / spec.key() / "run" / f"sigma_{s:g}" / "shear.csv") for s in self.sigmas}
+                for spec in specs]
+
+    def features(self, curves: dict[float, pd.DataFrame], sigmas: list[float]) -> dict[str, float]:
+        """features_of the curves at `sigmas` (the envelope of those alone)."""
+        return features_of({s: curves[s] for s in sigmas}, self.case.box.length)

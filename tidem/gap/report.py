@@ -1,0 +1,108 @@
+"""The diagnosis report: figures (where the gap lies, the ranking of effects, observed and
+model curves before and after adding the effects) and one self-contained HTML page."""
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from tidem.io_atomic import atomic_write_text  # noqa: E402
+from tidem.report.html import html_table, inline_image  # noqa: E402
+from tidem.report.plots import save_figure  # noqa: E402
+
+
+def where_figure(table: pd.DataFrame, path: Path, rows: int = 15) -> Path:
+    """Horizontal bars of the largest gaps in scatter units."""
+    top = table.head(rows).iloc[::-1]
+    labels = [f"{f} @ {s:g} kPa" if pd.notna(s) else f for f, s in zip(top["feature"], top["sigma_kpa"])]
+    fig, ax = plt.subplots(figsize=(6.5, 0.3 * len(top) + 1.2))
+    ax.barh(labels, top["z"], color=["tab:red" if z > 0 else "tab:blue" for z in top["z"]])
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("gap (observed - model) in units of the model's scatter")
+    ax.set_title("where the gap lies")
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def ranking_figure(ranking: list[dict], min_explained: float, path: Path) -> Path:
+    """Explained fractions of the gap, predicted from the signatures and confirmed by simulation."""
+    names = [r["effect"] for r in ranking]
+    fig, ax = plt.subplots(figsize=(6.5, 0.35 * len(names) + 1.2))
+    y = range(len(names))
+    ax.barh([i + 0.2 for i in y], [r["predicted_explained_fraction"] for r in ranking], height=0.4,
+            label="predicted (signature)", color="tab:gray")
+    ax.barh([i - 0.2 for i in y], [r["explained_fraction"] if r["confirmed"] else 0 for r in ranking], height=0.4,
+            label="confirmed (re-run)", color="tab:green")
+    ax.set_yticks(list(y), names)
+    ax.invert_yaxis()
+    ax.axvline(min_explained, color="k", ls="--", lw=0.8, label="verdict threshold")
+    ax.set_xlim(min(-0.1, ax.get_xlim()[0]), 1.05)
+    ax.set_xlabel("share of the calibration gap explained")
+    ax.legend(loc="lower right", fontsize=8)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def curves_figure(observed: dict, per_seed: list[dict], with_effects: dict, holdout: list[float],
+                  path: Path) -> Path:
+    """Per normal stress: observed (dots), the model at each seed (grey), the model with each
+    confirmed effect at its fitted strength (base seed, coloured)."""
+    sigmas = sorted(observed)
+    fig, axes = plt.subplots(2, len(sigmas), figsize=(4 * len(sigmas), 6), sharex=True, squeeze=False)
+    for j, s in enumerate(sigmas):
+        top, bottom = axes[0, j], axes[1, j]
+        for k, curves in enumerate(per_seed):
+            c = curves[s]
+            top.plot(c["shear_strain"], c["shear_stress"] / 1e3, color="0.6", lw=1, label="model, seeds" if k == 0 else None)
+            bottom.plot(c["shear_strain"], 1e3 * c["normal_disp"], color="0.6", lw=1)
+        for name, curves in with_effects.items():
+            c = curves[s]
+            top.plot(c["shear_strain"], c["shear_stress"] / 1e3, lw=1.5, label=f"model + {name}")
+            bottom.plot(c["shear_strain"], 1e3 * c["normal_disp"], lw=1.5)
+        o = observed[s]
+        top.plot(o["shear_strain"], o["shear_stress"] / 1e3, "k.", ms=3, label="observed")
+        if "normal_disp" in o:
+            bottom.plot(o["shear_strain"], 1e3 * o["normal_disp"], "k.", ms=3)
+        top.set_title(f"{s:g} kPa" + (" (held out)" if s in holdout else ""))
+        top.set_ylabel("shear stress (kPa)")
+        bottom.set_ylabel("normal displacement (mm)")
+        bottom.set_xlabel("shear strain")
+    axes[0, 0].legend(fontsize=7)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, observed: dict, per_seed: list[dict],
+                           with_effects: dict) -> Path:
+    """OUT/where.png, OUT/ranking.png, OUT/curves.png and OUT/report.html."""
+    images = [where_figure(table, out / "where.png"),
+              ranking_figure(diagnosis["ranking"], diagnosis["min_explained"], out / "ranking.png"),
+              curves_figure(observed, per_seed, with_effects, diagnosis["holdout_sigmas_kpa"], out / "curves.png")]
+    rank_rows = [[r["effect"], f"{r['strength']:.4g} {r['unit']}", f"{r['predicted_explained_fraction']:.2f}",
+                  f"{r['explained_fraction']:.2f}" if r["confirmed"] else "-"] for r in diagnosis["ranking"]]
+    hold_rows = [[h["feature"], f"{h['z_before']:+.2f}", "-" if h["z_after"] is None else f"{h['z_after']:+.2f}"]
+                 for h in diagnosis["holdout_features"]]
+    where_rows = [[r["feature"], "-" if pd.isna(r["sigma_kpa"]) else f"{r['sigma_kpa']:g}", r["part"],
+                   f"{r['observed']:.4g}", f"{r['model']:.4g}", r["unit"], f"{r['z']:+.2f}"]
+                  for r in table.head(15).to_dict("records")]
+    body = (f"<h1>Sim-to-real gap diagnosis</h1><p><b>Verdict: {html.escape(diagnosis['verdict'])}</b>. "
+            f"Gap index on the calibration normal stresses {diagnosis['gap_calibration']:.2f} (significant from "
+            f"{diagnosis['significant_gap']:g}); on the held-out {diagnosis['holdout_sigmas_kpa']} kPa "
+            f"{diagnosis['gap_before']:.2f} before, {diagnosis['gap_after']:.2f} after "
+            f"(shrinkage {100 * diagnosis['shrinkage']:.0f} %). {diagnosis['simulations']} simulations.</p>"
+            f"<p>{html.escape(diagnosis['definition'])}.</p>"
+            "<h2>Where</h2>" + html_table(where_rows, ["feature", "kPa", "part", "observed", "model", "unit", "z"])
+            + "<h2>Which</h2>" + html_table(rank_rows, ["effect", "fitted strength", "predicted share", "confirmed share"])
+            + "<h2>How far (held out)</h2>" + html_table(hold_rows, ["feature", "z before", "z after"])
+            + "".join(inline_image(p, p.stem) for p in images))
+    page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>gap diagnosis</title></head><body>{body}</body></html>"
+    atomic_write_text(out / "report.html", page)
+    return out / "report.html"

@@ -1,0 +1,72 @@
+"""The scale against which a gap is stated: the model's own scatter between packing seeds,
+plus the measurement noise when the user states it.
+
+scale_f = max( sqrt((1 + 1/n) pooled_std_f^2 + noise_std_f^2), FLOOR x |model mean_f| )
+
+pooled_std: the scatter of runs that differ only in their packing seed (n seeds, sample
+standard deviation, ddof 1), pooled over the normal stresses: a feature's coefficient of
+variation is the RMS of its coefficients of variation at each normal stress (a few seeds
+give a poor spread at any one stress; one per feature and stress would let a feature that
+happens to agree over the seeds turn any difference into a huge gap). The envelope's c and
+phi are not pooled. (1 + 1/n): the observation is one more draw, compared with the mean of
+n. noise_std: the standard deviation of f over NOISE_DRAWS copies of the model's curve
+with Gaussian noise of the stated fraction of each curve's peak added to the shear stress
+(the noise model of the twin data). FLOOR: a DEM feature is never taken as known better
+than 1 % of its value.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from tidem.gap.features import features_of, split_key
+
+FLOOR = 0.01
+NOISE_DRAWS = 64
+
+
+def seed_statistics(per_seed: list[dict[str, float]]) -> tuple[dict, dict]:
+    """Mean and standard deviation (ddof 1) of each feature over the seeds' feature dicts."""
+    keys = per_seed[0].keys()
+    values = {k: np.array([f[k] for f in per_seed], float) for k in keys}
+    mean = {k: float(np.mean(v)) for k, v in values.items()}
+    std = {k: float(np.std(v, ddof=1)) if len(v) > 1 else 0.0 for k, v in values.items()}
+    return mean, std
+
+
+def noise_std(curves: dict[float, pd.DataFrame], noise: float, box_length: float, seed: int = 0) -> dict:
+    """Standard deviation of each feature when Gaussian noise of `noise` x each curve's peak
+    is added to its shear stress (0 for every feature when noise is 0)."""
+    clean = features_of(curves, box_length)
+    if noise <= 0:
+        return {k: 0.0 for k in clean}
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(NOISE_DRAWS):
+        noisy = {s: f.assign(shear_stress=f["shear_stress"] + noise * f["shear_stress"].max()
+                             * rng.standard_normal(len(f))) for s, f in curves.items()}
+        draws.append(features_of(noisy, box_length))
+    values = {k: np.array([d[k] for d in draws]) for k in clean}
+    return {k: float(np.std(v[np.isfinite(v)], ddof=1)) if np.isfinite(v).sum() > 1 else 0.0
+            for k, v in values.items()}
+
+
+def pooled_std(mean: dict, seed_std: dict, pool: tuple[dict, dict] | None = None) -> dict:
+    """Seed scatter pooled over the normal stresses (module docstring); `pool`: the (mean,
+    seed_std) whose normal stresses give the coefficients of variation (default these)."""
+    pool_mean, pool_std = pool or (mean, seed_std)
+    ratios = {}
+    for k in pool_mean:
+        name, sigma = split_key(k)
+        if sigma is not None and abs(pool_mean[k]) > 0 and np.isfinite(pool_std[k]):
+            ratios.setdefault(name, []).append(pool_std[k] / abs(pool_mean[k]))
+    cv = {name: float(np.sqrt(np.mean(np.square(r)))) for name, r in ratios.items()}
+    return {k: cv.get(split_key(k)[0], 0.0) * abs(mean[k]) if split_key(k)[1] is not None else seed_std[k]
+            for k in mean}
+
+
+def gap_scale(mean: dict, seed_std: dict, noise: dict, seeds: int, pool: tuple[dict, dict] | None = None) -> dict:
+    """scale_f of the module docstring, for every feature of `mean` (pool: see pooled_std)."""
+    pooled = pooled_std(mean, seed_std, pool)
+    return {k: max(float(np.sqrt((1 + 1 / seeds) * pooled[k] ** 2 + noise.get(k, 0.0) ** 2)),
+                   FLOOR * abs(mean[k]), 1e-300) for k in mean}

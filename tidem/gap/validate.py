@@ -1,0 +1,103 @@
+"""Withheld-effect validation of the diagnosis: twins of the case for every registered
+effect (at a hidden strength drawn in HIDDEN_FRACTIONS of its range), a null twin (no
+effect) and a twin whose effect is not in the registry (WITHHELD: grains ten times softer),
+each from another packing seed with measurement noise, diagnosed blind. Scores: the
+confusion matrix (true effect x verdict; the null twin is right with "no significant gap",
+the withheld one with any verdict but a registered effect's name: "unexplained" or, if
+its gap is inside the scatter, "no significant gap"), the strength errors (a fraction of
+the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
+done once for all twins."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from tidem.gap.diagnose import NO_GAP, UNEXPLAINED, diagnose
+from tidem.gap.effects import effects_for
+from tidem.gap.twin import NOISE, TWIN_SEED, twin_spec, write_twin
+from tidem.io_atomic import atomic_write_text
+from tidem.sweep.executor import run_sweep
+from tidem.sweep.spec import RunSpec
+
+HIDDEN_FRACTIONS = (0.4, 0.9)
+NULL, WITHHELD = "none", "grain_stiffness (not registered)"
+
+
+def withheld_overrides(case) -> dict:
+    """The unregistered effect: grains ten times softer than the case's."""
+    return {"soil.young_mpa": case.soil.young_mpa / 10}
+
+
+def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = 3,
+             noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
+             jobs: int | None = None, scheduler: str | None = None, progress=None) -> dict:
+    """Make the twins, diagnose each blind, score; writes OUT/validation.json,
+    OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
+    OUT/<twin>/; returns the validation report."""
+    started = time.perf_counter()
+    out = Path(out)
+    cache = out / "runs"
+    case = RunSpec(case_data).case()
+    effects = effects_for(case, effect_names)
+    rng = np.random.default_rng(hidden_seed)
+    twins = {}
+    for name, effect in effects.items():
+        off, high = effect.span(case)
+        strength = off + rng.uniform(*HIDDEN_FRACTIONS) * (high - off)
+        twins[name] = ({"effect": name, "strength": strength, "range": [off, high]}, effect.overrides(strength))
+    twins[NULL] = ({"effect": NULL}, {})
+    twins[WITHHELD] = ({"effect": WITHHELD}, withheld_overrides(case))
+    specs = {label: twin_spec(case_data, overrides, twin_seed) for label, (_, overrides) in twins.items()}
+    run_sweep(list(specs.values()), cache, jobs, scheduler, progress=progress)  # every twin, in parallel
+    rows = []
+    for k, (label, (truth, _)) in enumerate(twins.items()):
+        folder = out / f"twin_{k}_{label.split()[0]}"
+        index = write_twin(specs[label], cache / specs[label].key() / "run", folder, truth, noise, noise_seed=k)
+        d = diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
+                     progress=progress)
+        fitted = next((r for r in d["ranking"] if r["effect"] == truth["effect"]), None)
+        expected = {NULL: NO_GAP, WITHHELD: UNEXPLAINED}.get(label, label)
+        error = (abs(fitted["strength"] - truth["strength"]) / (truth["range"][1] - truth["range"][0])
+                 if fitted is not None and "strength" in truth else None)
+        correct = d["verdict"] not in effects if label == WITHHELD else d["verdict"] == expected
+        rows.append({"twin": label, "expected": expected, "verdict": d["verdict"], "correct": correct,
+                     "true_strength": truth.get("strength"),
+                     "fitted_strength": fitted["strength"] if fitted is not None else None,
+                     "strength_error_of_range": error, "gap_calibration": d["gap_calibration"],
+                     "gap_before": d["gap_before"], "gap_after": d["gap_after"], "shrinkage": d["shrinkage"]})
+    table = pd.DataFrame(rows)
+    labels_true = list(twins)
+    labels_verdict = list(effects) + [NO_GAP, UNEXPLAINED]
+    confusion = pd.crosstab(pd.Categorical(table["twin"], labels_true), pd.Categorical(table["verdict"], labels_verdict),
+                            dropna=False, rownames=["twin"], colnames=["verdict"])
+    named = table[table["twin"].isin(list(effects))]
+    report = {"case": case.name, "twins": rows, "accuracy": float(table["correct"].mean()),
+              "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
+              "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
+              "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
+              "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "wall_seconds": time.perf_counter() - started}
+    atomic_write_text(out / "validation.csv", table.to_csv(index=False))
+    atomic_write_text(out / "confusion.csv", confusion.to_csv())
+    atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
+    _confusion_figure(confusion, out / "confusion.png")
+    return report
+
+
+def _confusion_figure(confusion: pd.DataFrame, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from tidem.report.plots import save_figure
+    fig, ax = plt.subplots(figsize=(1.0 + 0.8 * confusion.shape[1], 1.0 + 0.5 * confusion.shape[0]))
+    ax.imshow(confusion.to_numpy(), cmap="Greens", vmin=0, vmax=max(1, confusion.to_numpy().max()))
+    ax.set_xticks(range(confusion.shape[1]), confusion.columns, rotation=40, ha="right")
+    ax.set_yticks(range(confusion.shape[0]), confusion.index)
+    for (i, j), v in np.ndenumerate(confusion.to_numpy()):
+        ax.text(j, i, str(v), ha="center", va="center")
+    ax.set_xlabel("verdict")
+    ax.set_ylabel("twin (true effect)")
+    save_figure(fig, path)
+    plt.close(fig)

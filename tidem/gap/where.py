@@ -1,0 +1,64 @@
+"""Where the gap lies: each feature's gap (observed - model) in units of its scale
+(tidem/gap/scatter.py), ranked, and summarised by feature, normal stress and part of the
+curve. A window feature's part is read from the observed curve: "pre-peak" when the
+window ends before the observed strain at peak, "peak" when it holds it, "post-peak" after.
+
+The size of a gap over a set of features is its RMS z, the gap index
+D = sqrt(mean_f z_f^2): about 1 when the observation is another draw of the model's own
+scatter, SIGNIFICANT_GAP or more is a gap."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from tidem.gap.features import split_key, unit_of
+
+SIGNIFICANT_GAP = 2.0   # D at or above this: a significant gap (twice the scatter, RMS)
+
+_PARTS = {"stiffness": "pre-peak", "peak": "peak", "strain_at_peak": "peak", "residual": "post-peak",
+          "max_dilation": "dilation", "dilation_rate": "dilation", "cohesion": "envelope",
+          "friction_deg": "envelope"}
+
+
+def part_of(key: str, observed: dict) -> str:
+    """The part of the curve a feature describes (module docstring)."""
+    name, sigma = split_key(key)
+    if not name.startswith("window_"):
+        return _PARTS[name]
+    lo, hi = (float(x) for x in name.removeprefix("window_").split("_"))
+    peak_strain = observed.get(f"strain_at_peak@{sigma:g}", math.nan)
+    return "pre-peak" if hi <= peak_strain else ("peak" if lo <= peak_strain else "post-peak")
+
+
+def z_scores(observed: dict, model: dict, scale: dict) -> dict:
+    """(observed - model) / scale for every feature finite in both."""
+    return {k: (observed[k] - model[k]) / scale[k] for k in model
+            if k in observed and np.isfinite(observed[k]) and np.isfinite(model[k])}
+
+
+def gap_index(z: dict) -> float:
+    """D = sqrt(mean z^2) (0 for no features)."""
+    return float(np.sqrt(np.mean(np.square(list(z.values()))))) if z else 0.0
+
+
+def gap_table(observed: dict, model: dict, scale: dict) -> pd.DataFrame:
+    """One row per feature, largest |z| first: feature, sigma_kpa, part, unit, observed, model,
+    gap (observed - model), scale, z."""
+    z = z_scores(observed, model, scale)
+    rows = [{"feature": split_key(k)[0], "sigma_kpa": split_key(k)[1], "part": part_of(k, observed),
+             "unit": unit_of(k), "observed": observed[k], "model": model[k], "gap": observed[k] - model[k],
+             "scale": scale[k], "z": value} for k, value in z.items()]
+    table = pd.DataFrame(rows, columns=["feature", "sigma_kpa", "part", "unit", "observed", "model", "gap",
+                                        "scale", "z"])
+    return table.reindex(table["z"].abs().sort_values(ascending=False).index).reset_index(drop=True)
+
+
+def where_summary(table: pd.DataFrame) -> dict:
+    """Gap index D by feature, by normal stress and by part of the curve, each largest first."""
+    def by(column):
+        groups = table.dropna(subset=[column]).groupby(column)["z"]
+        d = {str(k): float(np.sqrt(np.mean(v ** 2))) for k, v in groups}
+        return dict(sorted(d.items(), key=lambda kv: -kv[1]))
+    return {"by_feature": by("feature"), "by_sigma_kpa": by("sigma_kpa"), "by_part": by("part")}

@@ -1,0 +1,57 @@
+"""Which effect explains the gap: each effect's signature (the change of every feature
+when the effect is switched on at probe strengths, measured by simulation on the base
+packing seed, so the packing's own noise largely cancels in the difference), the strength
+that best explains the observed gap, and the share of the gap it explains.
+
+With g_f = (observed_f - model_f) / scale_f the gap in scatter units and d_f(s) the
+signature at strength s (piecewise linear between the probes, 0 at the effect's off
+strength), the fitted strength minimises |g - d(s)/scale|^2 over a fine grid of the
+effect's range, and the explained fraction is
+
+    explained = 1 - |g - d(s*)/scale|^2 / |g|^2      (1: all of the gap, <= 0: none).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GRID_POINTS = 401
+
+
+@dataclass
+class Signature:
+    """Feature changes (same units as the features) at strengths (the effect's unit)."""
+
+    strengths: list[float]        # first: the off strength, where every change is 0
+    changes: list[dict]           # one {feature: change} per strength
+
+    def at(self, strength: float, keys: list[str]) -> np.ndarray:
+        """The changes of `keys` at `strength`, linear between the probes."""
+        table = np.array([[c.get(k, np.nan) for k in keys] for c in self.changes])
+        return np.array([np.interp(strength, self.strengths, table[:, j]) for j in range(len(keys))])
+
+
+def signature_of(strengths: list[float], features: list[dict]) -> Signature:
+    """The signature from the features at each strength (features[0]: the off strength)."""
+    off = features[0]
+    return Signature(list(strengths), [{k: f[k] - off[k] for k in off if k in f} for f in features])
+
+
+def explained_fraction(z_gap: np.ndarray, z_effect: np.ndarray) -> float:
+    """1 - |g - d|^2 / |g|^2 (module docstring)."""
+    total = float(np.sum(z_gap ** 2))
+    return 1.0 - float(np.sum((z_gap - z_effect) ** 2)) / total if total > 0 else 0.0
+
+
+def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
+    """The strength that best explains `gap` (observed - model, per feature) and its
+    explained fraction; only features finite in the gap and at every probe count."""
+    keys = [k for k in gap if np.isfinite(gap[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
+    g = np.array([gap[k] / scale[k] for k in keys])
+    s = np.array([scale[k] for k in keys])
+    grid = np.linspace(signature.strengths[0], signature.strengths[-1], GRID_POINTS)
+    misfit = [float(np.sum((g - signature.at(x, keys) / s) ** 2)) for x in grid]
+    best = grid[int(np.argmin(misfit))]
+    return {"strength": float(best), "explained_fraction": explained_fraction(g, signature.at(best, keys) / s),
+            "features_used": len(keys)}
