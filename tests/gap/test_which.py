@@ -44,3 +44,12 @@ def test_explained_fraction_definition():
     assert explained_fraction(g, np.zeros(2)) == 0.0
     assert explained_fraction(g, 2 * g) == 0.0          # overshooting by the whole gap explains nothing
     assert explained_fraction(g, np.array([3.0, 0.0])) == pytest.approx(1 - 16 / 25)
+
+
+def test_a_confirmation_run_joins_the_signature_in_strength_order():
+    signature = signature_of([0.0, 1.0], [BASE, linear_effect(1.0)])
+    # a run at 0.5 found twice the linear change: the signature now bends there
+    refined = signature.with_point(0.5, {k: 2 * (linear_effect(0.5)[k] - BASE[k]) for k in BASE})
+    assert refined.strengths == [0.0, 0.5, 1.0]
+    assert refined.at(0.25, ["peak@10"])[0] == pytest.approx(5e3)      # half of the 10 kPa found at 0.5
+    assert signature.at(0.25, ["peak@10"])[0] == pytest.approx(2.5e3)  # the original is unchanged

@@ -7,7 +7,9 @@
    normal stresses and the share of the gap it explains (tidem/gap/which.py); the
    CONFIRM best re-run at their fitted strengths, and their explained share recomputed
    from those runs (the model with the effect = the seed mean plus the change the effect
-   made on the base seed).
+   made on the base seed); each confirmation run joins its effect's signature, the
+   strength is fitted again and, if it moved by more than 5 % of the range, run again
+   (REFINE times); the run with the smaller calibration gap counts.
 3. How far: the gap index on the held-out normal stress(es) before and after adding the
    confirmed effect.
 
@@ -35,6 +37,7 @@ from tidem.sweep.calibrate import check_same_box, read_observed
 SEEDS = 3
 PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range above its off strength
 CONFIRM = 2
+REFINE = 1
 MIN_EXPLAINED = 0.5
 NO_GAP, UNEXPLAINED = "no significant gap", "unexplained"
 
@@ -45,6 +48,33 @@ def _shifted(mean: dict, change: dict) -> dict:
 
 def _difference(after: dict, before: dict) -> dict:
     return {k: after[k] - before[k] for k in before if k in after}
+
+
+def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict, seed: int, gap: dict,
+             cal: dict, base_cal: dict, calibration: list) -> dict:
+    """Run each effect at its strength on the base seed; each run joins the effect's signature
+    and, while the refitted strength moves by more than 5 % of the range, it is run again
+    (REFINE times at most). Per effect: the strength, curves and calibration gap index of
+    its best run (gap = observed - seed mean, per feature), and how many runs it took."""
+    results, current = {}, dict(strengths)
+    for _ in range(1 + REFINE):
+        if not current:
+            break
+        names = list(current)
+        following = {}
+        for name, c in zip(names, model.curves([(effects[n].overrides(current[n]), seed) for n in names])):
+            change = _difference(model.features(c, calibration), base_cal)
+            d = gap_index(z_scores(gap, change, cal["scale"]))
+            runs = results[name]["runs"] + 1 if name in results else 1
+            if name not in results or d < results[name]["gap"]:
+                results[name] = {"strength": current[name], "curves": c, "gap": d}
+            results[name]["runs"] = runs
+            signatures[name] = signatures[name].with_point(current[name], change)
+            refit = fit_strength(signatures[name], gap, cal["scale"])["strength"]
+            if abs(refit - current[name]) > 0.05 * (signatures[name].strengths[-1] - signatures[name].strengths[0]):
+                following[name] = refit
+        current = following
+    return results
 
 
 def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdout_kpa=None,
@@ -82,7 +112,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         raise CaseError(f"effects {roomless}: the case is already at the top of their range {spans}")
     seed0 = model.case.test.seed
     seed_list = [seed0 + k for k in range(seeds)]
-    probes = {n: [off + p * (high - off) for p in PROBES] for n, (off, high) in spans.items()}
+    probes = {n: [min(off + p * (high - off), high) for p in PROBES] for n, (off, high) in spans.items()}
 
     # 1. scatter and signatures: one batch of runs
     variants = [({}, s) for s in seed_list] + [(effects[n].overrides(x), seed0) for n in effects for x in probes[n]]
@@ -105,12 +135,13 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 2. which effect: fitted on the calibration stresses from the signatures
     base_cal = model.features(per_seed[0], calibration)
-    ranking, k = [], 0
+    gap_cal = _difference(obs["calibration"], cal["mean"])
+    ranking, signatures, k = [], {}, 0
     for name in effects:
         probe_features = [model.features(probe_curves[k + j], calibration) for j in range(len(PROBES))]
         k += len(PROBES)
-        signature = signature_of([spans[name][0], *probes[name]], [base_cal, *probe_features])
-        fit = fit_strength(signature, _difference(obs["calibration"], cal["mean"]), cal["scale"])
+        signatures[name] = signature_of([spans[name][0], *probes[name]], [base_cal, *probe_features])
+        fit = fit_strength(signatures[name], gap_cal, cal["scale"])
         ranking.append({"effect": name, "strength": fit["strength"], "unit": effects[name].unit,
                         "off_strength": spans[name][0], "range": list(spans[name]),
                         "predicted_explained_fraction": fit["explained_fraction"],
@@ -119,17 +150,17 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 2b. confirmation and 3. how far, by simulation at the fitted strengths
     chosen = [r for r in ranking if r["predicted_explained_fraction"] > 0][:confirm] if significant else []
-    confirmed = model.curves([(effects[r["effect"]].overrides(r["strength"]), seed0) for r in chosen])
+    runs = _confirm(model, effects, {r["effect"]: r["strength"] for r in chosen}, signatures, seed0, gap_cal,
+                    cal, base_cal, calibration)
     hold = stats["holdout"]
     base_hold = model.features(per_seed[0], holdout)
     before_hold = z_scores(obs["holdout"], hold["mean"], hold["scale"])
-    for r, c in zip(chosen, confirmed):
-        after_cal = _shifted(cal["mean"], _difference(model.features(c, calibration), base_cal))
-        after_hold = _shifted(hold["mean"], _difference(model.features(c, holdout), base_hold))
-        d_after = gap_index(z_scores(obs["calibration"], after_cal, cal["scale"]))
-        r.update(confirmed=True, explained_fraction=1.0 - d_after ** 2 / before_cal ** 2 if before_cal else 0.0,
-                 gap_after_calibration=d_after,
-                 holdout_z_after=z_scores(obs["holdout"], after_hold, hold["scale"]))
+    for r in chosen:
+        run = runs[r["effect"]]
+        after_hold = _shifted(hold["mean"], _difference(model.features(run["curves"], holdout), base_hold))
+        r.update(confirmed=True, strength=run["strength"], gap_after_calibration=run["gap"],
+                 explained_fraction=1.0 - run["gap"] ** 2 / before_cal ** 2 if before_cal else 0.0,
+                 confirmation_runs=run["runs"], holdout_z_after=z_scores(obs["holdout"], after_hold, hold["scale"]))
     ranking.sort(key=lambda r: (-r["confirmed"], -r["explained_fraction"]))
     best = ranking[0] if ranking and ranking[0]["confirmed"] else None
     if not significant:
@@ -163,5 +194,5 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     atomic_write_text(out / "diagnosis.json", json.dumps(diagnosis, indent=2, default=float))
     from tidem.gap.report import write_diagnosis_report
     write_diagnosis_report(out, diagnosis, table, observed.curves, per_seed,
-                           dict(zip([r["effect"] for r in chosen], confirmed)))
+                           {name: run["curves"] for name, run in runs.items()})
     return diagnosis

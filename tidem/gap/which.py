@@ -26,6 +26,13 @@ class Signature:
     strengths: list[float]        # first: the off strength, where every change is 0
     changes: list[dict]           # one {feature: change} per strength
 
+    def with_point(self, strength: float, changes: dict) -> "Signature":
+        """The signature with one more simulated strength (replacing one at the same strength)."""
+        points = {s: c for s, c in zip(self.strengths, self.changes) if s != strength}
+        points[strength] = changes
+        order = sorted(points)
+        return Signature(order, [points[s] for s in order])
+
     def at(self, strength: float, keys: list[str]) -> np.ndarray:
         """The changes of `keys` at `strength`, linear between the probes."""
         table = np.array([[c.get(k, np.nan) for k in keys] for c in self.changes])
