@@ -12,6 +12,7 @@ import time
 import taichi as ti
 
 from tidem.engine import Material, SHEAR_BOX, Scene, Simulation, backend, walls
+from tidem.engine.phases import field_bytes, phase_times
 from tidem.packing import read_packing
 
 BENCH_SOIL = Material(name="soil", young=40e6, poisson=0.05, friction_deg=18.0, density=2350.0)
@@ -28,11 +29,14 @@ def bench_scene(packing) -> Scene:
     return scene
 
 
-def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: int = 20) -> dict:
-    """Time `steps` steps; returns the JSON fields of the spec plus the backend and phases."""
+def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: int = 20,
+              phases: bool = False, threads: int | None = None) -> dict:
+    """Time `steps` steps; returns the JSON fields of the spec plus the backend, the memory
+    per particle and, with `phases`, the seconds per step of each phase
+    (tidem/engine/phases.py, timed over another `steps` steps after the fused ones)."""
     if steps < 1:
         raise ValueError(f"--steps {steps} must be >= 1")
-    used = backend.init(arch)
+    used = backend.init(arch, threads=threads)
     packing = read_packing(packing_path)
     sim = Simulation(bench_scene(packing))
     sim.run(warmup)
@@ -43,14 +47,20 @@ def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: i
     ti.sync()
     seconds = time.perf_counter() - start
     n = sim.n
-    return {
+    result = {
         "n_particles": n,
         "steps": steps,
         "seconds": seconds,
         "particle_steps_per_s": n * steps / seconds,
         "contacts": int(len(sim.contacts()["id1"]) + len(sim.wall_contacts_table()["sphere"])),
         "arch": used,
+        "threads": threads,
         "dt": sim.dt,
         "neighbor_rebuilds": sim.rebuild_count - rebuilds0,
         "warmup_steps": warmup,
+        "memory_per_particle_bytes": field_bytes(sim) / n,
     }
+    if phases:
+        phase_times(sim, 3)  # compiles the phase kernels
+        result["phase_seconds_per_step"] = phase_times(sim, steps)
+    return result

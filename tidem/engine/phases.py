@@ -1,0 +1,95 @@
+"""Where a step's time goes: the step of Simulation._advance split into its phases, each
+run as its own kernel and timed (for benchmarks only: the fused step does the same work in
+one launch, so the phases' sum is the step plus the extra launches), and the memory the
+simulation's fields take.
+
+Phases: neighbour search (the rebuilds of the contact rows, amortised over the steps),
+sphere contacts (the contact law on every row, then each sphere gathers its partners'
+shares), wall contacts (sphere-facet law and the wall force sums), integration (spheres,
+then clumps and their members), walls (servo and wall motion, the rebuild test), output
+(reading positions, velocities and wall forces back to numpy, once per call).
+"""
+
+import time
+
+import numpy as np
+import taichi as ti
+
+
+@ti.kernel
+def _sphere_contacts(sim: ti.template()):
+    sim._sphere_sphere_contacts()
+    sim._gather_partner_forces()
+
+
+@ti.kernel
+def _wall_contacts(sim: ti.template()):
+    if ti.static(sim.n_faces > 0):
+        sim._sphere_wall_contacts()
+        sim._sum_wall_forces()
+
+
+@ti.kernel
+def _integration(sim: ti.template()):
+    sim._integrate()
+    if ti.static(sim.n_clumps > 0):
+        sim._gather_clump_forces()
+        sim._integrate_clumps()
+        sim._place_members()
+
+
+@ti.kernel
+def _walls(sim: ti.template()) -> ti.i32:
+    sim._servo_walls()
+    return sim._move_walls()
+
+
+PHASES = ("neighbor_search", "sphere_contacts", "wall_contacts", "integration", "walls")
+
+
+def phase_times(sim, steps: int) -> dict:
+    """Seconds per step of each phase over `steps` steps (the simulation advances by them),
+    and of one output read-back ("output_per_call")."""
+    kernels = {"sphere_contacts": _sphere_contacts, "wall_contacts": _wall_contacts, "integration": _integration}
+    spent = dict.fromkeys(PHASES, 0.0)
+    for _ in range(int(steps)):
+        if sim._need_rebuild:
+            ti.sync()
+            start = time.perf_counter()
+            sim.rebuild_neighbors()
+            ti.sync()
+            spent["neighbor_search"] += time.perf_counter() - start
+        for name, kernel in kernels.items():
+            start = time.perf_counter()
+            kernel(sim)
+            ti.sync()
+            spent[name] += time.perf_counter() - start
+        start = time.perf_counter()
+        sim._need_rebuild = bool(_walls(sim))
+        spent["walls"] += time.perf_counter() - start
+        sim.time += sim.dt
+        sim.step_count += 1
+    start = time.perf_counter()
+    sim.positions(), sim.velocities(), sim.wall_forces()
+    output = time.perf_counter() - start
+    return {**{name: value / steps for name, value in spent.items()}, "output_per_call": output}
+
+
+def field_bytes(sim) -> int:
+    """Bytes of every Taichi field the simulation holds (its state, contact tables, walls)."""
+    total = 0
+    for value in vars(sim).values():
+        if isinstance(value, ti.lang.struct.StructField):
+            total += sum(_bytes(getattr(value, k)) for k in value.keys)
+        elif isinstance(value, ti.Field):
+            total += _bytes(value)
+    return total
+
+
+def _bytes(field) -> int:
+    if isinstance(field, ti.lang.struct.StructField):
+        return sum(_bytes(getattr(field, k)) for k in field.keys)
+    element = np.dtype(ti.lang.util.to_numpy_type(field.dtype)).itemsize
+    if isinstance(field, ti.lang.matrix.MatrixField):
+        element *= field.n * field.m
+    return int(np.prod(field.shape)) * element
