@@ -211,8 +211,11 @@ def sample_inputs(case: Case) -> dict:
     soil = asdict(case.soil)
     geometric = {k: soil[k] for k in ("radius_min", "radius_max", "void_ratio", "density", "young_mpa", "poisson",
                                       "preparation_friction_deg", "preparation_stress_kpa")}
-    return {"format": SAMPLE_FORMAT, "box": asdict(case.box), "soil": geometric, "rock": asdict(case.rock),
-            "wall": asdict(case.wall), "seed": case.test.seed}
+    # the build compacts in the closed box with frictionless walls: the box gap and wall friction do not enter
+    box = {k: getattr(case.box, k) for k in ("length", "width", "height")}
+    wall = {k: getattr(case.wall, k) for k in ("young_gpa", "poisson")}
+    return {"format": SAMPLE_FORMAT, "box": box, "soil": geometric, "rock": asdict(case.rock),
+            "wall": wall, "seed": case.test.seed}
 
 
 def sample_key(case: Case) -> str:

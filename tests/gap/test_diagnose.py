@@ -25,8 +25,9 @@ def cache(tmp_path_factory):
 def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
     index = make_twin(BASE, {"soil.rolling": True, "soil.eta_roll": 0.25}, tmp_path / "twin",
                       {"effect": "rolling_resistance"}, noise=0.02, cache=cache, jobs=2)
+    # only the best candidate is re-run (the default re-runs two): fewer runs for the test suite
     d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02,
-                 cache=cache, jobs=2)
+                 cache=cache, jobs=2, confirm=1)
     assert d["verdict"] == "rolling_resistance", d["ranking"]
     top = d["ranking"][0]
     assert top["confirmed"] and top["explained_fraction"] >= 0.5

@@ -23,7 +23,9 @@ def test_features_of_an_analytic_curve():
     f = curve_features(analytic())
     # smoothing over 0.011 of strain biases a peak of curvature A / E0^2 by ~ A w^2 / (6 E0^2) = 0.2 %
     assert f["peak"] == pytest.approx(A, rel=5e-3)
-    assert f["strain_at_peak"] == pytest.approx(E0, abs=0.002)
+    # the strain at peak: the curve first reaches 95 % of its peak (rising branch of x e^(1-x) = 0.95)
+    x95 = brentq(lambda x: x * math.exp(1 - x) - 0.95, 1e-6, 1.0)
+    assert f["strain_at_peak"] == pytest.approx(x95 * E0, abs=0.002)
     x_half = brentq(lambda x: x * math.exp(1 - x) - 0.5, 1e-6, 1.0)   # rising branch
     assert f["stiffness"] == pytest.approx(0.5 * A / (x_half * E0), rel=0.02)
     tail = np.linspace(0.225, 0.25, 1001) / E0

@@ -17,7 +17,8 @@ def test_the_table_ranks_gaps_in_scatter_units():
     table = gap_table(observed, model, scale)
     assert list(table["feature"][:3]) == ["peak", "strain_at_peak", "residual"]
     assert table["z"].iloc[0] == pytest.approx(5.0)
-    assert gap_index(dict(zip(table["feature"], table["z"]))) == pytest.approx(np.sqrt((25 + 1 + 0.25 + 0.25) / 5))
+    # beyond Z_CAP = 4 a feature counts linearly (Huber): the peak's z = 5 counts 2 x 4 x 5 - 16 = 24
+    assert gap_index(dict(zip(table["feature"], table["z"]))) == pytest.approx(np.sqrt((24 + 1 + 0.25 + 0.25) / 5))
     # observed peak at 0.04: the window 0.06-0.12 lies after it
     assert table.set_index("feature").loc["window_0.06_0.12", "part"] == "post-peak"
     summary = where_summary(table)

@@ -83,3 +83,6 @@ def test_cached_sample_is_reused_and_written_whole(tmp_path, monkeypatch, srm):
     assert all(np.array_equal(a.vertices, b.vertices) for a, b in zip(second.blocks, srm.blocks))
     other = parse_case({**TINY_SRM, "test": {"seed": 4}})
     assert samples.sample_key(other) != samples.sample_key(case)
+    # the build does not use the box gap or the wall friction: such runs share the sample
+    same = parse_case({**TINY_SRM, "box": {**TINY_SRM["box"], "gap": 0.005}, "wall": {"friction_deg": 30.0}})
+    assert samples.sample_key(same) == samples.sample_key(case)

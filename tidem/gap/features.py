@@ -19,12 +19,14 @@ import pandas as pd
 SMOOTHING_STRAIN = 0.01                       # running-mean width (strain)
 WINDOWS = ((0.0, 0.02), (0.02, 0.06), (0.06, 0.12), (0.12, 0.2), (0.2, 0.25))  # strain windows
 RESIDUAL_TAIL = 0.1                           # residual: mean over the last 10 % of the strain (as in summary.json)
+PEAK_FRACTION = 0.95                          # the strain at peak: where the curve first reaches 95 % of the peak
 
 # name -> (unit, what it is); a feature's key in a feature dict is "<name>@<sigma kPa>"
 CURVE_FEATURES = {
     "peak": ("Pa", "peak shear stress"),
     "residual": ("Pa", "residual shear stress (mean over the last 10 % of the strain)"),
-    "strain_at_peak": ("-", "shear strain at the peak"),
+    "strain_at_peak": ("-", "shear strain where the curve first reaches 95 % of its peak (a flat top or a late "
+                            "maximum does not make it jump)"),
     "stiffness": ("Pa", "initial stiffness: secant shear modulus to half the peak (stress / strain)"),
     "max_dilation": ("m", "largest upward platen displacement"),
     "dilation_rate": ("-", "largest d(normal_disp)/d(shear_disp), the tangent of the dilation angle"),
@@ -75,7 +77,8 @@ def curve_features(frame: pd.DataFrame) -> dict[str, float]:
     else:  # interpolate the strain where the rising curve crosses half the peak
         s0, s1, t0, t1 = strain[rising - 1], strain[rising], tau[rising - 1], tau[rising]
         strain_half = s0 + (0.5 * peak - t0) / (t1 - t0) * (s1 - s0)
-    features = {"peak": peak, "residual": float(tau[tail].mean()), "strain_at_peak": float(strain[k]),
+    near_peak = int(np.nonzero(tau >= PEAK_FRACTION * peak)[0][0])
+    features = {"peak": peak, "residual": float(tau[tail].mean()), "strain_at_peak": float(strain[near_peak]),
                 "stiffness": 0.5 * peak / strain_half if strain_half > 0 else math.nan}
     if "normal_disp" in frame:
         disp = smoothed(frame["normal_disp"].to_numpy(float), strain)

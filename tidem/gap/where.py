@@ -3,9 +3,12 @@
 curve. A window feature's part is read from the observed curve: "pre-peak" when the
 window ends before the observed strain at peak, "peak" when it holds it, "post-peak" after.
 
-The size of a gap over a set of features is its RMS z, the gap index
-D = sqrt(mean_f z_f^2): about 1 when the observation is another draw of the model's own
-scatter, SIGNIFICANT_GAP or more is a gap."""
+The size of a gap over a set of features is its gap index D = sqrt(mean_f rho(z_f)), with
+rho the Huber loss (z^2 up to |z| = Z_CAP, then growing linearly, 2 Z_CAP |z| - Z_CAP^2):
+about 1 when the observation is another draw of the model's own scatter, SIGNIFICANT_GAP or
+more is a gap. A DEM feature's scatter over a few seeds has heavy tails (one packing locks
+late and its curve keeps rising), so one feature far out counts linearly, not squared; a
+real effect moves several."""
 from __future__ import annotations
 
 import math
@@ -16,6 +19,7 @@ import pandas as pd
 from tidem.gap.features import split_key, unit_of
 
 SIGNIFICANT_GAP = 2.0   # D at or above this: a significant gap (twice the scatter, RMS)
+Z_CAP = 4.0             # beyond this |z| a feature counts linearly in the gap index (Huber)
 
 _PARTS = {"stiffness": "pre-peak", "peak": "peak", "strain_at_peak": "peak", "residual": "post-peak",
           "max_dilation": "dilation", "dilation_rate": "dilation", "cohesion": "envelope",
@@ -38,9 +42,15 @@ def z_scores(observed: dict, model: dict, scale: dict) -> dict:
             if k in observed and np.isfinite(observed[k]) and np.isfinite(model[k])}
 
 
+def huber(z) -> np.ndarray:
+    """rho(z) of the module docstring, elementwise."""
+    a = np.abs(np.asarray(z, float))
+    return np.where(a <= Z_CAP, a ** 2, 2 * Z_CAP * a - Z_CAP ** 2)
+
+
 def gap_index(z: dict) -> float:
-    """D = sqrt(mean z^2) (0 for no features)."""
-    return float(np.sqrt(np.mean(np.square(list(z.values()))))) if z else 0.0
+    """D = sqrt(mean rho(z)) (0 for no features)."""
+    return float(np.sqrt(np.mean(huber(list(z.values()))))) if z else 0.0
 
 
 def gap_table(observed: dict, model: dict, scale: dict) -> pd.DataFrame:

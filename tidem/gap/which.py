@@ -8,13 +8,17 @@ signature at strength s (piecewise linear between the probes, 0 at the effect's 
 strength), the fitted strength minimises |g - d(s)/scale|^2 over a fine grid of the
 effect's range, and the explained fraction is
 
-    explained = 1 - |g - d(s*)/scale|^2 / |g|^2      (1: all of the gap, <= 0: none).
+    explained = 1 - |g - d(s*)/scale|^2 / |g|^2      (1: all of the gap, <= 0: none),
+
+each squared z replaced by the Huber loss of the gap index (tidem/gap/where.py).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+from tidem.gap.where import huber
 
 GRID_POINTS = 401
 
@@ -45,10 +49,14 @@ def signature_of(strengths: list[float], features: list[dict]) -> Signature:
     return Signature(list(strengths), [{k: f[k] - off[k] for k in off if k in f} for f in features])
 
 
+def _loss(z: np.ndarray) -> float:
+    return float(np.sum(huber(z)))
+
+
 def explained_fraction(z_gap: np.ndarray, z_effect: np.ndarray) -> float:
-    """1 - |g - d|^2 / |g|^2 (module docstring)."""
-    total = float(np.sum(z_gap ** 2))
-    return 1.0 - float(np.sum((z_gap - z_effect) ** 2)) / total if total > 0 else 0.0
+    """1 - |g - d|^2 / |g|^2 in the Huber loss (module docstring)."""
+    total = _loss(z_gap)
+    return 1.0 - _loss(z_gap - z_effect) / total if total > 0 else 0.0
 
 
 def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
@@ -58,7 +66,7 @@ def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
     g = np.array([gap[k] / scale[k] for k in keys])
     s = np.array([scale[k] for k in keys])
     grid = np.linspace(signature.strengths[0], signature.strengths[-1], GRID_POINTS)
-    misfit = [float(np.sum((g - signature.at(x, keys) / s) ** 2)) for x in grid]
+    misfit = [_loss(g - signature.at(x, keys) / s) for x in grid]
     best = grid[int(np.argmin(misfit))]
     return {"strength": float(best), "explained_fraction": explained_fraction(g, signature.at(best, keys) / s),
             "features_used": len(keys)}
