@@ -22,6 +22,7 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("gap-runs")
 
 
+@pytest.mark.slow  # 5 min here (13 tiny runs); python -m pytest -m slow
 def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
     index = make_twin(BASE, {"soil.rolling": True, "soil.eta_roll": 0.25}, tmp_path / "twin",
                       {"effect": "rolling_resistance"}, noise=0.02, cache=cache, jobs=2)
