@@ -21,7 +21,7 @@ def test_each_effect_changes_its_key_within_the_case_ranges(name):
     off, high = effect.span(base)
     assert high > off
     section, key = effect.key.split(".")
-    assert getattr(getattr(base, section), key) == pytest.approx(off) or (name == "rolling_resistance")
+    assert getattr(getattr(base, section), key) == pytest.approx(off)   # off: the case's own value
     strong = RunSpec(data, effect.overrides(high)).case()   # parsed and range-checked like a case file
     assert getattr(getattr(strong, section), key) == pytest.approx(high)
 

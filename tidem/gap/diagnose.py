@@ -23,6 +23,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from tidem.case import CaseError
 from tidem.gap.effects import effects_for
@@ -183,13 +184,12 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                                              for f in before_hold],
         "where": {**where_summary(table), "top": table.head(10).to_dict("records")},
         "simulations": model.simulations, "runs_cache": str(model.cache),
-        "definition": "gaps in units of the model's seed scatter (and stated noise); gap index = RMS z over "
-                      "features; gap_before/gap_after on the held-out normal stresses, after = seed mean plus "
-                      "the effect's change on the base seed at its fitted strength",
+        "definition": "gaps in units of the model's seed scatter (and stated noise); gap index = root mean "
+                      "Huber loss of z over the features; gap_before/gap_after on the held-out normal "
+                      "stresses, after = seed mean plus the effect's change on the base seed at its fitted strength",
     }
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "where.csv", table.to_csv(index=False))
-    import pandas as pd
     atomic_write_text(out / "ranking.csv", pd.DataFrame(diagnosis["ranking"]).to_csv(index=False))
     atomic_write_text(out / "diagnosis.json", json.dumps(diagnosis, indent=2, default=float))
     from tidem.gap.report import write_diagnosis_report
