@@ -1,6 +1,6 @@
 """Where a step's time goes: the step of Simulation._advance split into its phases, each
 run as its own kernel and timed (for benchmarks only: the fused step does the same work in
-one launch, so the phases' sum is the step plus the extra launches), and the memory the
+three parallel loops, so the phases' sum is the step plus the extra loops), and the memory the
 simulation's fields take.
 
 Phases: neighbour search (the rebuilds of the contact rows, amortised over the steps),
@@ -18,24 +18,25 @@ import taichi as ti
 
 @ti.kernel
 def _sphere_contacts(sim: ti.template()):
-    sim._sphere_sphere_contacts()
-    sim._gather_partner_forces()
+    for i in range(sim.n):
+        sim._sphere_rows(i)
+    for j in range(sim.n):
+        sim._gather_partners(j)
 
 
 @ti.kernel
 def _wall_contacts(sim: ti.template()):
     if ti.static(sim.n_faces > 0):
-        sim._sphere_wall_contacts()
+        for i in range(sim.n):
+            sim._wall_rows(i)
         sim._sum_wall_forces()
 
 
 @ti.kernel
 def _integration(sim: ti.template()):
-    sim._integrate()
-    if ti.static(sim.n_clumps > 0):
-        sim._gather_clump_forces()
-        sim._integrate_clumps()
-        sim._place_members()
+    for j in range(sim.n):
+        sim._move_sphere(j)
+    sim._move_clumps()
 
 
 @ti.kernel

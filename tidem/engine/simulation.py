@@ -1,19 +1,25 @@
 """The Taichi DEM engine: spheres, rigid facet walls, persistent contacts.
 
-One step (YADE's engine order):
+One step (YADE's engine order, :meth:`Simulation._step`):
 
 1. rebuild the neighbour rows when some sphere or wall moved more than the
    skin allows (:meth:`Simulation.rebuild_neighbors`);
-2. ``_sphere_sphere_contacts`` and ``_sphere_wall_contacts``: the contact law
-   of :mod:`tidem.engine.contact_law` on every row entry; each sphere sums its
-   own rows' forces, and ``_gather_partner_forces`` / ``_sum_wall_forces`` /
+2. ``_sphere_rows`` and ``_wall_rows`` of each sphere: the contact law of
+   :mod:`tidem.engine.contact_law` on every row entry; each sphere sums its own
+   rows' forces, and ``_gather_partners`` / ``_sum_wall_forces`` /
    ``_gather_clump_forces`` add the shares of partners, walls and clumps in a
    fixed order (no floating-point atomics), so a run is bitwise reproducible
    on any thread count;
-3. ``_integrate``: leapfrog with local non-viscous damping (clumps: the
+3. ``_move_sphere``: leapfrog with local non-viscous damping (clumps: the
    aspherical rotation step), then servo walls;
 4. ``_move_walls``: walls advance by their velocity; returns whether the next
    step must rebuild.
+
+On the CPU a sample of up to SERIAL_MAX_SPHERES spheres runs many steps per
+launch on one thread (``_advance_serially``): on the 2-core test machine a
+parallel loop costs 80-180 us to start, more than a small sample's work
+(1,000 spheres: 3.5e6 particle-steps/s serial vs 1.1e6 parallel on 2 threads;
+equal near 10,000). Both launches run the same ``_step``, bitwise.
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
@@ -46,6 +52,7 @@ class InstabilityError(RuntimeError):
 
 ivec3 = ti.types.vector(3, ti.i32)
 SUM_CHUNK = 256  # spheres per partial sum of the wall forces (a fixed summation order)
+SERIAL_MAX_SPHERES = 5000  # CPU samples up to this size step serially (see Simulation._advance_serially)
 
 
 @ti.data_oriented
@@ -127,6 +134,8 @@ class Simulation:
         self.wall_entry_force = vec3.field(shape=(n, self.k_walls))  # force on the wall (N)
         self.wall_entry_torque = vec3.field(shape=(n, self.k_walls))  # torque on the wall (N m)
         self.wall_entry_stiffness = ti.field(real, shape=(n, self.k_walls))
+        self.wall_share_force = vec3.field(shape=n)  # force of a sphere's wall contacts on it (N)
+        self.wall_share_torque = vec3.field(shape=n)  # their torque on it (N m)
         self.n_chunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
         self.n_cells_max = 2 * n + 64
         self.cell_count = ti.field(ti.i32, shape=self.n_cells_max)
@@ -149,6 +158,8 @@ class Simulation:
         self.damping[None] = scene.damping
         self.gravity[None] = vec3(*scene.gravity)
         self.bond_new[None] = int(scene.cohesion_on_new_contacts)
+        # one thread, many steps per launch: below this size a parallel loop's start costs more than its work
+        self.serial = backend.current() == "cpu" and n <= SERIAL_MAX_SPHERES
         self.density_scale = float(scene.density_scale)  # compile-time constants
         self.facet_radius_factor = float(scene.facet_radius_factor)
         if self.n_clumps:
@@ -216,7 +227,8 @@ class Simulation:
                     tri_body.append(b)
         self.n_walls = nb = max(len(walls), 1)
         self.n_faces = len(face_first)
-        nt, nf = max(len(tri_v), 1), max(self.n_faces, 1)
+        self.n_tris = nt = max(len(tri_v), 1)
+        nf = max(self.n_faces, 1)
         self.tri_vertex = [vec3.field(shape=nt) for _ in range(3)]
         self.tri_body = ti.field(ti.i32, shape=nt)
         self.face_first = ti.field(ti.i32, shape=nf)
@@ -445,52 +457,50 @@ class Simulation:
                                self.poisson[ms], r, self.pair[mw, ms], self.pair[ms, mw])
 
     @ti.func
-    def _sphere_sphere_contacts(self):
-        """Row contacts: the force on i summed in row order, the partner's share stored."""
+    def _sphere_rows(self, i):
+        """Sphere i's row contacts: its force summed in row order, each partner's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
-        for i in self.position:
-            force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-            for s in range(self.sphere_count[i]):
-                h = self.sphere_contacts[i, s]
-                j = h.partner
-                ri, rj = self.radius[i], self.radius[j]
-                d = self.position[j] - self.position[i]
-                dist = d.norm()
-                penetration = ri + rj - dist
-                f1, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-                if penetration > 0.0 or h.touching != 0:
-                    n = d / dist
-                    phys = self._sphere_pair_physics(i, j)
-                    wi, wj = self.angular_velocity[i], self.angular_velocity[j]
-                    alpha = (ri + rj) / (ri + rj - penetration)
-                    relative_velocity = ((self.velocity[j] - self.velocity[i]) * alpha + wj.cross(-rj * n)
-                                         - wi.cross(ri * n))
-                    h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
-                                       0.5 * dt * n.dot(wi + wj), dt, bond_new)
-                    self.sphere_contacts[i, s] = h
-                    if h.touching != 0:
-                        f1 = force_on_body1(h)
-                        m2 = moment_on_body2(h)
-                        force_i += f1
-                        torque_i += (ri - 0.5 * penetration) * n.cross(f1) - m2
-                        torque_j = (rj - 0.5 * penetration) * n.cross(f1) + m2
-                self.pair_force[i, s] = f1
-                self.pair_torque[i, s] = torque_j
-            self.force[i] = force_i
-            self.torque[i] = torque_i
+        force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+        for s in range(self.sphere_count[i]):
+            h = self.sphere_contacts[i, s]
+            j = h.partner
+            ri, rj = self.radius[i], self.radius[j]
+            d = self.position[j] - self.position[i]
+            dist = d.norm()
+            penetration = ri + rj - dist
+            f1, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+            if penetration > 0.0 or h.touching != 0:
+                n = d / dist
+                phys = self._sphere_pair_physics(i, j)
+                wi, wj = self.angular_velocity[i], self.angular_velocity[j]
+                alpha = (ri + rj) / (ri + rj - penetration)
+                relative_velocity = ((self.velocity[j] - self.velocity[i]) * alpha + wj.cross(-rj * n)
+                                     - wi.cross(ri * n))
+                h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
+                                   0.5 * dt * n.dot(wi + wj), dt, bond_new)
+                self.sphere_contacts[i, s] = h
+                if h.touching != 0:
+                    f1 = force_on_body1(h)
+                    m2 = moment_on_body2(h)
+                    force_i += f1
+                    torque_i += (ri - 0.5 * penetration) * n.cross(f1) - m2
+                    torque_j = (rj - 0.5 * penetration) * n.cross(f1) + m2
+            self.pair_force[i, s] = f1
+            self.pair_torque[i, s] = torque_j
+        self.force[i] = force_i
+        self.torque[i] = torque_i
 
     @ti.func
-    def _gather_partner_forces(self):
-        """Each sphere adds the forces of the rows that name it, in sorted (i, s) order."""
-        for j in self.position:
-            force_j, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-            for r in range(self.partner_count[j]):
-                code = self.partner_rows[j, r]
-                i, s = code // self.k_spheres, code % self.k_spheres
-                force_j -= self.pair_force[i, s]
-                torque_j += self.pair_torque[i, s]
-            self.force[j] += force_j
-            self.torque[j] += torque_j
+    def _gather_partners(self, j):
+        """Sphere j adds the forces of the rows that name it, in sorted (i, s) order."""
+        force_j, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+        for r in range(self.partner_count[j]):
+            code = self.partner_rows[j, r]
+            i, s = code // self.k_spheres, code % self.k_spheres
+            force_j -= self.pair_force[i, s]
+            torque_j += self.pair_torque[i, s]
+        self.force[j] += force_j
+        self.torque[j] += torque_j
 
     @ti.func
     def _face_point(self, i, f):
@@ -511,48 +521,48 @@ class Simulation:
         return duplicate
 
     @ti.func
-    def _sphere_wall_contacts(self):
-        """Wall contacts: the force on i summed in row order, the wall's share stored."""
+    def _wall_rows(self, i):
+        """Sphere i's wall contacts: its force summed in row order (added to the sphere after
+        its partners' shares), each wall's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
-        for i in self.position:
-            force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-            for s in range(self.wall_count[i]):
-                h = self.wall_contacts[i, s]
-                f = h.partner
-                r = self.radius[i]
-                q = self._face_point(i, f)
-                d = self.position[i] - q
-                dist = d.norm()
-                penetration = r - dist
-                if self._is_duplicate(i, s, q):
-                    penetration = -1.0
-                f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
-                if penetration > 0.0 or h.touching != 0:
-                    n = self.face_normal[f]
-                    if dist > 1e-12 * r:
-                        n = d / dist
-                    b = self.face_body[f]
-                    phys = self._wall_pair_physics(i, b)
-                    w = self.angular_velocity[i]
-                    # YADE's facet contacts: branch vector to the contact point, no alpha scaling
-                    relative_velocity = (self.velocity[i] - self.wall_velocity[b]) + w.cross(-(r - 0.5 * penetration) * n)
-                    h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
-                                       dt, bond_new)
-                    self.wall_contacts[i, s] = h
-                    if h.touching != 0:
-                        f1 = force_on_body1(h)
-                        m2 = moment_on_body2(h)
-                        lever = r - 0.5 * penetration
-                        force_i -= f1
-                        torque_i += lever * n.cross(f1) + m2
-                        contact_point = self.position[i] - lever * n
-                        torque_wall = (contact_point - self.wall_reference[b]).cross(f1) - m2
-                        kn = phys.kn
-                self.wall_entry_force[i, s] = f1
-                self.wall_entry_torque[i, s] = torque_wall
-                self.wall_entry_stiffness[i, s] = kn
-            self.force[i] += force_i
-            self.torque[i] += torque_i
+        force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+        for s in range(self.wall_count[i]):
+            h = self.wall_contacts[i, s]
+            f = h.partner
+            r = self.radius[i]
+            q = self._face_point(i, f)
+            d = self.position[i] - q
+            dist = d.norm()
+            penetration = r - dist
+            if self._is_duplicate(i, s, q):
+                penetration = -1.0
+            f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
+            if penetration > 0.0 or h.touching != 0:
+                n = self.face_normal[f]
+                if dist > 1e-12 * r:
+                    n = d / dist
+                b = self.face_body[f]
+                phys = self._wall_pair_physics(i, b)
+                w = self.angular_velocity[i]
+                # YADE's facet contacts: branch vector to the contact point, no alpha scaling
+                relative_velocity = (self.velocity[i] - self.wall_velocity[b]) + w.cross(-(r - 0.5 * penetration) * n)
+                h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
+                                   dt, bond_new)
+                self.wall_contacts[i, s] = h
+                if h.touching != 0:
+                    f1 = force_on_body1(h)
+                    m2 = moment_on_body2(h)
+                    lever = r - 0.5 * penetration
+                    force_i -= f1
+                    torque_i += lever * n.cross(f1) + m2
+                    contact_point = self.position[i] - lever * n
+                    torque_wall = (contact_point - self.wall_reference[b]).cross(f1) - m2
+                    kn = phys.kn
+            self.wall_entry_force[i, s] = f1
+            self.wall_entry_torque[i, s] = torque_wall
+            self.wall_entry_stiffness[i, s] = kn
+        self.wall_share_force[i] = force_i
+        self.wall_share_torque[i] = torque_i
 
     @ti.func
     def _sum_wall_forces(self):
@@ -569,6 +579,7 @@ class Simulation:
                     self.wall_partial_force[c, b] += self.wall_entry_force[i, s]
                     self.wall_partial_torque[c, b] += self.wall_entry_torque[i, s]
                     self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[i, s]
+        ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             force, torque, stiffness = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
             for c in range(self.n_chunks):
@@ -602,83 +613,81 @@ class Simulation:
 
     # ------------------------------------------------------------------ motion
     @ti.func
-    def _integrate(self):
+    def _integrate_sphere(self, i):
+        """Leapfrog of free sphere i under its contact force, gravity and damping."""
         dt, gravity = self.dt_now[None], self.gravity[None]
         damping, density_scale = self.damping[None], self.density_scale
-        for i in self.position:
-            if self.clump[i] < 0:
-                blocked = self.blocked[i]
-                m = self.mass[i]
-                acc = (self.force[i] + m * gravity) / (m * density_scale)
-                alpha = self.torque[i] / (self.inertia[i] * density_scale)
-                v = self.velocity[i]
-                w = self.angular_velocity[i]
-                for k in ti.static(range(3)):
-                    if blocked & (1 << k):
-                        acc[k] = 0.0
-                    if blocked & (1 << (k + 3)):
-                        alpha[k] = 0.0
-                v += damped(acc, v, dt, damping) * dt
-                w += damped(alpha, w, dt, damping) * dt
-                self.velocity[i] = v
-                self.angular_velocity[i] = w
-                self.position[i] += v * dt
-                self.rotation[i] += w * dt
-                self.orientation[i] = rotate_quaternion(self.orientation[i], w * dt)
-                ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
+        if self.clump[i] < 0:
+            blocked = self.blocked[i]
+            m = self.mass[i]
+            acc = (self.force[i] + m * gravity) / (m * density_scale)
+            alpha = self.torque[i] / (self.inertia[i] * density_scale)
+            v = self.velocity[i]
+            w = self.angular_velocity[i]
+            for k in ti.static(range(3)):
+                if blocked & (1 << k):
+                    acc[k] = 0.0
+                if blocked & (1 << (k + 3)):
+                    alpha[k] = 0.0
+            v += damped(acc, v, dt, damping) * dt
+            w += damped(alpha, w, dt, damping) * dt
+            self.velocity[i] = v
+            self.angular_velocity[i] = w
+            self.position[i] += v * dt
+            self.rotation[i] += w * dt
+            self.orientation[i] = rotate_quaternion(self.orientation[i], w * dt)
+            ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
 
     @ti.func
-    def _gather_clump_forces(self):
-        """Member forces into their clump in member order: F = sum f, M = sum (t + (x - x_clump) x f)."""
-        for c in self.clump_position:
-            force, torque = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-            for i in range(self.member_first[c], self.member_first[c] + self.member_count[c]):
-                f = self.force[i]
-                force += f
-                torque += self.torque[i] + (self.position[i] - self.clump_position[c]).cross(f)
-            self.clump_force[c] = force
-            self.clump_torque[c] = torque
+    def _gather_clump_forces(self, c):
+        """Member forces into clump c in member order: F = sum f, M = sum (t + (x - x_clump) x f)."""
+        force, torque = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
+        for i in range(self.member_first[c], self.member_first[c] + self.member_count[c]):
+            f = self.force[i]
+            force += f
+            torque += self.torque[i] + (self.position[i] - self.clump_position[c]).cross(f)
+        self.clump_force[c] = force
+        self.clump_torque[c] = torque
 
     @ti.func
-    def _integrate_clumps(self):
-        """Leapfrog of each clump: translation as a sphere, rotation from the angular momentum."""
+    def _integrate_clump(self, c):
+        """Leapfrog of clump c: translation as a sphere, rotation from the angular momentum."""
         dt, gravity = self.dt_now[None], self.gravity[None]
         damping, s = self.damping[None], self.density_scale
-        for c in self.clump_position:
-            m = self.clump_mass[c]
-            v = self.clump_velocity[c]
-            acc = (self.clump_force[c] + m * gravity) / (m * s)
-            v += damped(acc, v, dt, damping) * dt
-            self.clump_velocity[c] = v
-            self.clump_position[c] += v * dt
-            torque = damped_torque(self.clump_torque[c], self.clump_angular_velocity[c], damping)
-            q, angular_momentum, w = aspherical_rotation_step(self.clump_orientation[c],
-                                                              self.clump_angular_momentum[c], torque,
-                                                              self.clump_inertia[c] * s, dt)
-            self.clump_orientation[c] = q
-            self.clump_angular_momentum[c] = angular_momentum
-            self.clump_angular_velocity[c] = w
-            self.clump_rotation[c] += w * dt
+        m = self.clump_mass[c]
+        v = self.clump_velocity[c]
+        acc = (self.clump_force[c] + m * gravity) / (m * s)
+        v += damped(acc, v, dt, damping) * dt
+        self.clump_velocity[c] = v
+        self.clump_position[c] += v * dt
+        torque = damped_torque(self.clump_torque[c], self.clump_angular_velocity[c], damping)
+        q, angular_momentum, w = aspherical_rotation_step(self.clump_orientation[c],
+                                                          self.clump_angular_momentum[c], torque,
+                                                          self.clump_inertia[c] * s, dt)
+        self.clump_orientation[c] = q
+        self.clump_angular_momentum[c] = angular_momentum
+        self.clump_angular_velocity[c] = w
+        self.clump_rotation[c] += w * dt
 
     @ti.func
-    def _place_members(self):
-        """Members follow their clump rigidly: position, velocity, spin, orientation."""
-        for i in self.position:
-            c = self.clump[i]
-            if c >= 0:
-                q = self.clump_orientation[c]
-                arm = rotation_matrix(q) @ self.member_offset[i]
-                w = self.clump_angular_velocity[c]
-                self.position[i] = self.clump_position[c] + arm
-                self.velocity[i] = self.clump_velocity[c] + w.cross(arm)
-                self.angular_velocity[i] = w
-                self.orientation[i] = q
-                self.rotation[i] = self.clump_rotation[c]
-                ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
+    def _place_member(self, i):
+        """A clump member follows its clump rigidly: position, velocity, spin, orientation."""
+        c = self.clump[i]
+        if c >= 0:
+            q = self.clump_orientation[c]
+            arm = rotation_matrix(q) @ self.member_offset[i]
+            w = self.clump_angular_velocity[c]
+            self.position[i] = self.clump_position[c] + arm
+            self.velocity[i] = self.clump_velocity[c] + w.cross(arm)
+            self.angular_velocity[i] = w
+            self.orientation[i] = q
+            self.rotation[i] = self.clump_rotation[c]
+            ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
 
     @ti.kernel
     def _place_members_now(self):
-        self._place_members()
+        for i in range(self.n):
+            self._place_member(i)
 
     @ti.func
     def _servo_walls(self):
@@ -688,6 +697,7 @@ class Simulation:
         integral term removes the lag of a proportional servo behind a steady motion
         such as dilation."""
         dt = self.dt_now[None]
+        ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             if self.servo_on[b] != 0:
                 axis = self.servo_axis[b]
@@ -708,7 +718,8 @@ class Simulation:
     @ti.func
     def _move_walls(self) -> ti.i32:
         dt, skin = self.dt_now[None], self.skin
-        for t in self.tri_body:
+        ti.loop_config(serialize=True)
+        for t in range(self.n_tris):
             shift = self.wall_velocity[self.tri_body[t]] * dt
             for k in ti.static(range(3)):
                 self.tri_vertex[k][t] += shift
@@ -732,37 +743,86 @@ class Simulation:
                 ok = 0
         return ok
 
-    @ti.kernel
-    def _advance(self) -> ti.i32:
-        """One step: forces from the contacts, then motion. Returns 1 when the next step must rebuild."""
-        self._sphere_sphere_contacts()
-        self._gather_partner_forces()
+    # ------------------------------------------------------------------ the step
+    @ti.func
+    def _move_sphere(self, j):
+        """Sphere j takes its wall contacts' force (after its partners') and moves."""
         if ti.static(self.n_faces > 0):
-            self._sphere_wall_contacts()
-            self._sum_wall_forces()
-        self._integrate()
+            self.force[j] += self.wall_share_force[j]
+            self.torque[j] += self.wall_share_torque[j]
+        self._integrate_sphere(j)
+
+    @ti.func
+    def _move_clumps(self):
         if ti.static(self.n_clumps > 0):
-            self._gather_clump_forces()
-            self._integrate_clumps()
-            self._place_members()
+            for c in range(self.n_clumps):
+                self._gather_clump_forces(c)
+                self._integrate_clump(c)
+            for i in range(self.n):
+                self._place_member(i)
+
+    @ti.func
+    def _step(self) -> ti.i32:
+        """One step in three parallel loops (each sphere's rows; the wall sums; each sphere
+        gathers its partners' shares and moves), then clumps and walls. Returns 1 when the
+        next step must rebuild."""
+        for i in range(self.n):
+            self._sphere_rows(i)
+            if ti.static(self.n_faces > 0):
+                self._wall_rows(i)
+        if ti.static(self.n_faces > 0):
+            self._sum_wall_forces()
+        for j in range(self.n):
+            self._gather_partners(j)
+            self._move_sphere(j)
+        self._move_clumps()
         self._servo_walls()
         return self._move_walls()
+
+    @ti.kernel
+    def _advance(self) -> ti.i32:
+        """One step, its loops parallel. Returns 1 when the next step must rebuild."""
+        return self._step()
+
+    @ti.kernel
+    def _advance_serially(self, steps: ti.i32) -> ti.types.vector(2, ti.i32):
+        """Up to `steps` steps in one launch on one thread, for samples so small that starting
+        a parallel loop costs more than its work; stops after a step that asks for a rebuild.
+        Returns (steps done, 1 when the next step must rebuild)."""
+        done, rebuild = 0, 0
+        ti.loop_config(serialize=True)
+        for _ in range(steps):
+            if rebuild == 0:
+                rebuild = self._step()
+                done += 1
+        return ti.Vector([done, rebuild])
+
+    def _advance_steps(self, steps: int) -> None:
+        while steps > 0:
+            if self._need_rebuild:
+                self.rebuild_neighbors()
+            if self.serial:
+                done, rebuild = (int(v) for v in self._advance_serially(steps))
+            else:
+                done, rebuild = 1, self._advance()
+            for _ in range(done):
+                self.time += self.dt
+            self.step_count += done
+            self._need_rebuild = bool(rebuild)
+            steps -= done
 
     # ------------------------------------------------------------------ public API
     def step(self) -> None:
         """Advance one time step."""
-        if self._need_rebuild:
-            self.rebuild_neighbors()
-        self._need_rebuild = bool(self._advance())
-        self.time += self.dt
-        self.step_count += 1
+        self._advance_steps(1)
 
     def run(self, steps: int, *, check_every: int = 1000) -> None:
-        """Advance `steps` steps; stops with InstabilityError if the state turns NaN/inf."""
-        for k in range(int(steps)):
-            self.step()
-            if (k + 1) % check_every == 0 or k + 1 == steps:
-                self.check_finite()
+        """Advance `steps` steps; stops with InstabilityError if the state turns NaN/inf
+        (checked every `check_every` steps and at the end)."""
+        steps = int(steps)
+        for start in range(0, steps, check_every):
+            self._advance_steps(min(check_every, steps - start))
+            self.check_finite()
 
     def check_finite(self) -> None:
         """Raise InstabilityError when a position or velocity is NaN or infinite."""

@@ -1,0 +1,60 @@
+"""The two ways a step is launched (tidem/engine/simulation.py): many steps in one serial
+launch (small CPU samples) and one parallel launch per step give the same state, bitwise,
+for every part of the step: sphere and wall contacts with moments and bonds, clumps, a
+servo platen and the neighbour rebuilds."""
+import numpy as np
+
+from geometry.cloud import random_cloud
+from tests.engine.test_clumps import asymmetric_clump
+from tidem.engine import Material, Scene, Simulation, walls
+from tidem.engine.simulation import SERIAL_MAX_SPHERES
+
+L = 0.12
+
+
+def mixed_scene():
+    """A walled column of cohesive spheres with rolling resistance, three clumps on top and a lid."""
+    scene = Scene(gravity=(0, 0, -9.81), damping=0.3, timestep_safety=0.5)
+    soil = scene.add_material(Material(young=40e6, poisson=0.05, friction_deg=18.0, moment_law=True,
+                                       eta_roll=0.3, is_cohesive=True, normal_cohesion=2e4,
+                                       shear_cohesion=2e4))
+    side = scene.add_material(Material(young=6e9, poisson=0.1, friction_deg=8.0))
+    scene.add_wall(walls.rectangle("floor", (0, 0, 0), (L, 0, 0), (0, L, 0), side))
+    for name, origin, edge in (("x0", (0, 0, 0), (0, L, 0)), ("x1", (L, 0, 0), (0, L, 0)),
+                               ("y0", (0, 0, 0), (L, 0, 0)), ("y1", (0, L, 0), (L, 0, 0))):
+        scene.add_wall(walls.rectangle(name, origin, edge, (0, 0, 0.3), side))
+    scene.add_wall(walls.rectangle("lid", (0, 0, 0.2), (L, 0, 0), (0, L, 0), side))
+    for center in ((0.03, 0.03, 0.17), (0.08, 0.07, 0.17), (0.05, 0.09, 0.13)):
+        asymmetric_clump(scene, soil, center=center)
+    cloud = random_cloud((0, 0, 0), (L, L, 0.11), (0.006, 0.009), 250, seed=3)
+    scene.add_spheres(cloud.centers, cloud.radii, soil)
+    return scene
+
+
+def settle_bond_and_press(serial: bool) -> Simulation:
+    sim = Simulation(mixed_scene())
+    assert sim.n <= SERIAL_MAX_SPHERES and sim.serial  # a small CPU sample steps serially by default
+    sim.serial = serial
+    sim.run(6000)
+    sim.set_cohesion_now()
+    sim.set_wall_servo("lid", (0, 0, 1), 20.0, max_speed=2.0)
+    sim.run(3500, check_every=700)
+    for _ in range(7):
+        sim.step()
+    return sim
+
+
+def test_serial_and_parallel_launches_give_the_same_state_bitwise():
+    serial, parallel = settle_bond_and_press(True), settle_bond_and_press(False)
+    assert serial.step_count == parallel.step_count == 9507
+    assert serial.time == parallel.time
+    assert serial.rebuild_count == parallel.rebuild_count > 10
+    assert 10.0 < parallel.wall_forces()[5, 2] < 30.0  # the lid is on the sample, servo-held near 20 N
+    assert parallel.contacts()["bonded"].any()
+    for read in ("positions", "velocities", "angular_velocities", "orientations", "wall_forces",
+                 "wall_torques", "wall_velocities"):
+        np.testing.assert_array_equal(getattr(serial, read)(), getattr(parallel, read)(), err_msg=read)
+    for key in ("position", "angular_momentum"):
+        np.testing.assert_array_equal(serial.clump_state()[key], parallel.clump_state()[key])
+    for key, values in serial.contacts().items():
+        np.testing.assert_array_equal(values, parallel.contacts()[key], err_msg=key)
