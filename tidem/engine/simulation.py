@@ -272,7 +272,8 @@ class Simulation:
     def _bounds(self):
         self.lower[None] = vec3(1e300, 1e300, 1e300)
         self.upper[None] = vec3(-1e300, -1e300, -1e300)
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             ti.atomic_min(self.lower[None], self.position[i])
             ti.atomic_max(self.upper[None], self.position[i])
 
@@ -288,20 +289,25 @@ class Simulation:
     @ti.kernel
     def _bin_spheres(self, origin: vec3, cell: real, dims: ivec3):
         n_cells = dims[0] * dims[1] * dims[2]
+        ti.loop_config(serialize=self.serial)
         for c in range(n_cells):
             self.cell_count[c] = 0
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
             ti.atomic_add(self.cell_count[c], 1)
         ti.loop_config(serialize=True)
         for c in range(n_cells):
             self.cell_start[c] = 0 if c == 0 else self.cell_start[c - 1] + self.cell_count[c - 1]
+        ti.loop_config(serialize=self.serial)
         for c in range(n_cells):
             self.cell_fill[c] = self.cell_start[c]
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
             slot = ti.atomic_add(self.cell_fill[c], 1)
             self.cell_members[slot] = i
+        ti.loop_config(serialize=self.serial)
         for c in range(n_cells):  # sorted members: rows come out in the same order on every run
             self._sort_range(self.cell_members, self.cell_start[c], self.cell_count[c])
 
@@ -359,7 +365,8 @@ class Simulation:
 
     @ti.kernel
     def _build_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real):
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             kept = self._keep_history(self.sphere_contacts, self.sphere_count, i)
             filled = kept
             pi = self.position[i]
@@ -381,21 +388,25 @@ class Simulation:
     @ti.kernel
     def _build_partner_rows(self):
         """For each sphere j, the sorted list of (i, s) whose row entry names j."""
-        for j in self.partner_count:
+        ti.loop_config(serialize=self.serial)
+        for j in range(self.n):
             self.partner_count[j] = 0
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             for s in range(self.sphere_count[i]):
                 j = self.sphere_contacts[i, s].partner
                 slot = ti.atomic_add(self.partner_count[j], 1)
                 if slot < self.k_spheres:
                     self.partner_rows[j, slot] = i * self.k_spheres + s
-        for j in self.partner_count:
+        ti.loop_config(serialize=self.serial)
+        for j in range(self.n):
             self._close_row(self.partner_count, j, self.partner_count[j], self.k_spheres, 2)
             self._sort_row(self.partner_rows, j, self.partner_count[j])
 
     @ti.kernel
     def _build_wall_rows(self, skin: real):
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             kept = self._keep_history(self.wall_contacts, self.wall_count, i)
             filled = kept
             for f in range(self.n_faces):
@@ -407,7 +418,8 @@ class Simulation:
 
     @ti.kernel
     def _mark_rebuilt(self):
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             self.position_at_rebuild[i] = self.position[i]
         self.max_displacement[None] = 0.0
         self.max_wall_displacement[None] = 0.0
@@ -593,7 +605,8 @@ class Simulation:
     @ti.kernel
     def _bond_touching(self):
         """Bond every overlapping (or already touching) contact of a cohesive pair."""
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             for s in range(self.sphere_count[i]):
                 h = self.sphere_contacts[i, s]
                 j = h.partner
@@ -737,7 +750,8 @@ class Simulation:
     @ti.kernel
     def _all_finite(self) -> ti.i32:
         ok = 1
-        for i in self.position:
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
             s = self.position[i].sum() + self.velocity[i].sum() + self.angular_velocity[i].sum()
             if not (s == s and ti.abs(s) < 1e300):
                 ok = 0
