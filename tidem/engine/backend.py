@@ -2,22 +2,30 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 
 import taichi as ti
 
 ARCHES = ("auto", "cpu", "cuda", "vulkan", "metal")
+FAST_COMPILE_VARIABLE = "TIDEM_FAST_COMPILE"
 _state = {"arch": None}
 
 
-def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False) -> str:
+def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
+         fast_compile: bool | None = None) -> str:
     """Initialise Taichi once per process and return the backend in use.
 
     arch: one of ARCHES; 'auto' takes a CUDA GPU when one is present, else the CPU.
     float64 is the default precision (Vulkan and Metal may lack it: Taichi
-    then reports an error naming the type). Calling again with the same arch
-    is a no-op; another arch in the same process is an error (Taichi state is
-    process-global).
+    then reports an error naming the type). Floating point is IEEE-exact
+    (Taichi's fast_math off), so results do not depend on how the kernels are
+    optimised. fast_compile (default: the environment variable TIDEM_FAST_COMPILE
+    set to 1) turns Taichi's own IR optimisation off: each simulation's kernels
+    compile about 5x faster (its step 1 s instead of 6 s) and run 10-40 % slower,
+    with bitwise the same results; for many short runs such as the tests.
+    Calling again with the same arch is a no-op; another arch in the same
+    process is an error (Taichi state is process-global).
     """
     if arch not in ARCHES:
         raise ValueError(f"--arch '{arch}' is not one of {', '.join(ARCHES)}")
@@ -30,7 +38,10 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False)
         # ti.gpu probes Vulkan too, which crashes some GPU-less hosts: try CUDA only.
         arch = "cuda" if ti.lang.misc.is_arch_supported(ti.cuda) else "cpu"
     target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "metal": ti.metal}[arch]
-    kwargs = {"default_fp": ti.f64, "default_ip": ti.i32, "debug": debug, "log_level": ti.WARN}
+    if fast_compile is None:
+        fast_compile = os.environ.get(FAST_COMPILE_VARIABLE) == "1"
+    kwargs = {"default_fp": ti.f64, "default_ip": ti.i32, "debug": debug, "log_level": ti.WARN,
+              "fast_math": False, "advanced_optimization": not fast_compile}
     if threads:
         kwargs["cpu_max_num_threads"] = threads
     with contextlib.redirect_stdout(sys.stderr):  # Taichi announces the arch on stdout
