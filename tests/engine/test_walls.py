@@ -170,7 +170,13 @@ def test_settled_column_loads_the_walls_with_its_weight(side_friction):
         if translational_energy() < settled:
             break
     assert translational_energy() < settled
-    z_forces = -sim.wall_forces()[:, 2]
+    # a settled column still rings on its stiff contacts (small speeds, large accelerations):
+    # the walls carry the weight on average, over many periods of that ringing
+    samples = []
+    for _ in range(100):
+        sim.run(20)
+        samples.append(-sim.wall_forces()[:, 2])
+    z_forces = np.mean(samples, axis=0)
     if side_friction == 0.0:
         assert z_forces[0] == pytest.approx(weight, rel=5e-3)
     assert z_forces.sum() == pytest.approx(weight, rel=5e-3)

@@ -27,7 +27,7 @@ def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(c
     index = make_twin(BASE, {"soil.rolling": True, "soil.eta_roll": 0.25}, tmp_path / "twin",
                       {"effect": "rolling_resistance"}, noise=0.02, cache=cache, jobs=2)
     # only the best candidate is re-run (the default re-runs two): fewer runs for the test suite
-    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02,
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=5, noise=0.02,
                  cache=cache, jobs=2, confirm=1)
     assert d["verdict"] == "rolling_resistance", d["ranking"]
     top = d["ranking"][0]
@@ -43,7 +43,10 @@ def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(c
 
 
 def test_a_null_twin_has_no_significant_gap(cache, tmp_path):
+    """The twin's packing (seed 1000) is 2.3 scatter units from the model's five seeds, inside
+    the heavy tail of the seeds' own null gaps (one of them is over 4 on this sample)."""
     index = make_twin(BASE, {}, tmp_path / "twin", {"effect": "none"}, noise=0.02, cache=cache, jobs=2)
-    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02,
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=5, noise=0.02,
                  cache=cache, jobs=2)
-    assert d["verdict"] == NO_GAP, d["gap_calibration"]
+    assert len(d["seed_null_gaps"]) == 5 and d["significance_threshold"] >= max(d["seed_null_gaps"])
+    assert d["verdict"] == NO_GAP, (d["gap_calibration"], d["seed_null_gaps"])

@@ -3,7 +3,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tidem.gap.scatter import FLOOR, gap_scale, noise_std, seed_statistics
+from tidem.gap.scatter import FLOOR, gap_scale, noise_std, seed_null_gaps, seed_statistics
 from tidem.gap.where import gap_index, gap_table, part_of, where_summary
 
 
@@ -56,3 +56,24 @@ def test_noise_scatter_grows_with_the_noise():
     assert noise_std({10.0: curve}, 0.0, 0.2)["residual@10"] == 0.0
     # the residual is a mean of ~10 smoothed points: its noise scales with the noise level
     assert large / small == pytest.approx(4.0, rel=0.35)
+
+
+def seed_curves(peak_kpa, strain_scale):
+    """Analytic curves at 10 and 20 kPa: tanh rise to the peak (kPa x sigma / 10), slight softening."""
+    strain = np.arange(0.0, 0.2501, 0.0025)
+    return {s: pd.DataFrame({"shear_strain": strain, "normal_disp": 1e-3 * strain * s / 10,
+                             "shear_stress": 1e3 * peak_kpa * s / 10 * np.tanh(strain / strain_scale)
+                             * (1 - 0.5 * strain)}) for s in (10.0, 20.0)}
+
+
+def test_each_seeds_null_gap_is_its_gap_against_the_others_and_an_outlier_seed_stands_out():
+    rng = np.random.default_rng(1)
+    seeds = [seed_curves(20 * (1 + 0.05 * rng.standard_normal()), 0.02 * (1 + 0.05 * rng.standard_normal()))
+             for _ in range(5)]
+    typical = seed_null_gaps(seeds, [10.0], 0.0, 0.2)
+    assert len(typical) == 5 and max(typical) < 3.0  # 5 % scatter in every feature: one more draw
+    outlier = seeds[:4] + [seed_curves(30.0, 0.06)]  # 50 % stronger, three times slower to peak
+    gaps = seed_null_gaps(outlier, [10.0], 0.0, 0.2)
+    assert np.argmax(gaps) == 4 and gaps[4] > 2 * max(typical)
+    # identical seeds: the scale is the 1 % floor and every gap is zero
+    assert seed_null_gaps([seed_curves(20.0, 0.02)] * 3, [10.0], 0.0, 0.2) == [0.0, 0.0, 0.0]

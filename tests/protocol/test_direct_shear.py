@@ -155,7 +155,7 @@ def test_resume_after_an_interruption_reproduces_the_uninterrupted_curve(tiny_sa
         return test
 
     expected = from_consolidated().shear(tmp_path / "whole.csv", checkpoint=tmp_path / "whole.npz",
-                                         checkpoint_every=2)
+                                         checkpoint_every_s=0)
 
     def interrupt_after_three_rows(message, count=[0]):
         count[0] += 1
@@ -164,10 +164,10 @@ def test_resume_after_an_interruption_reproduces_the_uninterrupted_curve(tiny_sa
 
     with pytest.raises(KeyboardInterrupt):
         from_consolidated().shear(tmp_path / "part.csv", progress=interrupt_after_three_rows,
-                                  checkpoint=tmp_path / "part.npz", checkpoint_every=2)
+                                  checkpoint=tmp_path / "part.npz", checkpoint_every_s=0)
     # a new test object, as a new process after the crash would build it
     resumed = DirectShearTest(case, sample, 20e3).shear(tmp_path / "part.csv", checkpoint=tmp_path / "part.npz",
-                                                        checkpoint_every=2)
+                                                        checkpoint_every_s=0)
     assert len(expected) >= 6
     pd.testing.assert_frame_equal(resumed, expected, check_exact=True)
     assert (tmp_path / "part.csv").read_text() == (tmp_path / "whole.csv").read_text()

@@ -50,7 +50,7 @@ def _diagnose(args) -> int:
     d = diagnose(case_data_of(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
                  args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet))
     print(f"verdict: {d['verdict']} (calibration gap index {d['gap_calibration']:.2f}, significant from "
-          f"{d['significant_gap']:g})")
+          f"{d['significance_threshold']:.2f}: {d['significant_gap']:g} or the largest seed null gap)")
     for r in d["ranking"]:
         share = f"{r['explained_fraction']:.2f} confirmed" if r["confirmed"] else \
             f"{r['predicted_explained_fraction']:.2f} predicted"
@@ -112,10 +112,12 @@ def add_gap_parser(sub) -> None:
 
 def _common(parser) -> None:
     from tidem.cli import add_executor_arguments
+    from tidem.gap.diagnose import SEEDS
     parser.add_argument("--holdout-sigma", type=float, nargs="+", metavar="KPA",
                         help="observed normal stresses kept out of the diagnosis (default the largest)")
     parser.add_argument("--effects", nargs="+", metavar="NAME", help="registered effects to consider (default all)")
-    parser.add_argument("--seeds", type=int, default=3, help="packing seeds of the model's scatter (default 3)")
+    parser.add_argument("--seeds", type=int, default=SEEDS,
+                        help=f"packing seeds of the model's scatter, 3 to 20 (default {SEEDS})")
     parser.add_argument("--noise", type=float, default=0.0,
                         help="measurement noise of the shear stress, x the peak (default 0; validate: 0.02)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")

@@ -13,7 +13,9 @@
 3. How far: the gap index on the held-out normal stress(es) before and after adding the
    confirmed effect.
 
-Verdict: "no significant gap" when the calibration gap index is below SIGNIFICANT_GAP;
+Verdict: "no significant gap" when the calibration gap index is below the significance
+threshold: SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
+larger (each seed taken as the observation against the others, tidem/gap/scatter.py);
 else the confirmed effect explaining the largest share, if that share is at least
 MIN_EXPLAINED; else "unexplained".
 """
@@ -29,13 +31,13 @@ from tidem.case import CaseError
 from tidem.gap.effects import effects_for
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
-from tidem.gap.scatter import gap_scale, noise_std, seed_statistics
+from tidem.gap.scatter import gap_scale, noise_std, seed_null_gaps, seed_statistics
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.sweep.calibrate import check_same_box, read_observed
 
-SEEDS = 3
+SEEDS = 5
 PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range above its off strength
 CONFIRM = 2
 REFINE = 1
@@ -102,8 +104,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     calibration = [s for s in sigmas if s not in holdout]
     if not calibration:
         raise CaseError("every observed normal stress is held out: nothing to diagnose on")
-    if not 2 <= seeds <= 20:
-        raise CaseError(f"--seeds {seeds}: the scatter needs 2 to 20 packing seeds")
+    if not 3 <= seeds <= 20:
+        raise CaseError(f"--seeds {seeds}: the scatter and its null gaps need 3 to 20 packing seeds")
     if not 0.0 <= noise < 1.0:
         raise CaseError(f"--noise {noise}: a fraction of the peak in [0, 1)")
     effects = effects_for(model.case, effect_names)
@@ -132,7 +134,9 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     cal = stats["calibration"]
     before_cal = gap_index(z_scores(obs["calibration"], cal["mean"], cal["scale"]))
-    significant = before_cal >= SIGNIFICANT_GAP
+    null_gaps = seed_null_gaps(per_seed, calibration, noise, model.case.box.length)
+    threshold = max(SIGNIFICANT_GAP, *null_gaps)
+    significant = before_cal >= threshold
 
     # 2. which effect: fitted on the calibration stresses from the signatures
     base_cal = model.features(per_seed[0], calibration)
@@ -178,7 +182,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
         "gap_before": gap_before, "gap_after": gap_after,
         "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,
-        "gap_calibration": before_cal, "significant_gap": SIGNIFICANT_GAP, "min_explained": MIN_EXPLAINED,
+        "gap_calibration": before_cal, "significant_gap": SIGNIFICANT_GAP, "seed_null_gaps": null_gaps,
+        "significance_threshold": threshold, "min_explained": MIN_EXPLAINED,
         "calibration_sigmas_kpa": calibration, "holdout_sigmas_kpa": holdout, "seeds": seed_list,
         "noise": noise, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
                                              for f in before_hold],

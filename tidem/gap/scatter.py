@@ -13,6 +13,12 @@ n. noise_std: the standard deviation of f over NOISE_DRAWS copies of the model's
 with Gaussian noise of the stated fraction of each curve's peak added to the shear stress
 (the noise model of the twin data). FLOOR: a DEM feature is never taken as known better
 than 1 % of its value.
+
+Null gaps (seed_null_gaps): each packing seed's curves, with the stated noise, taken as the
+observation against the other seeds: the gap index a packing alone makes. A seed's scatter
+has heavy tails (one packing of a few hundred grains may lock late), so a fixed threshold
+on the gap index calls such a packing a gap; the diagnosis asks for more than the largest
+null gap.
 """
 from __future__ import annotations
 
@@ -20,6 +26,8 @@ import numpy as np
 import pandas as pd
 
 from tidem.gap.features import features_of, split_key
+from tidem.gap.where import gap_index, z_scores
+from tidem.sweep.calibrate import with_noise
 
 FLOOR = 0.01
 NOISE_DRAWS = 64
@@ -43,9 +51,7 @@ def noise_std(curves: dict[float, pd.DataFrame], noise: float, box_length: float
     rng = np.random.default_rng(seed)
     draws = []
     for _ in range(NOISE_DRAWS):
-        noisy = {s: f.assign(shear_stress=f["shear_stress"] + noise * f["shear_stress"].max()
-                             * rng.standard_normal(len(f))) for s, f in curves.items()}
-        draws.append(features_of(noisy, box_length))
+        draws.append(features_of({s: with_noise(f, noise, rng) for s, f in curves.items()}, box_length))
     values = {k: np.array([d[k] for d in draws]) for k in clean}
     return {k: float(np.std(v[np.isfinite(v)], ddof=1)) if np.isfinite(v).sum() > 1 else 0.0
             for k, v in values.items()}
@@ -70,3 +76,21 @@ def gap_scale(mean: dict, seed_std: dict, noise: dict, seeds: int, pool: tuple[d
     pooled = pooled_std(mean, seed_std, pool)
     return {k: max(float(np.sqrt((1 + 1 / seeds) * pooled[k] ** 2 + noise.get(k, 0.0) ** 2)),
                    FLOOR * abs(mean[k]), 1e-300) for k in mean}
+
+
+def seed_null_gaps(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
+                   box_length: float, seed: int = 0) -> list[float]:
+    """Gap index of each seed's curves at the calibration stresses (noise added as in the
+    observations) against the other seeds' mean and scale, pooled as the diagnosis pools
+    them (module docstring); one value per seed, needs 3 seeds or more."""
+    rng = np.random.default_rng(seed)
+    gaps = []
+    for k, own in enumerate(per_seed):
+        rest = per_seed[:k] + per_seed[k + 1:]
+        pool = seed_statistics([features_of(c, box_length) for c in rest])
+        mean, std = seed_statistics([features_of({s: c[s] for s in calibration}, box_length) for c in rest])
+        noisy = noise_std({s: rest[0][s] for s in calibration}, noise, box_length)
+        scale = gap_scale(mean, std, noisy, len(rest), pool=pool)
+        observed = features_of({s: with_noise(own[s], noise, rng) for s in calibration}, box_length)
+        gaps.append(gap_index(z_scores(observed, mean, scale)))
+    return gaps

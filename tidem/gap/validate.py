@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from tidem.gap.diagnose import NO_GAP, UNEXPLAINED, diagnose
+from tidem.gap.diagnose import NO_GAP, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.twin import NOISE, TWIN_SEED, twin_spec, write_twin
 from tidem.io_atomic import atomic_write_text
@@ -32,7 +32,7 @@ def withheld_overrides(case) -> dict:
     return {"soil.young_mpa": case.soil.young_mpa / 10}
 
 
-def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = 3,
+def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = SEEDS,
              noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
              jobs: int | None = None, scheduler: str | None = None, progress=None) -> dict:
     """Make the twins, diagnose each blind, score; writes OUT/validation.json,

@@ -30,6 +30,7 @@ from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
                "shear_stress_lower", "inertial_number"]
+CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a shear stage
 
 
 class DirectShearTest:
@@ -100,11 +101,13 @@ class DirectShearTest:
         return {"steps": sim.step_count, "stress_error": error, "unbalanced_force": ratio}
 
     def shear(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
-              checkpoint_every: int = 10, snapshots: Path | None = None) -> pd.DataFrame:
+              checkpoint_every_s: float = CHECKPOINT_EVERY_S, snapshots: Path | None = None) -> pd.DataFrame:
         """Move the boxes apart at the shear speed to the end strain, logging to out_csv.
 
-        With `checkpoint` (an .npz path) the whole state is saved there at the start
-        and every checkpoint_every log rows; if that file exists already, the shear
+        With `checkpoint` (an .npz path) the whole state is saved there at the first
+        log row after every checkpoint_every_s seconds of wall time (0: every row; a
+        short run saves none: its first save would cost more than running it again,
+        since Taichi compiles a read-back kernel per field); if that file exists already, the shear
         continues from it instead, and (the engine being deterministic) the curve is
         the same as that of an uninterrupted shear. With `snapshots` (a folder), a
         snapshot (tidem/analysis/snapshot.py) is written at the start, every
@@ -130,8 +133,6 @@ class DirectShearTest:
             state = {"normal_stress": self.normal_stress, "start_disp": sim.wall_displacements().tolist(),
                      "step0": sim.step_count, "time0": sim.time, "done": 0}
             state["rows"] = [self._row(state, inertial)]
-            if checkpoint is not None:
-                checkpoint_io.save(sim, checkpoint, state)
         rows = state["rows"]
         snapshot_rows = max(1, int(round(t.snapshot_every_strain / t.log_every_strain)))
         if snapshots is not None:
@@ -139,6 +140,7 @@ class DirectShearTest:
             if len(rows) == 1:
                 self._snapshot(snapshots, state, 0)
         clock, done_at_start = time.perf_counter(), state["done"]
+        saved = clock
         while state["done"] < steps_total:
             n = min(log_steps, steps_total - state["done"])
             sim.run(n)
@@ -149,8 +151,9 @@ class DirectShearTest:
                 self._snapshot(snapshots, state, k * t.log_every_strain if k % snapshot_rows == 0 else rows[-1][3])
             frame = pd.DataFrame(rows, columns=CSV_COLUMNS)
             atomic_write_text(out_csv, frame.to_csv(index=False))
-            if checkpoint is not None and (len(rows) - 1) % checkpoint_every == 0:
+            if checkpoint is not None and time.perf_counter() - saved >= checkpoint_every_s:
                 checkpoint_io.save(sim, checkpoint, state)
+                saved = time.perf_counter()
             if progress:
                 left = (time.perf_counter() - clock) / (state["done"] - done_at_start) * (steps_total - state["done"])
                 progress(f"shear strain {100 * rows[-1][3]:5.1f} % of {100 * t.shear_strain_end:g} %, "

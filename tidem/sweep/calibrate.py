@@ -73,6 +73,13 @@ def read_observed(path: str | Path) -> Observed:
     return Observed(curves, float(data["box_length"]), float(data["box_width"]))
 
 
+def with_noise(curve: pd.DataFrame, noise: float, rng: np.random.Generator) -> pd.DataFrame:
+    """The curve with Gaussian noise of `noise` x its peak added to its shear stress (the
+    measurement noise model of twin data)."""
+    stress = curve["shear_stress"]
+    return curve.assign(shear_stress=stress + noise * stress.max() * rng.standard_normal(len(curve)))
+
+
 def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0, seed: int = 0) -> Path:
     """Observed data made from a tidem run (twin data): each normal stress's shear_strain,
     shear_stress and normal_disp, with Gaussian noise of `noise` x the curve's peak added to
@@ -83,8 +90,8 @@ def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0
     rng = np.random.default_rng(seed)
     lines = [f"box_length = {case['box']['length']}", f"box_width = {case['box']['width']}"]
     for folder in sorted(run_dir.glob("sigma_*")):
-        frame = pd.read_csv(folder / "shear.csv")[["shear_strain", "shear_stress", "normal_disp"]]
-        frame["shear_stress"] += noise * frame["shear_stress"].max() * rng.standard_normal(len(frame))
+        frame = with_noise(pd.read_csv(folder / "shear.csv")[["shear_strain", "shear_stress", "normal_disp"]],
+                           noise, rng)
         name = f"observed_{folder.name}.csv"
         frame.to_csv(index.parent / name, index=False)
         lines += ["[[curve]]", f"sigma_kpa = {folder.name.removeprefix('sigma_')}", f'file = "{name}"']
