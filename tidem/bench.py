@@ -55,6 +55,7 @@ def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: i
         "contacts": int(len(sim.contacts()["id1"]) + len(sim.wall_contacts_table()["sphere"])),
         "arch": used,
         "threads": threads,
+        "stepping": "serial, many steps per launch" if sim.serial else "parallel, a launch per step",
         "dt": sim.dt,
         "neighbor_rebuilds": sim.rebuild_count - rebuilds0,
         "warmup_steps": warmup,

@@ -57,3 +57,9 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
 def current() -> str:
     """The backend in use, initialising the default (auto) if needed."""
     return _state["arch"] or init("auto")
+
+
+def cpu_threads() -> int:
+    """Threads of the CPU backend (Taichi's cpu_max_num_threads)."""
+    current()
+    return int(ti.lang.impl.current_cfg().cpu_max_num_threads)

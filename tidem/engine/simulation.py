@@ -158,8 +158,9 @@ class Simulation:
         self.damping[None] = scene.damping
         self.gravity[None] = vec3(*scene.gravity)
         self.bond_new[None] = int(scene.cohesion_on_new_contacts)
-        # one thread, many steps per launch: below this size a parallel loop's start costs more than its work
-        self.serial = backend.current() == "cpu" and n <= SERIAL_MAX_SPHERES
+        # one thread, many steps per launch: below this size (or on one thread) a parallel
+        # loop's start costs more than its work
+        self.serial = backend.current() == "cpu" and (n <= SERIAL_MAX_SPHERES or backend.cpu_threads() == 1)
         self.density_scale = float(scene.density_scale)  # compile-time constants
         self.facet_radius_factor = float(scene.facet_radius_factor)
         if self.n_clumps:
@@ -580,6 +581,7 @@ class Simulation:
     def _sum_wall_forces(self):
         """Wall force, torque and stiffness summed in a fixed order: per chunk of
         SUM_CHUNK spheres in parallel, then the chunks in order."""
+        ti.loop_config(serialize=self.serial)
         for c in range(self.n_chunks):
             for b in range(self.n_walls):
                 self.wall_partial_force[c, b] = vec3(0.0, 0.0, 0.0)
@@ -769,9 +771,11 @@ class Simulation:
     @ti.func
     def _move_clumps(self):
         if ti.static(self.n_clumps > 0):
+            ti.loop_config(serialize=self.serial)
             for c in range(self.n_clumps):
                 self._gather_clump_forces(c)
                 self._integrate_clump(c)
+            ti.loop_config(serialize=self.serial)
             for i in range(self.n):
                 self._place_member(i)
 

@@ -95,8 +95,9 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
                   for r in table.head(15).to_dict("records")]
     body = (f"<h1>Sim-to-real gap diagnosis</h1><p><b>Verdict: {html.escape(diagnosis['verdict'])}</b>. "
             f"Gap index on the calibration normal stresses {diagnosis['gap_calibration']:.2f} (significant from "
-            f"{diagnosis['significance_threshold']:.2f}: {diagnosis['significant_gap']:g} or the largest gap a model "
-            f"seed makes against the others, {', '.join(f'{g:.2f}' for g in diagnosis['seed_null_gaps'])}); on the held-out {diagnosis['holdout_sigmas_kpa']} kPa "
+            f"{diagnosis['significance_threshold']:.2f}: {diagnosis['significant_gap']:g} or the largest gap a "
+            f"model seed makes against the others, {', '.join(f'{g:.2f}' for g in diagnosis['seed_null_gaps'])}); "
+            f"on the held-out {diagnosis['holdout_sigmas_kpa']} kPa "
             f"{diagnosis['gap_before']:.2f} before, {diagnosis['gap_after']:.2f} after "
             f"(shrinkage {100 * diagnosis['shrinkage']:.0f} %). {diagnosis['simulations']} simulations.</p>"
             f"<p>{html.escape(diagnosis['definition'])}.</p>"
