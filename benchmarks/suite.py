@@ -8,7 +8,8 @@ and the scaling figure.
 Packings (benchmarks/data/, built once): a settled bed of 1,000 spheres (make_packing.py,
 d 0.6-1.8 cm, gravity deposition) and, for larger N, tiles of that bed side by side (a 1 mm
 gap between tiles, so nothing overlaps): the same dense, settled structure at every size,
-which is what a per-particle cost comparison needs, without settling 100,000 spheres. Each scene runs in its own process:
+which is what a per-particle cost comparison needs, without settling 100,000 spheres; every file lists its
+spheres in cell order (Packing.in_cell_order), for both engines. Each scene runs in its own process:
 `python -m tidem bench --phases` and `yade -jT -n -x benchmarks/yade_bench.py`, same
 packing, same steps, same threads.
 """
@@ -34,6 +35,7 @@ def packing_file(n: int, data: Path) -> Path:
     data.mkdir(parents=True, exist_ok=True)
     if n <= TILE_BASE:
         subprocess.run([sys.executable, str(HERE / "make_packing.py"), str(n), str(path)], check=True)
+        write_packing(path, read_packing(path).in_cell_order())
         return path
     if n % TILE_BASE:
         raise SystemExit(f"--sizes {n}: larger packings are whole tiles of {TILE_BASE} spheres")
@@ -45,7 +47,7 @@ def packing_file(n: int, data: Path) -> Path:
     size = upper - lower + 1e-3
     centers = [base.centers + np.array([ix * size[0], iy * size[1], 0.0]) for ix in range(nx) for iy in range(ny)]
     centers = np.concatenate(centers[:tiles])
-    write_packing(path, Packing(centers, np.tile(base.radii, tiles), np.full(len(centers), -1)))
+    write_packing(path, Packing(centers, np.tile(base.radii, tiles), np.full(len(centers), -1)).in_cell_order())
     return path
 
 

@@ -33,3 +33,24 @@ def test_comments_are_skipped_and_bad_lines_name_the_line(tmp_path):
     f.write_text("0 0 0 -0.01\n")
     with pytest.raises(ValueError, match=r"p.txt:1: radius must be > 0"):
         read_packing(f)
+
+
+def test_cell_order_keeps_every_sphere_and_each_clump_whole_and_contiguous():
+    rng = np.random.default_rng(4)
+    centers = rng.uniform(0, 0.1, (40, 3))
+    clumps = np.full(40, -1)
+    clumps[5:9], clumps[20:23] = 1, 0  # two clumps, ids not in file order
+    packing = Packing(centers, rng.uniform(0.002, 0.004, 40), clumps)
+    ordered = packing.in_cell_order()
+    key = lambda p: sorted(map(tuple, np.column_stack([p.centers, p.radii])))
+    assert key(ordered) == key(packing)
+    for old, members in ((1, slice(5, 9)), (0, slice(20, 23))):
+        at = np.flatnonzero(np.isin(ordered.centers[:, 0], centers[members, 0]))
+        assert np.array_equal(ordered.centers[at], centers[members])  # whole, contiguous, member order kept
+        assert np.all(np.diff(at) == 1) and len(set(ordered.clumps[at])) == 1
+    first_seen = [c for k, c in enumerate(ordered.clumps) if c >= 0 and c not in ordered.clumps[:k]]
+    assert first_seen == [0, 1]  # renumbered in the new order
+    cell = np.floor((ordered.centers - ordered.centers.min(0)) / (2 * ordered.radii.max())).astype(int)
+    free = ordered.clumps < 0
+    x_cells = cell[free, 0]
+    assert np.all(np.diff(x_cells) >= 0)  # free spheres run through the cells in x order
