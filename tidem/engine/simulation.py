@@ -17,9 +17,11 @@ One step (YADE's engine order, :meth:`Simulation._step`):
 
 On the CPU a sample of up to SERIAL_MAX_SPHERES spheres runs many steps per
 launch on one thread (``_advance_serially``): on the 2-core test machine a
-parallel loop costs 80-180 us to start, more than a small sample's work
-(1,000 spheres: 3.5e6 particle-steps/s serial vs 1.1e6 parallel on 2 threads;
-equal near 10,000). Both launches run the same ``_step``, bitwise.
+parallel loop costs 80-180 us to start, more than a small sample's work, and
+two threads gain little on a memory-bound loop (settled beds, 2 threads:
+1,000 spheres 3.5e6 particle-steps/s serial vs 1.1e6 parallel; 10,000
+3.2e6 vs 2.4e6; 100,000 1.4e6 vs 1.8e6). Both launches run the same
+``_step``, bitwise.
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
@@ -52,7 +54,7 @@ class InstabilityError(RuntimeError):
 
 ivec3 = ti.types.vector(3, ti.i32)
 SUM_CHUNK = 256  # spheres per partial sum of the wall forces (a fixed summation order)
-SERIAL_MAX_SPHERES = 5000  # CPU samples up to this size step serially (see Simulation._advance_serially)
+SERIAL_MAX_SPHERES = 20000  # CPU samples up to this size step serially (see Simulation._advance_serially)
 
 
 @ti.data_oriented
