@@ -42,6 +42,7 @@ def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(c
     assert (tmp_path / "diagnosis" / "report.html").stat().st_size > 10_000
 
 
+@pytest.mark.slow  # 3 min here (6 tiny runs); the null gaps themselves are tested in test_where.py
 def test_a_null_twin_has_no_significant_gap(cache, tmp_path):
     """The twin's packing (seed 1000) is 2.3 scatter units from the model's five seeds, inside
     the heavy tail of the seeds' own null gaps (one of them is over 4 on this sample)."""
