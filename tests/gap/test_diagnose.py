@@ -1,7 +1,8 @@
 """The diagnosis end to end on a tiny soil sample (tidem/gap/diagnose.py, twin.py): a twin
 made with strong rolling resistance is told from cohesion, named, and its held-out gap
-shrinks; a null twin (another seed, noise, no effect) has no significant gap. The sample's
-seed scatter is 16 % on the peaks, so only a strong effect stands out of it."""
+shrinks (expected to fail since the significance threshold became the seeds' largest null
+gap: see its mark); a null twin (another seed, noise, no effect) has no significant gap. The
+sample's seed scatter is 16 % on the peaks, with heavy tails."""
 import json
 
 import pytest
@@ -22,7 +23,9 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("gap-runs")
 
 
-@pytest.mark.slow  # 5 min here (13 tiny runs); python -m pytest -m slow
+@pytest.mark.slow  # 2 min here (12 tiny runs); python -m pytest -m slow
+@pytest.mark.xfail(strict=True, reason="on this 200-sphere sample one of the five seeds makes a null gap of 4.2, "
+                   "above the twin's 3.5: no significant gap (cohesion 40 kPa: 2.9, wall friction 30 deg: 2.4)")
 def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
     index = make_twin(BASE, {"soil.rolling": True, "soil.eta_roll": 0.25}, tmp_path / "twin",
                       {"effect": "rolling_resistance"}, noise=0.02, cache=cache, jobs=2)

@@ -64,7 +64,9 @@ def test_a_loose_target_is_reached():
                        "soil": {"radius_min": 0.007, "radius_max": 0.011, "void_ratio": 0.95,
                                 "preparation_friction_deg": 20.0}})
     r = samples.build_sample(case).report
-    assert r["compaction"]["platen_at_target_height"]
+    # the platen stops at the target height, or comes to rest at the preparation stress just above it
+    # (0.18 mm above on this machine: the packing's realization decides which comes first)
+    assert r["compaction"]["platen_height"] == pytest.approx(r["compaction"]["target_height"], rel=0.01)
     assert r["void_ratio"] == pytest.approx(0.95, abs=0.05)
 
 

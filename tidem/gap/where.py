@@ -5,8 +5,9 @@ window ends before the observed strain at peak, "peak" when it holds it, "post-p
 
 The size of a gap over a set of features is its gap index D = sqrt(mean_f rho(z_f)), with
 rho the Huber loss (z^2 up to |z| = Z_CAP, then growing linearly, 2 Z_CAP |z| - Z_CAP^2):
-about 1 when the observation is another draw of the model's own scatter, SIGNIFICANT_GAP or
-more is a gap. A DEM feature's scatter over a few seeds has heavy tails (one packing locks
+about 1 when the observation is another draw of the model's own scatter; SIGNIFICANT_GAP or
+more is a gap, unless one of the model's own seeds is as far from the others
+(tidem/gap/scatter.py: seed_null_gaps). A DEM feature's scatter over a few seeds has heavy tails (one packing locks
 late and its curve keeps rising), so one feature far out counts linearly, not squared; a
 real effect moves several."""
 from __future__ import annotations
