@@ -22,8 +22,9 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
     (Taichi's fast_math off), so results do not depend on how the kernels are
     optimised. fast_compile (default: the environment variable TIDEM_FAST_COMPILE
     set to 1) turns Taichi's own IR optimisation off: each simulation's kernels
-    compile about 5x faster (its step 1 s instead of 6 s) and run 10-40 % slower,
-    with bitwise the same results; for many short runs such as the tests.
+    compile about 5x faster (its step 1 s instead of 6 s) and run slower (a
+    10,000-sphere bed: 6 % serially, 20 % in parallel), with bitwise the same
+    results; for many short runs such as the tests.
     Calling again with the same arch is a no-op; another arch in the same
     process is an error (Taichi state is process-global).
     """

@@ -31,7 +31,7 @@ from tidem.case import CaseError
 from tidem.gap.effects import effects_for
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
-from tidem.gap.scatter import gap_scale, noise_std, seed_null_gaps, seed_statistics
+from tidem.gap.scatter import mean_and_scale, seed_null_gaps
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
@@ -122,19 +122,17 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     curves = model.curves(variants)
     per_seed, probe_curves = curves[:seeds], curves[seeds:]
     sets = {"calibration": calibration, "holdout": holdout}
-    obs = {part: features_of({s: observed.curves[s] for s in ss}, model.case.box.length) for part, ss in sets.items()}
-    mean_all, std_all = seed_statistics([model.features(c, sigmas) for c in per_seed])
-    scale_all = gap_scale(mean_all, std_all, noise_std(per_seed[0], noise, model.case.box.length), seeds)
-    table = gap_table(features_of(observed.curves, model.case.box.length), mean_all, scale_all)
+    length = model.case.box.length
+    obs = {part: features_of({s: observed.curves[s] for s in ss}, length) for part, ss in sets.items()}
+    table = gap_table(features_of(observed.curves, length), *mean_and_scale(per_seed, sigmas, noise, length))
     stats = {}
     for part, ss in sets.items():  # scatter pooled over all normal stresses
-        mean, std = seed_statistics([model.features(c, ss) for c in per_seed])
-        noisy = noise_std({s: per_seed[0][s] for s in ss}, noise, model.case.box.length)
-        stats[part] = {"mean": mean, "scale": gap_scale(mean, std, noisy, seeds, pool=(mean_all, std_all))}
+        mean, scale = mean_and_scale(per_seed, ss, noise, length)
+        stats[part] = {"mean": mean, "scale": scale}
 
     cal = stats["calibration"]
     before_cal = gap_index(z_scores(obs["calibration"], cal["mean"], cal["scale"]))
-    null_gaps = seed_null_gaps(per_seed, calibration, noise, model.case.box.length)
+    null_gaps = seed_null_gaps(per_seed, calibration, noise, length)
     threshold = max(SIGNIFICANT_GAP, *null_gaps)
     significant = before_cal >= threshold
 

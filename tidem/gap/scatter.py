@@ -78,19 +78,25 @@ def gap_scale(mean: dict, seed_std: dict, noise: dict, seeds: int, pool: tuple[d
                    FLOOR * abs(mean[k]), 1e-300) for k in mean}
 
 
+def mean_and_scale(per_seed: list[dict[float, pd.DataFrame]], sigmas: list[float], noise: float,
+                   box_length: float) -> tuple[dict, dict]:
+    """The seeds' mean features at `sigmas` and their scale_f, the coefficients of variation
+    pooled over all the normal stresses the seeds' curves hold."""
+    pool = seed_statistics([features_of(c, box_length) for c in per_seed])
+    mean, std = seed_statistics([features_of({s: c[s] for s in sigmas}, box_length) for c in per_seed])
+    noisy = noise_std({s: per_seed[0][s] for s in sigmas}, noise, box_length)
+    return mean, gap_scale(mean, std, noisy, len(per_seed), pool=pool)
+
+
 def seed_null_gaps(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
                    box_length: float, seed: int = 0) -> list[float]:
     """Gap index of each seed's curves at the calibration stresses (noise added as in the
-    observations) against the other seeds' mean and scale, pooled as the diagnosis pools
-    them (module docstring); one value per seed, needs 3 seeds or more."""
+    observations) against the other seeds' mean and scale (module docstring); one value per
+    seed, needs 3 seeds or more."""
     rng = np.random.default_rng(seed)
     gaps = []
     for k, own in enumerate(per_seed):
-        rest = per_seed[:k] + per_seed[k + 1:]
-        pool = seed_statistics([features_of(c, box_length) for c in rest])
-        mean, std = seed_statistics([features_of({s: c[s] for s in calibration}, box_length) for c in rest])
-        noisy = noise_std({s: rest[0][s] for s in calibration}, noise, box_length)
-        scale = gap_scale(mean, std, noisy, len(rest), pool=pool)
+        mean, scale = mean_and_scale(per_seed[:k] + per_seed[k + 1:], calibration, noise, box_length)
         observed = features_of({s: with_noise(own[s], noise, rng) for s in calibration}, box_length)
         gaps.append(gap_index(z_scores(observed, mean, scale)))
     return gaps

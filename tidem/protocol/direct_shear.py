@@ -107,8 +107,8 @@ class DirectShearTest:
         With `checkpoint` (an .npz path) the whole state is saved there at the first
         log row after every checkpoint_every_s seconds of wall time (0: every row; a
         short run saves none: its first save would cost more than running it again,
-        since Taichi compiles a read-back kernel per field); if that file exists already, the shear
-        continues from it instead, and (the engine being deterministic) the curve is
+        since Taichi compiles a read-back kernel per field); if that file exists
+        already, the shear continues from it instead, and (the engine being deterministic) the curve is
         the same as that of an uninterrupted shear. With `snapshots` (a folder), a
         snapshot (tidem/analysis/snapshot.py) is written at the start, every
         [test] snapshot_every_strain and at the end.
