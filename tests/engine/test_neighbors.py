@@ -4,7 +4,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from geometry.cloud import random_cloud
-from tidem.engine import CapacityError, Material, Scene, Simulation
+from tidem.engine import CapacityError, Material, Scene, Simulation, walls
 
 
 def polydisperse_scene(max_neighbors=48):
@@ -19,6 +19,12 @@ def polydisperse_scene(max_neighbors=48):
     return scene
 
 
+def row_partners(sim, i):
+    """The partners in sphere i's packed row, in row order."""
+    start, count = sim.sphere_start[i], sim.sphere_count[i]
+    return sim.sphere_contacts.partner.to_numpy()[start: start + count]
+
+
 def test_rows_hold_every_pair_within_the_skin_for_a_three_to_one_radius_ratio():
     sim = Simulation(polydisperse_scene())
     radius = sim.radii()
@@ -30,15 +36,15 @@ def test_rows_hold_every_pair_within_the_skin_for_a_three_to_one_radius_ratio():
     for i, j in tree.query_pairs(2 * radius.max() + sim.skin):
         if np.linalg.norm(x[i] - x[j]) < radius[i] + radius[j] + sim.skin:
             expected.add((min(i, j), max(i, j)))
-    counts = sim.sphere_count.to_numpy()
-    partners = sim.sphere_contacts.partner.to_numpy()
-    found = {(i, int(partners[i, s])) for i in range(sim.n) for s in range(counts[i])}
+    found = {(i, int(j)) for i in range(sim.n) for j in row_partners(sim, i)}
     assert expected and found == expected
+    starts, counts = sim.sphere_start.to_numpy(), sim.sphere_count.to_numpy()
+    np.testing.assert_array_equal(starts, np.cumsum(counts) - counts)  # packed: no gaps between rows
 
 
 def test_a_full_contact_table_is_an_error_naming_the_capacity():
-    sim = Simulation(polydisperse_scene(max_neighbors=2))
-    with pytest.raises(CapacityError, match=r"capacity is 2 per sphere; raise Scene.max_neighbors"):
+    sim = Simulation(polydisperse_scene(max_neighbors=1))
+    with pytest.raises(CapacityError, match=r"capacity is \d+ \(1 per sphere on average\); raise Scene.max_neighbors"):
         sim.rebuild_neighbors()
 
 
@@ -61,8 +67,22 @@ def test_static_shear_force_survives_many_neighbor_rebuilds():
     for _ in range(60):
         sim.rebuild_neighbors()
         sim.step()
-        rows_seen.add(tuple(sim.sphere_contacts.partner.to_numpy()[0, : sim.sphere_count[0]]))
+        rows_seen.add(tuple(row_partners(sim, 0)))
     c = sim.contacts()
     k = int(np.flatnonzero((c["id1"] == 0) & (c["id2"] == 1))[0])
     assert len(rows_seen) > 1  # the row really changed
     np.testing.assert_array_equal(c["shear_force"][k], held)
+
+
+def test_a_full_wall_row_is_an_error_naming_the_sphere_and_the_capacity():
+    """A sphere in a box corner is within reach of three faces; two slots cannot hold them."""
+    scene = Scene(gravity=(0, 0, 0), max_wall_contacts=2)
+    m = scene.add_material(Material())
+    for name, edge1, edge2 in (("floor", (1, 0, 0), (0, 1, 0)), ("x0", (0, 1, 0), (0, 0, 1)),
+                               ("y0", (1, 0, 0), (0, 0, 1))):
+        scene.add_wall(walls.rectangle(name, (0, 0, 0), edge1, edge2, m))
+    scene.add_sphere((0.3, 0.3, 0.3), 0.01, m)
+    scene.add_sphere((0.0105, 0.0105, 0.0105), 0.01, m)
+    with pytest.raises(CapacityError, match=r"sphere 1 needs 3 entries but the capacity is 2 per sphere; "
+                                            r"raise Scene.max_wall_contacts"):
+        Simulation(scene).rebuild_neighbors()

@@ -25,8 +25,12 @@ two threads gain little on a memory-bound loop (settled beds, 2 threads:
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
-only appends new candidates: nothing is lost, and a full row stops the run
-with an error naming the capacity.
+only appends new candidates: nothing is lost, and a full table stops the run
+with an error naming the capacity. The sphere-sphere rows are packed (sphere
+i's entries are ``sphere_start[i] + [0, sphere_count[i])``, rows in sphere
+order, no empty slots between them), so a step streams through contiguous
+memory; the partner lists that gather each sphere's shares are packed the same
+way. The wall rows have a fixed capacity per sphere (few spheres touch a wall).
 """
 
 import math
@@ -78,7 +82,8 @@ class Simulation:
         radius = spheres["radius"]
         self.skin = float(scene.skin if scene.skin is not None else 0.5 * radius.min())
         self.max_radius = float(radius.max())
-        self.k_spheres = int(scene.max_neighbors)
+        self.k_spheres = int(scene.max_neighbors)  # mean entries per sphere of the packed sphere table
+        self.pool = n * self.k_spheres
         self.k_walls = int(scene.max_wall_contacts)
 
         # spheres
@@ -123,19 +128,24 @@ class Simulation:
         self._allocate_clumps(scene, spheres)
 
         # contact tables and neighbour grid
-        self.sphere_contacts = ContactHistory.field(shape=(n, self.k_spheres))
+        self.sphere_contacts = ContactHistory.field(shape=self.pool)  # packed rows, see the module docstring
+        self.sphere_start = ti.field(ti.i32, shape=n)
         self.sphere_count = ti.field(ti.i32, shape=n)
-        self.wall_contacts = ContactHistory.field(shape=(n, self.k_walls))
+        self.rebuilt_contacts = ContactHistory.field(shape=self.pool)  # the rows a rebuild writes
+        self.rebuilt_start = ti.field(ti.i32, shape=n)
+        self.rebuilt_count = ti.field(ti.i32, shape=n)
+        self.wall_contacts = ContactHistory.field(shape=n * self.k_walls)  # row i from i * k_walls
         self.wall_count = ti.field(ti.i32, shape=n)
         # deterministic force sums (no floating-point atomics): each contact's force on
         # its second body, read back by that body in a sorted order
-        self.pair_force = vec3.field(shape=(n, self.k_spheres))  # force on sphere i (N)
-        self.pair_torque = vec3.field(shape=(n, self.k_spheres))  # torque on the partner (N m)
-        self.partner_rows = ti.field(ti.i32, shape=(n, self.k_spheres))  # i * k + s of rows naming j
+        self.pair_force = vec3.field(shape=self.pool)  # force on sphere i (N), per sphere-table entry
+        self.pair_torque = vec3.field(shape=self.pool)  # torque on the partner (N m)
+        self.partner_entries = ti.field(ti.i32, shape=self.pool)  # sorted entries naming j, packed
+        self.partner_start = ti.field(ti.i32, shape=n)
         self.partner_count = ti.field(ti.i32, shape=n)
-        self.wall_entry_force = vec3.field(shape=(n, self.k_walls))  # force on the wall (N)
-        self.wall_entry_torque = vec3.field(shape=(n, self.k_walls))  # torque on the wall (N m)
-        self.wall_entry_stiffness = ti.field(real, shape=(n, self.k_walls))
+        self.wall_entry_force = vec3.field(shape=n * self.k_walls)  # force on the wall (N)
+        self.wall_entry_torque = vec3.field(shape=n * self.k_walls)  # torque on the wall (N m)
+        self.wall_entry_stiffness = ti.field(real, shape=n * self.k_walls)
         self.wall_share_force = vec3.field(shape=n)  # force of a sphere's wall contacts on it (N)
         self.wall_share_torque = vec3.field(shape=n)  # their torque on it (N m)
         self.n_chunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
@@ -326,98 +336,134 @@ class Simulation:
             keys[b + 1] = key
 
     @ti.func
-    def _sort_row(self, keys: ti.template(), row, count):
-        """Insertion sort of keys[row, 0:count]."""
-        for a in range(1, count):
-            key = keys[row, a]
-            b = a - 1
-            while b >= 0 and keys[row, b] > key:
-                keys[row, b + 1] = keys[row, b]
-                b -= 1
-            keys[row, b + 1] = key
-
-    @ti.func
-    def _keep_history(self, table: ti.template(), count: ti.template(), i):
-        """Compact row i to the entries that carry history; returns how many."""
+    def _copy_history(self, src: ti.template(), src_first, count, dst: ti.template(), dst_first):
+        """Copy, in order, the entries of src[src_first:src_first + count] that carry history
+        to dst from dst_first (src may be dst with the same first: a compaction); returns how many."""
         kept = 0
-        for s in range(count[i]):
-            if table[i, s].touching != 0 or table[i, s].bonded != 0:
-                table[i, kept] = table[i, s]
+        for s in range(count):
+            h = src[src_first + s]
+            if h.touching != 0 or h.bonded != 0:
+                dst[dst_first + kept] = h
                 kept += 1
         return kept
 
     @ti.func
-    def _append_candidate(self, table: ti.template(), i, partner, kept, filled, capacity):
-        """Append partner to row i unless one of its first kept entries has it; returns the new fill."""
-        present = False
-        for s in range(kept):
-            if table[i, s].partner == partner:
-                present = True
-        if not present:
-            if filled < capacity:
-                table[i, filled] = ContactHistory(partner=partner)
-            filled += 1
-        return filled
+    def _keeps(self, table: ti.template(), first, count, partner):
+        """True when an entry of table[first:first + count] that carries history names partner."""
+        found = False
+        for s in range(count):
+            h = table[first + s]
+            if h.partner == partner and (h.touching != 0 or h.bonded != 0):
+                found = True
+        return found
 
     @ti.func
-    def _close_row(self, count: ti.template(), i, filled, capacity, table_id):
-        if filled > capacity:
-            ti.atomic_max(self.overflow_need[None], filled)
-            self.overflow_row[None] = table_id * self.n + i
-        count[i] = ti.min(filled, capacity)
+    def _sphere_candidates(self, i, origin, cell, dims, skin, row: ti.template(), first, kept, write: ti.template()):
+        """Sphere i's new candidates: spheres j > i (not of its clump) within the radii plus
+        the skin that its old row does not keep, in cell order. Returns kept plus their number;
+        with write, they are appended to row[first + kept:]."""
+        filled = kept
+        pi = self.position[i]
+        ci = self._cell_of(pi, origin, cell, dims)
+        for o in range(27):
+            cj = ci + ivec3(o // 9 - 1, (o // 3) % 3 - 1, o % 3 - 1)
+            if all(cj >= 0) and all(cj < dims):
+                c = self._cell_id(cj, dims)
+                for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
+                    j = self.cell_members[k]
+                    same_clump = self.clump[i] >= 0 and self.clump[i] == self.clump[j]
+                    if j > i and not same_clump:
+                        reach = self.radius[i] + self.radius[j] + skin
+                        if (self.position[j] - pi).norm_sqr() < reach * reach:
+                            if not self._keeps(self.sphere_contacts, self.sphere_start[i], self.sphere_count[i], j):
+                                if ti.static(write):
+                                    row[first + filled] = ContactHistory(partner=j)
+                                filled += 1
+        return filled
 
     @ti.kernel
-    def _build_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real):
+    def _count_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real) -> ti.i32:
+        """Each rebuilt row's length and first entry (rows packed in sphere order); returns
+        the entries in all."""
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
-            kept = self._keep_history(self.sphere_contacts, self.sphere_count, i)
-            filled = kept
-            pi = self.position[i]
-            ci = self._cell_of(pi, origin, cell, dims)
-            for o in range(27):
-                cj = ci + ivec3(o // 9 - 1, (o // 3) % 3 - 1, o % 3 - 1)
-                if all(cj >= 0) and all(cj < dims):
-                    c = self._cell_id(cj, dims)
-                    for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
-                        j = self.cell_members[k]
-                        same_clump = self.clump[i] >= 0 and self.clump[i] == self.clump[j]
-                        if j > i and not same_clump:
-                            reach = self.radius[i] + self.radius[j] + skin
-                            if (self.position[j] - pi).norm_sqr() < reach * reach:
-                                filled = self._append_candidate(self.sphere_contacts, i, j, kept, filled,
-                                                                self.k_spheres)
-            self._close_row(self.sphere_count, i, filled, self.k_spheres, 0)
+            kept = 0
+            for s in range(self.sphere_count[i]):
+                h = self.sphere_contacts[self.sphere_start[i] + s]
+                if h.touching != 0 or h.bonded != 0:
+                    kept += 1
+            self.rebuilt_count[i] = self._sphere_candidates(i, origin, cell, dims, skin, self.rebuilt_contacts,
+                                                            0, kept, False)
+        total = 0
+        ti.loop_config(serialize=True)
+        for i in range(self.n):
+            self.rebuilt_start[i] = total
+            total += self.rebuilt_count[i]
+        return total
+
+    @ti.kernel
+    def _fill_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real, total: ti.i32):
+        """Write the rebuilt rows (history first, then the new candidates) and adopt them."""
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
+            first = self.rebuilt_start[i]
+            kept = self._copy_history(self.sphere_contacts, self.sphere_start[i], self.sphere_count[i],
+                                      self.rebuilt_contacts, first)
+            self._sphere_candidates(i, origin, cell, dims, skin, self.rebuilt_contacts, first, kept, True)
+        ti.loop_config(serialize=self.serial)
+        for e in range(total):
+            self.sphere_contacts[e] = self.rebuilt_contacts[e]
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
+            self.sphere_start[i] = self.rebuilt_start[i]
+            self.sphere_count[i] = self.rebuilt_count[i]
 
     @ti.kernel
     def _build_partner_rows(self):
-        """For each sphere j, the sorted list of (i, s) whose row entry names j."""
+        """For each sphere j, the sorted list of the sphere-table entries that name it."""
         ti.loop_config(serialize=self.serial)
         for j in range(self.n):
             self.partner_count[j] = 0
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             for s in range(self.sphere_count[i]):
-                j = self.sphere_contacts[i, s].partner
+                ti.atomic_add(self.partner_count[self.sphere_contacts[self.sphere_start[i] + s].partner], 1)
+        total = 0
+        ti.loop_config(serialize=True)
+        for j in range(self.n):
+            self.partner_start[j] = total
+            total += self.partner_count[j]
+            self.partner_count[j] = 0
+        ti.loop_config(serialize=self.serial)
+        for i in range(self.n):
+            for s in range(self.sphere_count[i]):
+                e = self.sphere_start[i] + s
+                j = self.sphere_contacts[e].partner
                 slot = ti.atomic_add(self.partner_count[j], 1)
-                if slot < self.k_spheres:
-                    self.partner_rows[j, slot] = i * self.k_spheres + s
+                self.partner_entries[self.partner_start[j] + slot] = e
         ti.loop_config(serialize=self.serial)
         for j in range(self.n):
-            self._close_row(self.partner_count, j, self.partner_count[j], self.k_spheres, 2)
-            self._sort_row(self.partner_rows, j, self.partner_count[j])
+            self._sort_range(self.partner_entries, self.partner_start[j], self.partner_count[j])
 
     @ti.kernel
     def _build_wall_rows(self, skin: real):
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
-            kept = self._keep_history(self.wall_contacts, self.wall_count, i)
+            first = i * self.k_walls
+            kept = self._copy_history(self.wall_contacts, first, self.wall_count[i], self.wall_contacts, first)
             filled = kept
             for f in range(self.n_faces):
                 q = nearest_on_face(self.position[i], self.tri_vertex[0], self.tri_vertex[1],
                                     self.tri_vertex[2], self.face_first[f], self.face_tri_count[f])
                 if (self.position[i] - q).norm() < self.radius[i] + skin:
-                    filled = self._append_candidate(self.wall_contacts, i, f, kept, filled, self.k_walls)
-            self._close_row(self.wall_count, i, filled, self.k_walls, 1)
+                    if not self._keeps(self.wall_contacts, first, kept, f):
+                        if filled < self.k_walls:
+                            self.wall_contacts[first + filled] = ContactHistory(partner=f)
+                        filled += 1
+            if filled > self.k_walls:
+                ti.atomic_max(self.overflow_need[None], filled)
+                self.overflow_row[None] = i
+            self.wall_count[i] = ti.min(filled, self.k_walls)
 
     @ti.kernel
     def _mark_rebuilt(self):
@@ -436,22 +482,25 @@ class Simulation:
         extent = np.maximum(upper - lower, cell)
         while np.prod(np.ceil(extent / cell)) > self.n_cells_max:
             cell *= 1.25
-        dims = np.ceil(extent / cell).astype(np.int32)
-        self.overflow_need[None] = 0
-        self._bin_spheres(vec3(*lower), cell, ivec3(*dims))
-        self._build_sphere_rows(vec3(*lower), cell, ivec3(*dims), self.skin)
+        grid = vec3(*lower), cell, ivec3(*np.ceil(extent / cell).astype(np.int32)), self.skin
+        self._bin_spheres(*grid[:3])
+        total = self._count_sphere_rows(*grid)
+        if total > self.pool:
+            raise CapacityError(
+                f"the sphere-sphere contact table is full: its rows need {total} entries but the capacity "
+                f"is {self.pool} ({self.k_spheres} per sphere on average); raise Scene.max_neighbors "
+                f"(e.g. to {int(1.5 * total / self.n) + 1})")
+        self._fill_sphere_rows(*grid, total)
         self._build_partner_rows()
         if self.n_faces:
+            self.overflow_need[None] = 0
             self._build_wall_rows(self.skin)
-        need = self.overflow_need[None]
-        if need:
-            table, i = divmod(self.overflow_row[None], self.n)
-            name, option = {0: ("sphere-sphere", "max_neighbors"), 1: ("sphere-wall", "max_wall_contacts"),
-                            2: ("partner (contacts naming a sphere)", "max_neighbors")}[table]
-            capacity = self.k_walls if table == 1 else self.k_spheres
-            raise CapacityError(
-                f"the {name} contact table is full: sphere {i} needs {need} entries but the capacity "
-                f"is {capacity} per sphere; raise Scene.{option} (e.g. to {int(need * 1.5) + 1})")
+            need = self.overflow_need[None]
+            if need:
+                raise CapacityError(
+                    f"the sphere-wall contact table is full: sphere {self.overflow_row[None]} needs {need} "
+                    f"entries but the capacity is {self.k_walls} per sphere; raise Scene.max_wall_contacts "
+                    f"(e.g. to {int(need * 1.5) + 1})")
         self._mark_rebuilt()
         self.rebuild_count += 1
         self._need_rebuild = False
@@ -476,8 +525,8 @@ class Simulation:
         """Sphere i's row contacts: its force summed in row order, each partner's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-        for s in range(self.sphere_count[i]):
-            h = self.sphere_contacts[i, s]
+        for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
+            h = self.sphere_contacts[e]
             j = h.partner
             ri, rj = self.radius[i], self.radius[j]
             d = self.position[j] - self.position[i]
@@ -493,27 +542,26 @@ class Simulation:
                                      - wi.cross(ri * n))
                 h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
                                    0.5 * dt * n.dot(wi + wj), dt, bond_new)
-                self.sphere_contacts[i, s] = h
+                self.sphere_contacts[e] = h
                 if h.touching != 0:
                     f1 = force_on_body1(h)
                     m2 = moment_on_body2(h)
                     force_i += f1
                     torque_i += (ri - 0.5 * penetration) * n.cross(f1) - m2
                     torque_j = (rj - 0.5 * penetration) * n.cross(f1) + m2
-            self.pair_force[i, s] = f1
-            self.pair_torque[i, s] = torque_j
+            self.pair_force[e] = f1
+            self.pair_torque[e] = torque_j
         self.force[i] = force_i
         self.torque[i] = torque_i
 
     @ti.func
     def _gather_partners(self, j):
-        """Sphere j adds the forces of the rows that name it, in sorted (i, s) order."""
+        """Sphere j adds the forces of the entries that name it, in sorted entry order."""
         force_j, torque_j = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-        for r in range(self.partner_count[j]):
-            code = self.partner_rows[j, r]
-            i, s = code // self.k_spheres, code % self.k_spheres
-            force_j -= self.pair_force[i, s]
-            torque_j += self.pair_torque[i, s]
+        for r in range(self.partner_start[j], self.partner_start[j] + self.partner_count[j]):
+            e = self.partner_entries[r]
+            force_j -= self.pair_force[e]
+            torque_j += self.pair_torque[e]
         self.force[j] += force_j
         self.torque[j] += torque_j
 
@@ -523,13 +571,12 @@ class Simulation:
                                self.face_first[f], self.face_tri_count[f])
 
     @ti.func
-    def _is_duplicate(self, i, s, q):
-        """True when a lower-numbered face of the same wall touches sphere i at the same
-        point q (a convex edge or vertex shared by two faces): only one contact counts."""
-        f = self.wall_contacts[i, s].partner
+    def _is_duplicate(self, i, f, q):
+        """True when a lower-numbered face of the same wall as face f touches sphere i at the
+        same point q (a convex edge or vertex shared by two faces): only one contact counts."""
         duplicate = 0
         for t in range(self.wall_count[i]):
-            g = self.wall_contacts[i, t].partner
+            g = self.wall_contacts[i * self.k_walls + t].partner
             if g < f and self.face_body[g] == self.face_body[f]:
                 if (self._face_point(i, g) - q).norm() < 1e-9 * self.radius[i]:
                     duplicate = 1
@@ -541,15 +588,15 @@ class Simulation:
         its partners' shares), each wall's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-        for s in range(self.wall_count[i]):
-            h = self.wall_contacts[i, s]
+        for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
+            h = self.wall_contacts[e]
             f = h.partner
             r = self.radius[i]
             q = self._face_point(i, f)
             d = self.position[i] - q
             dist = d.norm()
             penetration = r - dist
-            if self._is_duplicate(i, s, q):
+            if self._is_duplicate(i, f, q):
                 penetration = -1.0
             f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
             if penetration > 0.0 or h.touching != 0:
@@ -563,7 +610,7 @@ class Simulation:
                 relative_velocity = (self.velocity[i] - self.wall_velocity[b]) + w.cross(-(r - 0.5 * penetration) * n)
                 h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
                                    dt, bond_new)
-                self.wall_contacts[i, s] = h
+                self.wall_contacts[e] = h
                 if h.touching != 0:
                     f1 = force_on_body1(h)
                     m2 = moment_on_body2(h)
@@ -573,9 +620,9 @@ class Simulation:
                     contact_point = self.position[i] - lever * n
                     torque_wall = (contact_point - self.wall_reference[b]).cross(f1) - m2
                     kn = phys.kn
-            self.wall_entry_force[i, s] = f1
-            self.wall_entry_torque[i, s] = torque_wall
-            self.wall_entry_stiffness[i, s] = kn
+            self.wall_entry_force[e] = f1
+            self.wall_entry_torque[e] = torque_wall
+            self.wall_entry_stiffness[e] = kn
         self.wall_share_force[i] = force_i
         self.wall_share_torque[i] = torque_i
 
@@ -590,11 +637,11 @@ class Simulation:
                 self.wall_partial_torque[c, b] = vec3(0.0, 0.0, 0.0)
                 self.wall_partial_stiffness[c, b] = 0.0
             for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
-                for s in range(self.wall_count[i]):
-                    b = self.face_body[self.wall_contacts[i, s].partner]
-                    self.wall_partial_force[c, b] += self.wall_entry_force[i, s]
-                    self.wall_partial_torque[c, b] += self.wall_entry_torque[i, s]
-                    self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[i, s]
+                for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
+                    b = self.face_body[self.wall_contacts[e].partner]
+                    self.wall_partial_force[c, b] += self.wall_entry_force[e]
+                    self.wall_partial_torque[c, b] += self.wall_entry_torque[e]
+                    self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[e]
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             force, torque, stiffness = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
@@ -611,22 +658,22 @@ class Simulation:
         """Bond every overlapping (or already touching) contact of a cohesive pair."""
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
-            for s in range(self.sphere_count[i]):
-                h = self.sphere_contacts[i, s]
+            for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
+                h = self.sphere_contacts[e]
                 j = h.partner
                 d = self.position[j] - self.position[i]
                 if h.touching == 0 and d.norm() < self.radius[i] + self.radius[j]:
                     h = ContactHistory(partner=j, touching=1, normal=d.normalized())
-                self.sphere_contacts[i, s] = bond(h, self._sphere_pair_physics(i, j))
-            for s in range(self.wall_count[i]):
-                h = self.wall_contacts[i, s]
+                self.sphere_contacts[e] = bond(h, self._sphere_pair_physics(i, j))
+            for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
+                h = self.wall_contacts[e]
                 f = h.partner
                 q = self._face_point(i, f)
                 d = self.position[i] - q
                 r = self.radius[i]
-                if h.touching == 0 and d.norm() < r and not self._is_duplicate(i, s, q):
+                if h.touching == 0 and d.norm() < r and not self._is_duplicate(i, f, q):
                     h = ContactHistory(partner=f, touching=1, normal=d.normalized())
-                self.wall_contacts[i, s] = bond(h, self._wall_pair_physics(i, self.face_body[f]))
+                self.wall_contacts[e] = bond(h, self._wall_pair_physics(i, self.face_body[f]))
 
     # ------------------------------------------------------------------ motion
     @ti.func
@@ -952,18 +999,19 @@ class Simulation:
     def inertias(self) -> np.ndarray:
         return self.inertia.to_numpy()
 
-    def _table(self, table, count) -> tuple[np.ndarray, dict]:
+    def _table(self, table, start, count) -> tuple[np.ndarray, dict]:
+        """The touching entries of a table's rows: their spheres and their fields."""
         counts = count.to_numpy()
+        rows = np.repeat(np.arange(self.n), counts)
+        entries = (start[rows] + np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)).astype(int)
         data = table.to_numpy()
-        rows, slots = np.nonzero(np.arange(data["partner"].shape[1])[None, :] < counts[:, None])
-        live = data["touching"][rows, slots] != 0
-        rows, slots = rows[live], slots[live]
-        return rows, {k: v[rows, slots] for k, v in data.items()}
+        live = data["touching"][entries] != 0
+        return rows[live], {k: v[entries[live]] for k, v in data.items()}
 
     def contacts(self) -> dict[str, np.ndarray]:
         """Current sphere-sphere contacts: id1 < id2, normal (1 to 2), normal_force (N,
         > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.sphere_contacts, self.sphere_count)
+        rows, d = self._table(self.sphere_contacts, self.sphere_start.to_numpy(), self.sphere_count)
         return {"id1": rows, "id2": d["partner"], "normal": d["normal"], "normal_force": d["normal_force"],
                 "shear_force": d["shear_force"], "bending_moment": d["bending_moment"],
                 "twisting_moment": d["twisting_moment"], "bonded": d["bonded"].astype(bool)}
@@ -971,7 +1019,7 @@ class Simulation:
     def wall_contacts_table(self) -> dict[str, np.ndarray]:
         """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
         sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.wall_contacts, self.wall_count)
+        rows, d = self._table(self.wall_contacts, np.arange(self.n) * self.k_walls, self.wall_count)
         face_body = self.face_body.to_numpy()
         return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
