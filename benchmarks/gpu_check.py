@@ -5,7 +5,8 @@ estimate of the paper's test time.
     python benchmarks/gpu_check.py [--arch cuda] [--steps 2000]
 
 1. `tidem bench` on the 100,000-sphere packing of benchmarks/suite.py (built here if
-   absent: a settled 1,000-sphere bed, tiled), --steps steps: particle-steps/s.
+   absent: tiles of a deposited 10,000-sphere bed), --steps steps after 3,000 warm-up
+   steps: particle-steps/s.
 2. cases/soil-paper.toml's apparatus (the 60 x 60 x 80 cm split box, platen servo at
    13.9 kPa) on a loose random cloud of the case's soil at the case's box size (the sample
    proper takes a long compaction; the cloud has the same sphere count scale, fewer
@@ -38,7 +39,7 @@ def main():
     from tidem.bench import run_bench
     from tidem.case import load_case
     from tidem.protocol.direct_shear import DirectShearTest
-    dense = run_bench(str(packing_file(100_000, HERE / "data")), steps=args.steps, arch=used)
+    dense = run_bench(str(packing_file(100_000, HERE / "data")), steps=args.steps, warmup=3000, arch=used)
     case = load_case(HERE.parent / "cases" / "soil-paper.toml")
     box, soil = case.box, case.soil
     cloud = random_cloud((0, 0, 0), (box.length, box.width, box.height), (soil.radius_min, soil.radius_max),

@@ -2,16 +2,22 @@
 direct shear step of the quick cases, the Voronoi and render steps; a table, a JSON file
 and the scaling figure.
 
-    python benchmarks/suite.py [--sizes 1000 10000 100000] [--steps 200] [--threads 2]
-                               [--yade yade] [--arch cpu] [--out benchmarks/results]
+    python benchmarks/suite.py [--sizes 1000 10000 100000] [--steps 200] [--warmup 3000]
+                               [--threads 2] [--yade yade] [--arch cpu] [--out benchmarks/results]
 
-Packings (benchmarks/data/, built once): a settled bed of 1,000 spheres (make_packing.py,
-d 0.6-1.8 cm, gravity deposition) and, for larger N, tiles of that bed side by side (a 1 mm
-gap between tiles, so nothing overlaps): the same dense, settled structure at every size,
-which is what a per-particle cost comparison needs, without settling 100,000 spheres; every file lists its
-spheres in cell order (Packing.in_cell_order), for both engines. Each scene runs in its own process:
+Packings (benchmarks/data/, built once): beds deposited under gravity (make_packing.py,
+d 0.6-1.8 cm, Table 1 soil) of up to DEPOSIT_MAX spheres, all of the same height, so the
+same settled structure at every size; a larger N is tiles of the DEPOSIT_MAX bed laid edge
+to edge (spheres that touched a side wall now touch the next tile's at most at a point),
+which spares depositing 100,000 spheres (about an hour here). Every file lists its spheres
+in cell order (Packing.in_cell_order), for both engines.
+
+A reloaded packing has lost its contacts' tangential forces, so the bed first rearranges
+(the 1,000-sphere bed's contacts per sphere fall from 2.1 to 1.1 in 200 steps and are back
+at 2.0 after 3,000): both engines time their steps after `--warmup` steps, and each reports
+its contacts before and after the timed window. Each scene runs in its own process:
 `python -m tidem bench --phases` and `yade -jT -n -x benchmarks/yade_bench.py`, same
-packing, same steps, same threads.
+packing, same warm-up, same steps, same threads.
 """
 import argparse
 import json
@@ -23,30 +29,30 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).parent
-TILE_BASE = 1_000
+DEPOSIT_MAX = 10_000
 
 
 def packing_file(n: int, data: Path) -> Path:
-    """benchmarks/data/packing_<n>.txt: the settled TILE_BASE bed, or tiles of it (n > TILE_BASE)."""
+    """benchmarks/data/bed_<n>.txt: a deposited bed (n <= DEPOSIT_MAX) or tiles of the
+    DEPOSIT_MAX bed in a grid of nx x ny = n / DEPOSIT_MAX tiles, nx the largest divisor up
+    to its square root (no empty places)."""
     from tidem.packing import Packing, read_packing, write_packing
-    path = data / f"packing_{n}.txt"
+    path = data / f"bed_{n}.txt"
     if path.exists():
         return path
     data.mkdir(parents=True, exist_ok=True)
-    if n <= TILE_BASE:
+    if n <= DEPOSIT_MAX:
         subprocess.run([sys.executable, str(HERE / "make_packing.py"), str(n), str(path)], check=True)
-        write_packing(path, read_packing(path).in_cell_order())
         return path
-    if n % TILE_BASE:
-        raise SystemExit(f"--sizes {n}: larger packings are whole tiles of {TILE_BASE} spheres")
-    base = read_packing(packing_file(TILE_BASE, data))
-    tiles = math.ceil(n / len(base))
-    nx = math.ceil(math.sqrt(tiles))
-    ny = math.ceil(tiles / nx)
+    if n % DEPOSIT_MAX:
+        raise SystemExit(f"--sizes {n}: larger packings are whole tiles of {DEPOSIT_MAX} spheres")
+    base = read_packing(packing_file(DEPOSIT_MAX, data))
+    tiles = n // DEPOSIT_MAX
+    nx = max(d for d in range(1, math.isqrt(tiles) + 1) if tiles % d == 0)
     lower, upper = base.bounds()
-    size = upper - lower + 1e-3
-    centers = [base.centers + np.array([ix * size[0], iy * size[1], 0.0]) for ix in range(nx) for iy in range(ny)]
-    centers = np.concatenate(centers[:tiles])
+    size = upper - lower
+    centers = np.concatenate([base.centers + np.array([ix * size[0], iy * size[1], 0.0])
+                              for ix in range(nx) for iy in range(tiles // nx)])
     write_packing(path, Packing(centers, np.tile(base.radii, tiles), np.full(len(centers), -1)).in_cell_order())
     return path
 
@@ -55,17 +61,17 @@ def last_json(text: str) -> dict:
     return json.loads([line for line in text.splitlines() if line.startswith("{")][-1])
 
 
-def tidem_bench(path: Path, steps: int, threads: int, arch: str) -> dict:
+def tidem_bench(path: Path, steps: int, warmup: int, threads: int, arch: str) -> dict:
     out = subprocess.run([sys.executable, "-m", "tidem", "bench", "--packing", str(path), "--steps", str(steps),
-                          "--arch", arch, "--threads", str(threads), "--phases", "--json"],
+                          "--warmup", str(warmup), "--arch", arch, "--threads", str(threads), "--phases", "--json"],
                          capture_output=True, text=True, check=True)
     return last_json(out.stdout)
 
 
-def yade_bench(path: Path, steps: int, threads: int, yade: str) -> dict | None:
+def yade_bench(path: Path, steps: int, warmup: int, threads: int, yade: str) -> dict | None:
     try:
-        out = subprocess.run([yade, f"-j{threads}", "-n", "-x", str(HERE / "yade_bench.py"), str(path), str(steps)],
-                             capture_output=True, text=True, check=True)
+        out = subprocess.run([yade, f"-j{threads}", "-n", "-x", str(HERE / "yade_bench.py"), str(path), str(steps),
+                              str(warmup)], capture_output=True, text=True, check=True)
     except (FileNotFoundError, subprocess.CalledProcessError) as err:
         print(f"YADE not run: {err}", file=sys.stderr)
         return None
@@ -98,6 +104,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--warmup", type=int, default=3000, help="untimed steps after loading (both engines)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--yade", default="yade")
@@ -110,26 +117,30 @@ def main():
     rows = []
     for n in args.sizes:
         path = packing_file(n, HERE / "data")
-        t = tidem_bench(path, args.steps, args.threads, args.arch)
-        y = yade_bench(path, args.steps, args.threads, args.yade)
-        rows.append({"scene": f"settled packing {n}", "n_particles": t["n_particles"], "tidem": t, "yade": y,
+        t = tidem_bench(path, args.steps, args.warmup, args.threads, args.arch)
+        y = yade_bench(path, args.steps, args.warmup, args.threads, args.yade)
+        rows.append({"scene": "deposited bed" if n <= DEPOSIT_MAX else "tiled beds", "n_particles": t["n_particles"], "tidem": t, "yade": y,
                      "ratio": t["particle_steps_per_s"] / y["particle_steps_per_s"] if y else None})
         print(f"{t['n_particles']:>8} spheres: tidem {t['particle_steps_per_s']:.3g} particle-steps/s"
               + (f", YADE {y['particle_steps_per_s']:.3g}, ratio {rows[-1]['ratio']:.2f}" if y else ""), flush=True)
     shear = [shear_step(case, args.threads, args.arch) for case in args.cases]
     cost = [1.0 / r["tidem"]["particle_steps_per_s"] for r in rows]
     report = {"packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
+              "warmup_steps": args.warmup,
               "cost_per_particle_step_max_over_min": max(cost) / min(cost)}
     (out / "suite.json").write_text(json.dumps(report, indent=2))
     scaling_figure(rows, out / "scaling.png")
-    lines = ["| scene | N | tidem particle-steps/s | YADE particle-steps/s | ratio |", "|---|---|---|---|---|"]
+    lines = ["| scene | N | tidem particle-steps/s | YADE particle-steps/s | ratio | contacts per sphere, "
+             "tidem (YADE), window start / end |", "|---|---|---|---|---|---|"]
     for r in rows:
-        y = r["yade"]["particle_steps_per_s"] if r["yade"] else None
-        lines.append(f"| {r['scene']} | {r['n_particles']:,} | {r['tidem']['particle_steps_per_s']:.3g} | "
-                     + (f"{y:.3g} | {r['ratio']:.2f} |" if y else "- | - |"))
+        y, t, n = r["yade"], r["tidem"], r["n_particles"]
+        contacts = f"{t['contacts_before'] / n:.2f} / {t['contacts'] / n:.2f}" + (
+            f" ({y['contacts_before'] / n:.2f} / {y['contacts'] / n:.2f})" if y else "")
+        lines.append(f"| {r['scene']} | {n:,} | {t['particle_steps_per_s']:.3g} | "
+                     + (f"{y['particle_steps_per_s']:.3g} | {r['ratio']:.2f} |" if y else "- | - |") + f" {contacts} |")
     for s in shear:
         lines.append(f"| direct shear step, {s['case']} ({s['clumps']} clumps) | {s['n_particles']:,} | "
-                     f"{s['particle_steps_per_s']:.3g} | - | - |")
+                     f"{s['particle_steps_per_s']:.3g} | - | - | - |")
     (out / "suite.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"cost per particle-step, largest over smallest: {report['cost_per_particle_step_max_over_min']:.2f}")

@@ -1,10 +1,10 @@
 """The `tidem bench` scene in YADE, for a same-packing ratio.
 
-Run: yade -jTHREADS -n -x benchmarks/yade_bench.py PACKING STEPS
+Run: yade -jTHREADS -n -x benchmarks/yade_bench.py PACKING STEPS [WARMUP]
 Prints one JSON line with the same keys as `python -m tidem bench --json`.
 The scene: facet box at the packing's bounds (shear box material of Table 1),
 CohFrictMat with Table 1's soil values, no cohesion, no moments, gravity,
-damping 0.2, dt = 0.3 x PWaveTimeStep, 20 warm-up steps, then STEPS timed.
+damping 0.2, dt = 0.3 x PWaveTimeStep, WARMUP warm-up steps (default 20), then STEPS timed.
 """
 import json
 import math
@@ -18,6 +18,7 @@ from yade.wrapper import (Bo1_Facet_Aabb, Bo1_Sphere_Aabb, CohFrictMat, ForceRes
                           NewtonIntegrator)
 
 packing_file, steps = sys.argv[1], int(sys.argv[2])
+warmup = int(sys.argv[3]) if len(sys.argv) > 3 else 20
 soil = O.materials.append(CohFrictMat(young=40e6, poisson=0.05, frictionAngle=math.radians(18), density=2350,
                                       isCohesive=False, momentRotationLaw=False))
 wall = O.materials.append(CohFrictMat(young=6e9, poisson=0.1, frictionAngle=math.radians(8), density=7800,
@@ -38,11 +39,13 @@ O.engines = [
     NewtonIntegrator(damping=0.2, gravity=(0, 0, -9.81)),
 ]
 O.dt = 0.3 * utils.PWaveTimeStep()
-O.run(20, True)
+O.run(warmup, True)
+contacts_before = O.interactions.countReal()
 start = time.perf_counter()
 O.run(steps, True)
 seconds = time.perf_counter() - start
 n = len(sp)
 print(json.dumps({"engine": "yade", "n_particles": n, "steps": steps, "seconds": seconds,
                   "particle_steps_per_s": n * steps / seconds, "contacts": O.interactions.countReal(),
+                  "contacts_before": contacts_before, "warmup_steps": warmup,
                   "dt": O.dt, "threads": O.numThreads}))

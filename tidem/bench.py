@@ -3,7 +3,8 @@
 The packing is closed in a box of facet walls at its bounding box (shear box
 material of Table 1), with gravity, the Table 1 soil law without cohesion or
 rolling moments, damping 0.2 and dt = 0.3 x the P-wave step; N steps are
-timed after a short warm-up (which includes the kernels' compilation).
+timed after a warm-up (default 20 steps, which include the kernels' compilation);
+the result gives the touching contacts when the timed window starts and ends.
 """
 from __future__ import annotations
 
@@ -41,6 +42,7 @@ def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: i
     sim = Simulation(bench_scene(packing))
     sim.run(warmup)
     ti.sync()
+    contacts_before = _contact_count(sim)
     rebuilds0 = sim.rebuild_count
     start = time.perf_counter()
     sim.run(steps)
@@ -52,7 +54,8 @@ def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: i
         "steps": steps,
         "seconds": seconds,
         "particle_steps_per_s": n * steps / seconds,
-        "contacts": int(len(sim.contacts()["id1"]) + len(sim.wall_contacts_table()["sphere"])),
+        "contacts": _contact_count(sim),
+        "contacts_before": contacts_before,
         "arch": used,
         "threads": threads,
         "stepping": "serial, many steps per launch" if sim.serial else "parallel, a launch per step",
@@ -65,3 +68,8 @@ def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: i
         phase_times(sim, 3)  # compiles the phase kernels
         result["phase_seconds_per_step"] = phase_times(sim, steps)
     return result
+
+
+def _contact_count(sim) -> int:
+    """Touching sphere-sphere and sphere-wall contacts now."""
+    return int(len(sim.contacts()["id1"]) + len(sim.wall_contacts_table()["sphere"]))

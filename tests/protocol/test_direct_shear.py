@@ -12,6 +12,7 @@ from tidem.analysis.fabric import fabric_summary
 from tidem.analysis.voronoi import StepDomain, cell_volumes
 from tidem.case import CaseError, load_case, parse_case
 from tidem.engine import checkpoint as checkpoint_io
+from tidem.gap.regions import REGION_LAYERS, region_features, run_profile
 from geometry.sample import build_sample
 from tidem.protocol.direct_shear import DirectShearTest, curve_summary, mohr_coulomb
 
@@ -85,6 +86,12 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     # the Voronoi cells of the sheared sample fill the stepped box exactly
     end = StepDomain.of(snaps[-1])
     assert cell_volumes(snaps[-1]["position"], snaps[-1]["radius"], end).sum() == pytest.approx(end.volume, rel=1e-9)
+    # each half box carries its soil: at the end the lowest sixth moved with the lower box, the
+    # highest with the upper one (tidem/gap/regions.py: displacement ratio 0 and 1), and the
+    # layers in between moved more the higher they lie
+    layers = region_features(run_profile(tmp_path))
+    ratio = np.array([layers[f"region_disp_ratio_{k}"] for k in range(REGION_LAYERS)])
+    assert ratio[0] < 0.15 and ratio[-1] > 0.85 and np.all(np.diff(ratio) > -0.05), ratio
 
 
 def test_frictionless_cohesionless_sample_shears_at_a_much_lower_stress_ratio(tiny_sample, tmp_path):

@@ -30,7 +30,7 @@ import pandas as pd
 from tidem.analysis import snapshot as snapshot_io
 from tidem.analysis.bands import band_width, height_profile
 from tidem.analysis.fabric import fabric_summary, rose
-from tidem.analysis.particles import mean_soil_diameter, particles_of
+from tidem.analysis.particles import box_shifts, mean_soil_diameter, particles_of
 from tidem.analysis.rotation import middle_section, particle_rotations, rotation_profile, rotation_zone
 from tidem.analysis.shear_surface import roughness, shear_surface
 from tidem.analysis.voronoi import StepDomain, cell_volumes, particle_volumes, volumetric_strain
@@ -142,21 +142,16 @@ def _nan_to_none(value):
     return None if isinstance(value, float) and not np.isfinite(value) else value
 
 
-def _box_shifts(start: dict, now: dict) -> tuple[float, float]:
-    """x displacement (m) of the upper and of the lower box since the start of the shear."""
-    return float(now["upper_x"][0] - start["upper_x"][0]), float(now["lower_x"][0] - start["lower_x"][0])
-
-
 def _moved_with_upper(start: dict, now: dict) -> np.ndarray:
     """Per particle: its x displacement is closer to the upper box's than to the lower box's."""
     dx = particles_of(now).position[:, 0] - particles_of(start).position[:, 0]
-    up, low = _box_shifts(start, now)
+    up, low = box_shifts(start, now)
     return np.abs(dx - up) < np.abs(dx - low)
 
 
 def _shear_surface_of(start: dict, end: dict, d_mean: float) -> pd.DataFrame:
     p0, p1 = particles_of(start), particles_of(end)
-    up, low = _box_shifts(start, end)
+    up, low = box_shifts(start, end)
     x_range = (float(start["lower_x"][0]), float(start["lower_x"][1]))
     return shear_surface(p0.position, p1.position[:, 0] - p0.position[:, 0], up, low, x_range,
                          (0.0, float(start["width"])), cell=2 * d_mean)

@@ -39,3 +39,8 @@ def particles_of(snap: dict) -> Particles:
 def mean_soil_diameter(snap: dict) -> float:
     """Mean diameter of the free soil spheres (m)."""
     return float(2 * snap["radius"][snap["clump"] < 0].mean())
+
+
+def box_shifts(start: dict, now: dict) -> tuple[float, float]:
+    """x displacement (m) of the upper and of the lower box between two snapshots."""
+    return float(now["upper_x"][0] - start["upper_x"][0]), float(now["lower_x"][0] - start["lower_x"][0])

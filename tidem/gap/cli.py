@@ -31,7 +31,7 @@ def _twin(args) -> int:
             overrides[key.strip()] = parse_value(value.strip())
         truth = {"effect": "overrides", "overrides": overrides}
     index = make_twin(data, overrides, args.out, truth, seed=args.seed, noise=args.noise, sigmas=args.sigma or (),
-                      jobs=args.jobs, scheduler=args.scheduler)
+                      jobs=args.jobs, scheduler=args.scheduler, fields=args.fields)
     print(f"twin data in {index} (the truth in {Path(args.out) / 'truth.json'}; do not give it to the diagnosis)")
     return 0
 
@@ -66,7 +66,7 @@ def _validate(args) -> int:
     from tidem.sweep.spec import case_data_of
     report = validate(case_data_of(args.case), args.out, args.effects, args.seeds, args.noise, args.twin_seed,
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
-                      progress=_progress(args.quiet))
+                      progress=_progress(args.quiet), fields=args.fields)
     for row in report["twins"]:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
@@ -93,6 +93,8 @@ def add_gap_parser(sub) -> None:
     twin.add_argument("--noise", type=float, default=0.02, help="noise on the shear stress, x the peak (default 0.02)")
     twin.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (default the case's)")
     twin.add_argument("--out", required=True, help="folder for observed.toml, its CSVs and truth.json")
+    twin.add_argument("--fields", action="store_true", help="also write each normal stress's end-of-shear "
+                      "height profile (displacement ratio, rotation per layer)")
     add_executor_arguments(twin)
     twin.set_defaults(func=_twin)
     diag = actions.add_parser("diagnose", help="where the gap lies, which effect explains it, how far it shrinks")
@@ -106,6 +108,7 @@ def add_gap_parser(sub) -> None:
     val.add_argument("--case", help="base case TOML (default: the embedded quick soil case)")
     val.add_argument("--out", required=True, help="folder for validation.json, confusion.csv and the twins")
     val.add_argument("--twin-seed", type=int, default=1000, help="the twins' packing seed (default 1000)")
+    val.add_argument("--fields", action="store_true", help="twins with observed end-of-shear height profiles")
     _common(val)
     val.set_defaults(func=_validate, noise=0.02)
 

@@ -91,8 +91,9 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     peak shear stress. holdout_kpa: default the largest observed normal stress."""
     out = Path(out)
     observed = read_observed(observed_path)
+    fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
     model = ModelRuns(case_data, sorted(observed.curves), Path(cache or out / "runs"), jobs, scheduler,
-                      progress=progress)
+                      progress=progress, fields=fields)
     check_same_box(model.case, observed)
     sigmas = sorted(observed.curves)
     if len(sigmas) < 2:
@@ -183,7 +184,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "gap_calibration": before_cal, "significant_gap": SIGNIFICANT_GAP, "seed_null_gaps": null_gaps,
         "significance_threshold": threshold, "min_explained": MIN_EXPLAINED,
         "calibration_sigmas_kpa": calibration, "holdout_sigmas_kpa": holdout, "seeds": seed_list,
-        "noise": noise, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
+        "noise": noise, "observed_fields": fields, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
                                              for f in before_hold],
         "where": {**where_summary(table), "top": table.head(10).to_dict("records")},
         "simulations": model.simulations, "runs_cache": str(model.cache),

@@ -2,7 +2,8 @@
 stated: per normal stress the peak and residual shear stress, the strain at the peak, the
 initial stiffness, the maximum dilation and dilation rate and the mean shear stress in
 each strain window (pre-peak, peak, post-peak, residual); over the normal stresses the
-Mohr-Coulomb envelope (c, phi) of the peaks.
+Mohr-Coulomb envelope (c, phi) of the peaks; and, when a curve carries its end-of-shear
+height profile (``frame.attrs["profile"]``), the region features of tidem/gap/regions.py.
 
 A curve is a frame with shear_strain, shear_stress (Pa) and optionally normal_disp (m,
 up = dilation), as in shear.csv. Measured curves are noisy: every feature is read from
@@ -15,6 +16,8 @@ import math
 
 import numpy as np
 import pandas as pd
+
+from tidem.gap.regions import QUANTITIES, region_features
 
 SMOOTHING_STRAIN = 0.01                       # running-mean width (strain)
 WINDOWS = ((0.0, 0.02), (0.02, 0.06), (0.06, 0.12), (0.12, 0.2), (0.2, 0.25))  # strain windows
@@ -114,6 +117,9 @@ def features_of(curves: dict[float, pd.DataFrame], shear_disp_scale: float | Non
             frame = frame.assign(shear_disp=frame["shear_strain"] * shear_disp_scale)
         for name, value in curve_features(frame).items():
             out[f"{name}@{sigma:g}"] = value
+        if frame.attrs.get("profile") is not None:
+            for name, value in region_features(frame.attrs["profile"]).items():
+                out[f"{name}@{sigma:g}"] = value
     if len(curves) >= 2:
         sigmas = np.array(sorted(curves))
         out.update(envelope(1e3 * sigmas, np.array([out[f"peak@{s:g}"] for s in sigmas])))
@@ -126,6 +132,19 @@ def split_key(key: str) -> tuple[str, float | None]:
     return name, float(sigma) if sigma else None
 
 
+def is_region(name: str) -> bool:
+    """True for a region feature's name (tidem/gap/regions.py)."""
+    return name.startswith("region_")
+
+
+def region_parts(name: str) -> tuple[str, int]:
+    """"region_disp_ratio_2" -> ("disp_ratio", 2)."""
+    quantity, _, layer = name.removeprefix("region_").rpartition("_")
+    return quantity, int(layer)
+
+
 def unit_of(key: str) -> str:
     name, _ = split_key(key)
+    if is_region(name):
+        return QUANTITIES[region_parts(name)[0]]
     return {**CURVE_FEATURES, **ENVELOPE_FEATURES}[name][0]

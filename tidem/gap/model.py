@@ -8,21 +8,31 @@ from pathlib import Path
 import pandas as pd
 
 from tidem.gap.features import features_of
+from tidem.gap.regions import run_profile
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
-# diagnosis runs need curves only: no particle snapshots
+# diagnosis runs need curves only: no particle snapshots; or, when profiles are observed,
+# the first and the last (tidem/gap/regions.py)
 QUIET_OVERRIDES = {"test.snapshot_every_strain": 0.0}
+FIELD_OVERRIDES = {"test.snapshot_every_strain": 0.5}
+
+
+def output_overrides(fields: bool) -> dict:
+    """The snapshot setting of a diagnosis run: none, or the start and end of the shear."""
+    return FIELD_OVERRIDES if fields else QUIET_OVERRIDES
 
 
 class ModelRuns:
-    """Runs of `case_data` (+ `base_overrides`) at `sigmas` (kPa), cached under `cache`."""
+    """Runs of `case_data` (+ `base_overrides`) at `sigmas` (kPa), cached under `cache`; with
+    `fields`, each curve carries its run's end-of-shear profile (frame.attrs["profile"])."""
 
     def __init__(self, case_data: dict, sigmas: list[float], cache: Path, jobs: int | None = None,
-                 scheduler: str | None = None, base_overrides: dict | None = None, progress=None):
+                 scheduler: str | None = None, base_overrides: dict | None = None, progress=None,
+                 fields: bool = False):
         self.case_data, self.sigmas, self.cache = case_data, sorted(sigmas), Path(cache)
         self.jobs, self.scheduler, self.progress = jobs, scheduler, progress
-        self.base_overrides = {**QUIET_OVERRIDES, **(base_overrides or {})}
+        self.base_overrides = {**output_overrides(fields), **(base_overrides or {})}
         self.case = self.spec({}, None).case()
         self.simulations = 0  # runs done by this object (not found in the cache)
 
@@ -40,8 +50,14 @@ class ModelRuns:
         if failed:
             raise RuntimeError(f"model run {failed[0]['overrides']} failed: {failed[0]['error']}")
         self.simulations += sum(not r["cached"] for r in records)
-        return [{s: pd.read_csv(self.cache / spec.key() / "run" / f"sigma_{s:g}" / "shear.csv") for s in self.sigmas}
+        return [{s: self._curve(self.cache / spec.key() / "run" / f"sigma_{s:g}") for s in self.sigmas}
                 for spec in specs]
+
+    @staticmethod
+    def _curve(sigma_dir: Path) -> pd.DataFrame:
+        frame = pd.read_csv(sigma_dir / "shear.csv")
+        frame.attrs["profile"] = run_profile(sigma_dir)
+        return frame
 
     def features(self, curves: dict[float, pd.DataFrame], sigmas: list[float]) -> dict[str, float]:
         """features_of the curves at `sigmas` (the envelope of those alone)."""

@@ -12,7 +12,10 @@ phi are not pooled. (1 + 1/n): the observation is one more draw, compared with t
 n. noise_std: the standard deviation of f over NOISE_DRAWS copies of the model's curve
 with Gaussian noise of the stated fraction of each curve's peak added to the shear stress
 (the noise model of the twin data). FLOOR: a DEM feature is never taken as known better
-than 1 % of its value.
+than 1 % of its value. Region features (tidem/gap/regions.py: a displacement ratio, a
+rotation in rad, either of which may be near 0 in a layer) pool their standard deviation
+itself over the normal stresses (RMS), not a coefficient of variation, and are never taken
+as known better than REGION_FLOOR.
 
 Null gaps (seed_null_gaps): each packing seed's curves, with the stated noise, taken as the
 observation against the other seeds: the gap index a packing alone makes. A seed's scatter
@@ -25,11 +28,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from tidem.gap.features import features_of, split_key
+from tidem.gap.features import features_of, is_region, split_key
 from tidem.gap.where import gap_index, z_scores
 from tidem.sweep.calibrate import with_noise
 
 FLOOR = 0.01
+REGION_FLOOR = 0.01  # of a displacement ratio (-) or a rotation (rad)
 NOISE_DRAWS = 64
 
 
@@ -61,21 +65,30 @@ def pooled_std(mean: dict, seed_std: dict, pool: tuple[dict, dict] | None = None
     """Seed scatter pooled over the normal stresses (module docstring); `pool`: the (mean,
     seed_std) whose normal stresses give the coefficients of variation (default these)."""
     pool_mean, pool_std = pool or (mean, seed_std)
-    ratios = {}
+    pooled = {}  # per name: coefficients of variation, or standard deviations of region features
     for k in pool_mean:
         name, sigma = split_key(k)
-        if sigma is not None and abs(pool_mean[k]) > 0 and np.isfinite(pool_std[k]):
-            ratios.setdefault(name, []).append(pool_std[k] / abs(pool_mean[k]))
-    cv = {name: float(np.sqrt(np.mean(np.square(r)))) for name, r in ratios.items()}
-    return {k: cv.get(split_key(k)[0], 0.0) * abs(mean[k]) if split_key(k)[1] is not None else seed_std[k]
-            for k in mean}
+        if sigma is None or not np.isfinite(pool_std[k]):
+            continue
+        if is_region(name):
+            pooled.setdefault(name, []).append(pool_std[k])
+        elif abs(pool_mean[k]) > 0:
+            pooled.setdefault(name, []).append(pool_std[k] / abs(pool_mean[k]))
+    rms = {name: float(np.sqrt(np.mean(np.square(r)))) for name, r in pooled.items()}
+
+    def pooled_of(k):
+        name, sigma = split_key(k)
+        if sigma is None:
+            return seed_std[k]
+        return rms.get(name, 0.0) * (1.0 if is_region(name) else abs(mean[k]))
+    return {k: pooled_of(k) for k in mean}
 
 
 def gap_scale(mean: dict, seed_std: dict, noise: dict, seeds: int, pool: tuple[dict, dict] | None = None) -> dict:
     """scale_f of the module docstring, for every feature of `mean` (pool: see pooled_std)."""
     pooled = pooled_std(mean, seed_std, pool)
     return {k: max(float(np.sqrt((1 + 1 / seeds) * pooled[k] ** 2 + noise.get(k, 0.0) ** 2)),
-                   FLOOR * abs(mean[k]), 1e-300) for k in mean}
+                   REGION_FLOOR if is_region(split_key(k)[0]) else FLOOR * abs(mean[k]), 1e-300) for k in mean}
 
 
 def mean_and_scale(per_seed: list[dict[float, pd.DataFrame]], sigmas: list[float], noise: float,

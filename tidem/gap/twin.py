@@ -1,13 +1,15 @@
 """Twin data: "measured" curves made by the model with an effect switched on at a strength
 the diagnosis is not told, from another packing seed, with measurement noise on the shear
 stress (Gaussian, a stated fraction of each curve's peak). The truth is written beside
-the data (truth.json), for the validation to score against; the diagnosis never reads it."""
+the data (truth.json), for the validation to score against; the diagnosis never reads it.
+With `fields`, the twin also writes each normal stress's end-of-shear height profile
+(tidem/gap/regions.py), as observed fields."""
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from tidem.gap.model import QUIET_OVERRIDES
+from tidem.gap.model import output_overrides
 from tidem.io_atomic import atomic_write_text
 from tidem.sweep.calibrate import observed_from_run
 from tidem.sweep.executor import run_sweep
@@ -17,9 +19,9 @@ TWIN_SEED = 1000   # a packing seed the diagnosis's own seeds (case seed, +1, +2
 NOISE = 0.02
 
 
-def twin_spec(case_data: dict, overrides: dict, seed: int = TWIN_SEED, sigmas=()) -> RunSpec:
+def twin_spec(case_data: dict, overrides: dict, seed: int = TWIN_SEED, sigmas=(), fields: bool = False) -> RunSpec:
     """The twin's run: the case with `overrides` (the hidden effect) at packing seed `seed`."""
-    return RunSpec(case_data, {**QUIET_OVERRIDES, **overrides, "test.seed": int(seed)}, tuple(sigmas))
+    return RunSpec(case_data, {**output_overrides(fields), **overrides, "test.seed": int(seed)}, tuple(sigmas))
 
 
 def write_twin(spec: RunSpec, run_dir: Path, out: Path, truth: dict, noise: float = NOISE,
@@ -33,11 +35,11 @@ def write_twin(spec: RunSpec, run_dir: Path, out: Path, truth: dict, noise: floa
 
 def make_twin(case_data: dict, overrides: dict, out: str | Path, truth: dict, seed: int = TWIN_SEED,
               noise: float = NOISE, sigmas=(), cache: str | Path | None = None, jobs: int | None = None,
-              scheduler: str | None = None) -> Path:
+              scheduler: str | None = None, fields: bool = False) -> Path:
     """Run the twin (sweep executor, cached) and write its observed data; returns the index."""
     out = Path(out)
     cache = Path(cache or out / "runs")
-    spec = twin_spec(case_data, overrides, seed, sigmas)
+    spec = twin_spec(case_data, overrides, seed, sigmas, fields)
     spec.case()  # a bad override fails before the run
     record = run_sweep([spec], cache, jobs, scheduler)[0]
     if record["status"] != "done":

@@ -34,8 +34,9 @@ def withheld_overrides(case) -> dict:
 
 def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = SEEDS,
              noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
-             jobs: int | None = None, scheduler: str | None = None, progress=None) -> dict:
-    """Make the twins, diagnose each blind, score; writes OUT/validation.json,
+             jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False) -> dict:
+    """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
+    diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
     OUT/<twin>/; returns the validation report."""
     started = time.perf_counter()
@@ -51,7 +52,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         twins[name] = ({"effect": name, "strength": strength, "range": [off, high]}, effect.overrides(strength))
     twins[NULL] = ({"effect": NULL}, {})
     twins[WITHHELD] = ({"effect": WITHHELD}, withheld_overrides(case))
-    specs = {label: twin_spec(case_data, overrides, twin_seed) for label, (_, overrides) in twins.items()}
+    specs = {label: twin_spec(case_data, overrides, twin_seed, fields=fields) for label, (_, overrides) in twins.items()}
     run_sweep(list(specs.values()), cache, jobs, scheduler, progress=progress)  # every twin, in parallel
     rows = []
     for k, (label, (truth, _)) in enumerate(twins.items()):
@@ -79,7 +80,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
-              "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "wall_seconds": time.perf_counter() - started}
+              "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))

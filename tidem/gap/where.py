@@ -2,6 +2,8 @@
 (tidem/gap/scatter.py), ranked, and summarised by feature, normal stress and part of the
 curve. A window feature's part is read from the observed curve: "pre-peak" when the
 window ends before the observed strain at peak, "peak" when it holds it, "post-peak" after.
+Region features (observed end-of-shear profiles, tidem/gap/regions.py) are the part
+"region" and are also summarised by layer of the sample.
 
 The size of a gap over a set of features is its gap index D = sqrt(mean_f rho(z_f)), with
 rho the Huber loss (z^2 up to |z| = Z_CAP, then growing linearly, 2 Z_CAP |z| - Z_CAP^2):
@@ -17,7 +19,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from tidem.gap.features import split_key, unit_of
+from tidem.gap.features import is_region, region_parts, split_key, unit_of
+from tidem.gap.regions import layer_label
 
 SIGNIFICANT_GAP = 2.0   # D at or above this: a significant gap (twice the scatter, RMS)
 Z_CAP = 4.0             # beyond this |z| a feature counts linearly in the gap index (Huber)
@@ -30,6 +33,8 @@ _PARTS = {"stiffness": "pre-peak", "peak": "peak", "strain_at_peak": "peak", "re
 def part_of(key: str, observed: dict) -> str:
     """The part of the curve a feature describes (module docstring)."""
     name, sigma = split_key(key)
+    if is_region(name):
+        return "region"
     if not name.startswith("window_"):
         return _PARTS[name]
     lo, hi = (float(x) for x in name.removeprefix("window_").split("_"))
@@ -55,21 +60,24 @@ def gap_index(z: dict) -> float:
 
 
 def gap_table(observed: dict, model: dict, scale: dict) -> pd.DataFrame:
-    """One row per feature, largest |z| first: feature, sigma_kpa, part, unit, observed, model,
-    gap (observed - model), scale, z."""
+    """One row per feature, largest |z| first: feature, sigma_kpa, part, region (the layer of
+    a region feature, else None), unit, observed, model, gap (observed - model), scale, z."""
     z = z_scores(observed, model, scale)
     rows = [{"feature": split_key(k)[0], "sigma_kpa": split_key(k)[1], "part": part_of(k, observed),
+             "region": layer_label(region_parts(split_key(k)[0])[1]) if is_region(split_key(k)[0]) else None,
              "unit": unit_of(k), "observed": observed[k], "model": model[k], "gap": observed[k] - model[k],
              "scale": scale[k], "z": value} for k, value in z.items()]
-    table = pd.DataFrame(rows, columns=["feature", "sigma_kpa", "part", "unit", "observed", "model", "gap",
-                                        "scale", "z"])
+    table = pd.DataFrame(rows, columns=["feature", "sigma_kpa", "part", "region", "unit", "observed", "model",
+                                        "gap", "scale", "z"])
     return table.reindex(table["z"].abs().sort_values(ascending=False).index).reset_index(drop=True)
 
 
 def where_summary(table: pd.DataFrame) -> dict:
-    """Gap index D by feature, by normal stress and by part of the curve, each largest first."""
+    """RMS z by feature, by normal stress, by part of the curve and by layer of the sample
+    (region features only; empty without them), each largest first."""
     def by(column):
         groups = table.dropna(subset=[column]).groupby(column)["z"]
         d = {str(k): float(np.sqrt(np.mean(v ** 2))) for k, v in groups}
         return dict(sorted(d.items(), key=lambda kv: -kv[1]))
-    return {"by_feature": by("feature"), "by_sigma_kpa": by("sigma_kpa"), "by_part": by("part")}
+    return {"by_feature": by("feature"), "by_sigma_kpa": by("sigma_kpa"), "by_part": by("part"),
+            "by_region": by("region")}

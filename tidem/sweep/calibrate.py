@@ -10,6 +10,10 @@ and the box size:
     [[curve]]
     sigma_kpa = 13.9
     file = "obs_13.9.csv"   # relative to the TOML file
+    profile = "profile_13.9.csv"   # optional: the end-of-shear height profile (tidem/gap/regions.py)
+
+A curve's profile is read into its frame's ``attrs["profile"]``; the gap diagnosis uses it,
+the calibration does not.
 
 Loss (stated): for each calibration normal stress, the model's shear stress at the
 observed strains minus the observed, divided by the observed peak, and (when
@@ -36,6 +40,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from tidem.case import CaseError
+from tidem.gap.regions import layer_profile, read_profile, run_profile
 from tidem.io_atomic import atomic_write_text
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
@@ -69,6 +74,11 @@ def read_observed(path: str | Path) -> Observed:
         missing = {"shear_strain", "shear_stress"} - set(frame.columns)
         if missing:
             raise CaseError(f"{entry['file']}: missing column(s) {sorted(missing)}")
+        if "profile" in entry:
+            try:
+                frame.attrs["profile"] = read_profile(path.parent / entry["profile"])
+            except ValueError as err:
+                raise CaseError(str(err)) from None
         curves[float(entry["sigma_kpa"])] = frame
     return Observed(curves, float(data["box_length"]), float(data["box_width"]))
 
@@ -83,7 +93,8 @@ def with_noise(curve: pd.DataFrame, noise: float, rng: np.random.Generator) -> p
 def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0, seed: int = 0) -> Path:
     """Observed data made from a tidem run (twin data): each normal stress's shear_strain,
     shear_stress and normal_disp, with Gaussian noise of `noise` x the curve's peak added to
-    the stress; written beside the TOML index `index`."""
+    the stress, and, when the run wrote snapshots, its end-of-shear profile as one marker
+    per layer (noise-free); written beside the TOML index `index`."""
     run_dir, index = Path(run_dir), Path(index)
     index.parent.mkdir(parents=True, exist_ok=True)
     case = json.loads((run_dir / "case.json").read_text())
@@ -95,6 +106,10 @@ def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0
         name = f"observed_{folder.name}.csv"
         frame.to_csv(index.parent / name, index=False)
         lines += ["[[curve]]", f"sigma_kpa = {folder.name.removeprefix('sigma_')}", f'file = "{name}"']
+        profile = run_profile(folder)
+        if profile is not None:
+            layer_profile(profile).to_csv(index.parent / f"profile_{folder.name}.csv", index=False)
+            lines.append(f'profile = "profile_{folder.name}.csv"')
     index.write_text("\n".join(lines) + "\n")
     return index
 
