@@ -9,8 +9,9 @@ Packings (benchmarks/data/, built once): beds deposited under gravity (make_pack
 d 0.6-1.8 cm, Table 1 soil) of up to DEPOSIT_MAX spheres, all of the same height, so the
 same settled structure at every size; a larger N is tiles of the DEPOSIT_MAX bed laid edge
 to edge (spheres that touched a side wall now touch the next tile's at most at a point),
-which spares depositing 100,000 spheres (about an hour here). Every file lists its spheres
-in cell order (Packing.in_cell_order), for both engines.
+then settled in the bench scene for TILE_SETTLE_STEPS steps, as the tiles lean into their
+seams (this spares depositing 100,000 spheres: about an hour here). Every file lists its
+spheres in cell order (Packing.in_cell_order), for both engines.
 
 A reloaded packing has lost its contacts' tangential forces, so the bed first rearranges
 (the 1,000-sphere bed's contacts per sphere fall from 2.1 to 1.1 in 200 steps and are back
@@ -30,6 +31,7 @@ import numpy as np
 
 HERE = Path(__file__).parent
 DEPOSIT_MAX = 10_000
+TILE_SETTLE_STEPS = 20_000
 
 
 def packing_file(n: int, data: Path) -> Path:
@@ -53,8 +55,20 @@ def packing_file(n: int, data: Path) -> Path:
     size = upper - lower
     centers = np.concatenate([base.centers + np.array([ix * size[0], iy * size[1], 0.0])
                               for ix in range(nx) for iy in range(tiles // nx)])
-    write_packing(path, Packing(centers, np.tile(base.radii, tiles), np.full(len(centers), -1)).in_cell_order())
+    tiled = Packing(centers, np.tile(base.radii, tiles), np.full(len(centers), -1)).in_cell_order()
+    write_packing(path, settled_in_bench_scene(tiled, TILE_SETTLE_STEPS).in_cell_order())
     return path
+
+
+def settled_in_bench_scene(packing, steps: int):
+    """The packing after `steps` steps of the `tidem bench` scene."""
+    from tidem.bench import bench_scene
+    from tidem.engine import Simulation
+    sim = Simulation(bench_scene(packing))
+    sim.run(steps)
+    print(f"settled {sim.n} spheres for {steps} steps: {len(sim.contacts()['id1']) / sim.n:.2f} contacts per sphere",
+          flush=True)
+    return sim.packing()
 
 
 def last_json(text: str) -> dict:

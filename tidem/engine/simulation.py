@@ -596,9 +596,9 @@ class Simulation:
             d = self.position[i] - q
             dist = d.norm()
             penetration = r - dist
-            if self._is_duplicate(i, f, q):
-                penetration = -1.0
             f1, torque_wall, kn = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
+            if (penetration > 0.0 or h.touching != 0) and self._is_duplicate(i, f, q):
+                penetration = -1.0
             if penetration > 0.0 or h.touching != 0:
                 n = self.face_normal[f]
                 if dist > 1e-12 * r:
@@ -623,8 +623,9 @@ class Simulation:
             self.wall_entry_force[e] = f1
             self.wall_entry_torque[e] = torque_wall
             self.wall_entry_stiffness[e] = kn
-        self.wall_share_force[i] = force_i
-        self.wall_share_torque[i] = torque_i
+        if self.wall_count[i] > 0:  # only these are read (_move_sphere): no traffic for the others
+            self.wall_share_force[i] = force_i
+            self.wall_share_torque[i] = torque_i
 
     @ti.func
     def _sum_wall_forces(self):
@@ -638,10 +639,11 @@ class Simulation:
                 self.wall_partial_stiffness[c, b] = 0.0
             for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
                 for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
-                    b = self.face_body[self.wall_contacts[e].partner]
-                    self.wall_partial_force[c, b] += self.wall_entry_force[e]
-                    self.wall_partial_torque[c, b] += self.wall_entry_torque[e]
-                    self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[e]
+                    if self.wall_entry_stiffness[e] > 0.0:  # touching (the others add exact zeros)
+                        b = self.face_body[self.wall_contacts[e].partner]
+                        self.wall_partial_force[c, b] += self.wall_entry_force[e]
+                        self.wall_partial_torque[c, b] += self.wall_entry_torque[e]
+                        self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[e]
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             force, torque, stiffness = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
@@ -813,8 +815,9 @@ class Simulation:
     def _move_sphere(self, j):
         """Sphere j takes its wall contacts' force (after its partners') and moves."""
         if ti.static(self.n_faces > 0):
-            self.force[j] += self.wall_share_force[j]
-            self.torque[j] += self.wall_share_torque[j]
+            if self.wall_count[j] > 0:  # without wall entries the share is zero
+                self.force[j] += self.wall_share_force[j]
+                self.torque[j] += self.wall_share_torque[j]
         self._integrate_sphere(j)
 
     @ti.func
