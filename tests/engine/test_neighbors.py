@@ -74,15 +74,20 @@ def test_static_shear_force_survives_many_neighbor_rebuilds():
     np.testing.assert_array_equal(c["shear_force"][k], held)
 
 
-def test_a_full_wall_row_is_an_error_naming_the_sphere_and_the_capacity():
-    """A sphere in a box corner is within reach of three faces; two slots cannot hold them."""
-    scene = Scene(gravity=(0, 0, 0), max_wall_contacts=2)
+def test_a_full_wall_table_is_an_error_naming_the_capacity():
+    """A sphere in a box corner is within reach of three faces; a table of one entry per
+    sphere on average (two for the two spheres) cannot hold them."""
+    scene = Scene(gravity=(0, 0, 0), max_wall_contacts=1)
     m = scene.add_material(Material())
     for name, edge1, edge2 in (("floor", (1, 0, 0), (0, 1, 0)), ("x0", (0, 1, 0), (0, 0, 1)),
                                ("y0", (1, 0, 0), (0, 0, 1))):
         scene.add_wall(walls.rectangle(name, (0, 0, 0), edge1, edge2, m))
     scene.add_sphere((0.3, 0.3, 0.3), 0.01, m)
     scene.add_sphere((0.0105, 0.0105, 0.0105), 0.01, m)
-    with pytest.raises(CapacityError, match=r"sphere 1 needs 3 entries but the capacity is 2 per sphere; "
-                                            r"raise Scene.max_wall_contacts"):
+    with pytest.raises(CapacityError, match=r"sphere-wall contact table is full: its rows need 3 entries but the "
+                                            r"capacity is 2 \(1 per sphere on average\); raise Scene.max_wall_contacts"):
         Simulation(scene).rebuild_neighbors()
+    scene.max_wall_contacts = 2
+    sim = Simulation(scene)
+    sim.rebuild_neighbors()  # four entries hold them: one sphere's row may exceed the average
+    assert sim.wall_count.to_numpy().tolist() == [0, 3] and sim.wall_start.to_numpy().tolist() == [0, 0]

@@ -39,11 +39,11 @@ class Scene:
     timestep_safety: dt = safety x the P-wave step, unless timestep (s) is set;
     density_scale: inertial mass multiplier (gravity still acts on the real
     mass); skin: Verlet distance (m, default half the smallest radius);
-    max_neighbors: capacity of the packed sphere-sphere contact table, in
-    entries per sphere on average (a row holds the spheres j > i within the
-    radii plus the skin: about 3.7 per sphere in the quick soil sample, 15 at
-    most); max_wall_contacts: capacity of each sphere's wall row;
-    cohesion_on_new_contacts: bond every new cohesive contact;
+    max_neighbors / max_wall_contacts: capacity of the packed sphere-sphere /
+    sphere-wall contact tables, in entries per sphere on average (a row holds
+    the spheres j > i, or the wall faces, within the radii plus the skin: about
+    3.7 spheres per sphere in the quick soil sample, 15 at most; one row may
+    hold more than the average); cohesion_on_new_contacts: bond every new cohesive contact;
     facet_radius_factor: the wall side's radius in Ip2 is this times the sphere
     radius (1: the spec and YADE's Wall; 2: YADE 2023 facets).
     """

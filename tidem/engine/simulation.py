@@ -26,11 +26,12 @@ two threads gain little on a memory-bound loop (settled beds, 2 threads:
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
 only appends new candidates: nothing is lost, and a full table stops the run
-with an error naming the capacity. The sphere-sphere rows are packed (sphere
-i's entries are ``sphere_start[i] + [0, sphere_count[i])``, rows in sphere
-order, no empty slots between them), so a step streams through contiguous
-memory; the partner lists that gather each sphere's shares are packed the same
-way. The wall rows have a fixed capacity per sphere (few spheres touch a wall).
+with an error naming the capacity. The rows are packed (sphere i's entries are
+``sphere_start[i] + [0, sphere_count[i])``, and ``wall_start`` / ``wall_count``
+for the wall table, rows in sphere order, no empty slots between them), so a
+step streams through contiguous memory; the partner lists that gather each
+sphere's shares are packed the same way. A rebuild counts each row, places the
+rows by a prefix sum, then writes them (history first) and adopts them.
 """
 
 import math
@@ -82,9 +83,9 @@ class Simulation:
         radius = spheres["radius"]
         self.skin = float(scene.skin if scene.skin is not None else 0.5 * radius.min())
         self.max_radius = float(radius.max())
-        self.k_spheres = int(scene.max_neighbors)  # mean entries per sphere of the packed sphere table
-        self.pool = n * self.k_spheres
+        self.k_spheres = int(scene.max_neighbors)  # mean entries per sphere of the packed tables
         self.k_walls = int(scene.max_wall_contacts)
+        pool, wall_pool = n * self.k_spheres, n * self.k_walls
 
         # spheres
         self.position = vec3.field(shape=n)
@@ -128,24 +129,25 @@ class Simulation:
         self._allocate_clumps(scene, spheres)
 
         # contact tables and neighbour grid
-        self.sphere_contacts = ContactHistory.field(shape=self.pool)  # packed rows, see the module docstring
+        self.sphere_contacts = ContactHistory.field(shape=pool)  # packed rows, see the module docstring
         self.sphere_start = ti.field(ti.i32, shape=n)
         self.sphere_count = ti.field(ti.i32, shape=n)
-        self.rebuilt_contacts = ContactHistory.field(shape=self.pool)  # the rows a rebuild writes
+        self.wall_contacts = ContactHistory.field(shape=wall_pool)  # packed the same way
+        self.wall_start = ti.field(ti.i32, shape=n)
+        self.wall_count = ti.field(ti.i32, shape=n)
+        self.rebuilt_contacts = ContactHistory.field(shape=max(pool, wall_pool))  # the rows a rebuild writes
         self.rebuilt_start = ti.field(ti.i32, shape=n)
         self.rebuilt_count = ti.field(ti.i32, shape=n)
-        self.wall_contacts = ContactHistory.field(shape=n * self.k_walls)  # row i from i * k_walls
-        self.wall_count = ti.field(ti.i32, shape=n)
         # deterministic force sums (no floating-point atomics): each contact's force on
         # its second body, read back by that body in a sorted order
-        self.pair_force = vec3.field(shape=self.pool)  # force on sphere i (N), per sphere-table entry
-        self.pair_torque = vec3.field(shape=self.pool)  # torque on the partner (N m)
-        self.partner_entries = ti.field(ti.i32, shape=self.pool)  # sorted entries naming j, packed
+        self.pair_force = vec3.field(shape=pool)  # force on sphere i (N), per sphere-table entry
+        self.pair_torque = vec3.field(shape=pool)  # torque on the partner (N m)
+        self.partner_entries = ti.field(ti.i32, shape=pool)  # sorted entries naming j, packed
         self.partner_start = ti.field(ti.i32, shape=n)
         self.partner_count = ti.field(ti.i32, shape=n)
-        self.wall_entry_force = vec3.field(shape=n * self.k_walls)  # force on the wall (N)
-        self.wall_entry_torque = vec3.field(shape=n * self.k_walls)  # torque on the wall (N m)
-        self.wall_entry_stiffness = ti.field(real, shape=n * self.k_walls)
+        self.wall_entry_force = vec3.field(shape=wall_pool)  # force on the wall (N), per wall-table entry
+        self.wall_entry_torque = vec3.field(shape=wall_pool)  # torque on the wall (N m)
+        self.wall_entry_stiffness = ti.field(real, shape=wall_pool)
         self.wall_share_force = vec3.field(shape=n)  # force of a sphere's wall contacts on it (N)
         self.wall_share_torque = vec3.field(shape=n)  # their torque on it (N m)
         self.n_chunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
@@ -156,8 +158,6 @@ class Simulation:
         self.cell_members = ti.field(ti.i32, shape=n)
         self.lower = vec3.field(shape=())
         self.upper = vec3.field(shape=())
-        self.overflow_row = ti.field(ti.i32, shape=())
-        self.overflow_need = ti.field(ti.i32, shape=())
         self.max_displacement = ti.field(real, shape=())
         self.max_wall_displacement = ti.field(real, shape=())
 
@@ -359,9 +359,9 @@ class Simulation:
 
     @ti.func
     def _sphere_candidates(self, i, origin, cell, dims, skin, row: ti.template(), first, kept, write: ti.template()):
-        """Sphere i's new candidates: spheres j > i (not of its clump) within the radii plus
-        the skin that its old row does not keep, in cell order. Returns kept plus their number;
-        with write, they are appended to row[first + kept:]."""
+        """Sphere i's new sphere candidates: spheres j > i (not of its clump) within the radii
+        plus the skin that its old row does not keep, in cell order. Returns kept plus their
+        number; with write, they are appended to row[first + kept:]."""
         filled = kept
         pi = self.position[i]
         ci = self._cell_of(pi, origin, cell, dims)
@@ -381,19 +381,40 @@ class Simulation:
                                 filled += 1
         return filled
 
+    @ti.func
+    def _wall_candidates(self, i, skin, row: ti.template(), first, kept, write: ti.template()):
+        """Sphere i's new wall candidates: faces within its radius plus the skin that its old
+        row does not keep, in face order (returns and writes as _sphere_candidates)."""
+        filled = kept
+        for f in range(self.n_faces):
+            if (self.position[i] - self._face_point(i, f)).norm() < self.radius[i] + skin:
+                if not self._keeps(self.wall_contacts, self.wall_start[i], self.wall_count[i], f):
+                    if ti.static(write):
+                        row[first + filled] = ContactHistory(partner=f)
+                    filled += 1
+        return filled
+
+    @ti.func
+    def _candidates(self, walls: ti.template(), i, origin, cell, dims, skin, first, kept, write: ti.template()):
+        filled = 0
+        if ti.static(walls):
+            filled = self._wall_candidates(i, skin, self.rebuilt_contacts, first, kept, write)
+        else:
+            filled = self._sphere_candidates(i, origin, cell, dims, skin, self.rebuilt_contacts, first, kept, write)
+        return filled
+
     @ti.kernel
-    def _count_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real) -> ti.i32:
-        """Each rebuilt row's length and first entry (rows packed in sphere order); returns
-        the entries in all."""
+    def _count_rows(self, table: ti.template(), start: ti.template(), count: ti.template(), walls: ti.template(),
+                    origin: vec3, cell: real, dims: ivec3, skin: real) -> ti.i32:
+        """Each rebuilt row's length (kept history plus new candidates) and first entry (rows
+        packed in sphere order); returns the entries in all."""
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             kept = 0
-            for s in range(self.sphere_count[i]):
-                h = self.sphere_contacts[self.sphere_start[i] + s]
-                if h.touching != 0 or h.bonded != 0:
+            for e in range(start[i], start[i] + count[i]):
+                if table[e].touching != 0 or table[e].bonded != 0:
                     kept += 1
-            self.rebuilt_count[i] = self._sphere_candidates(i, origin, cell, dims, skin, self.rebuilt_contacts,
-                                                            0, kept, False)
+            self.rebuilt_count[i] = self._candidates(walls, i, origin, cell, dims, skin, 0, kept, False)
         total = 0
         ti.loop_config(serialize=True)
         for i in range(self.n):
@@ -402,21 +423,35 @@ class Simulation:
         return total
 
     @ti.kernel
-    def _fill_sphere_rows(self, origin: vec3, cell: real, dims: ivec3, skin: real, total: ti.i32):
+    def _fill_rows(self, table: ti.template(), start: ti.template(), count: ti.template(), walls: ti.template(),
+                   origin: vec3, cell: real, dims: ivec3, skin: real, total: ti.i32):
         """Write the rebuilt rows (history first, then the new candidates) and adopt them."""
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             first = self.rebuilt_start[i]
-            kept = self._copy_history(self.sphere_contacts, self.sphere_start[i], self.sphere_count[i],
-                                      self.rebuilt_contacts, first)
-            self._sphere_candidates(i, origin, cell, dims, skin, self.rebuilt_contacts, first, kept, True)
+            kept = self._copy_history(table, start[i], count[i], self.rebuilt_contacts, first)
+            self._candidates(walls, i, origin, cell, dims, skin, first, kept, True)
         ti.loop_config(serialize=self.serial)
         for e in range(total):
-            self.sphere_contacts[e] = self.rebuilt_contacts[e]
+            table[e] = self.rebuilt_contacts[e]
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
-            self.sphere_start[i] = self.rebuilt_start[i]
-            self.sphere_count[i] = self.rebuilt_count[i]
+            start[i] = self.rebuilt_start[i]
+            count[i] = self.rebuilt_count[i]
+
+    def _rebuild_rows(self, walls: bool, grid: tuple) -> None:
+        """Rebuild one packed table's rows, or stop with a CapacityError before writing any."""
+        table, start, count = ((self.wall_contacts, self.wall_start, self.wall_count) if walls else
+                               (self.sphere_contacts, self.sphere_start, self.sphere_count))
+        total = self._count_rows(table, start, count, walls, *grid)
+        capacity = table.shape[0]
+        if total > capacity:
+            name, option, per_sphere = (("sphere-wall", "max_wall_contacts", self.k_walls) if walls else
+                                        ("sphere-sphere", "max_neighbors", self.k_spheres))
+            raise CapacityError(
+                f"the {name} contact table is full: its rows need {total} entries but the capacity is {capacity} "
+                f"({per_sphere} per sphere on average); raise Scene.{option} (e.g. to {int(1.5 * total / self.n) + 1})")
+        self._fill_rows(table, start, count, walls, *grid, total)
 
     @ti.kernel
     def _build_partner_rows(self):
@@ -446,26 +481,6 @@ class Simulation:
             self._sort_range(self.partner_entries, self.partner_start[j], self.partner_count[j])
 
     @ti.kernel
-    def _build_wall_rows(self, skin: real):
-        ti.loop_config(serialize=self.serial)
-        for i in range(self.n):
-            first = i * self.k_walls
-            kept = self._copy_history(self.wall_contacts, first, self.wall_count[i], self.wall_contacts, first)
-            filled = kept
-            for f in range(self.n_faces):
-                q = nearest_on_face(self.position[i], self.tri_vertex[0], self.tri_vertex[1],
-                                    self.tri_vertex[2], self.face_first[f], self.face_tri_count[f])
-                if (self.position[i] - q).norm() < self.radius[i] + skin:
-                    if not self._keeps(self.wall_contacts, first, kept, f):
-                        if filled < self.k_walls:
-                            self.wall_contacts[first + filled] = ContactHistory(partner=f)
-                        filled += 1
-            if filled > self.k_walls:
-                ti.atomic_max(self.overflow_need[None], filled)
-                self.overflow_row[None] = i
-            self.wall_count[i] = ti.min(filled, self.k_walls)
-
-    @ti.kernel
     def _mark_rebuilt(self):
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
@@ -484,23 +499,10 @@ class Simulation:
             cell *= 1.25
         grid = vec3(*lower), cell, ivec3(*np.ceil(extent / cell).astype(np.int32)), self.skin
         self._bin_spheres(*grid[:3])
-        total = self._count_sphere_rows(*grid)
-        if total > self.pool:
-            raise CapacityError(
-                f"the sphere-sphere contact table is full: its rows need {total} entries but the capacity "
-                f"is {self.pool} ({self.k_spheres} per sphere on average); raise Scene.max_neighbors "
-                f"(e.g. to {int(1.5 * total / self.n) + 1})")
-        self._fill_sphere_rows(*grid, total)
+        self._rebuild_rows(False, grid)
         self._build_partner_rows()
         if self.n_faces:
-            self.overflow_need[None] = 0
-            self._build_wall_rows(self.skin)
-            need = self.overflow_need[None]
-            if need:
-                raise CapacityError(
-                    f"the sphere-wall contact table is full: sphere {self.overflow_row[None]} needs {need} "
-                    f"entries but the capacity is {self.k_walls} per sphere; raise Scene.max_wall_contacts "
-                    f"(e.g. to {int(need * 1.5) + 1})")
+            self._rebuild_rows(True, grid)
         self._mark_rebuilt()
         self.rebuild_count += 1
         self._need_rebuild = False
@@ -575,8 +577,8 @@ class Simulation:
         """True when a lower-numbered face of the same wall as face f touches sphere i at the
         same point q (a convex edge or vertex shared by two faces): only one contact counts."""
         duplicate = 0
-        for t in range(self.wall_count[i]):
-            g = self.wall_contacts[i * self.k_walls + t].partner
+        for t in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
+            g = self.wall_contacts[t].partner
             if g < f and self.face_body[g] == self.face_body[f]:
                 if (self._face_point(i, g) - q).norm() < 1e-9 * self.radius[i]:
                     duplicate = 1
@@ -588,7 +590,7 @@ class Simulation:
         its partners' shares), each wall's share stored."""
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
-        for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
+        for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
             h = self.wall_contacts[e]
             f = h.partner
             r = self.radius[i]
@@ -638,7 +640,7 @@ class Simulation:
                 self.wall_partial_torque[c, b] = vec3(0.0, 0.0, 0.0)
                 self.wall_partial_stiffness[c, b] = 0.0
             for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
-                for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
+                for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
                     if self.wall_entry_stiffness[e] > 0.0:  # touching (the others add exact zeros)
                         b = self.face_body[self.wall_contacts[e].partner]
                         self.wall_partial_force[c, b] += self.wall_entry_force[e]
@@ -667,7 +669,7 @@ class Simulation:
                 if h.touching == 0 and d.norm() < self.radius[i] + self.radius[j]:
                     h = ContactHistory(partner=j, touching=1, normal=d.normalized())
                 self.sphere_contacts[e] = bond(h, self._sphere_pair_physics(i, j))
-            for e in range(i * self.k_walls, i * self.k_walls + self.wall_count[i]):
+            for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
                 h = self.wall_contacts[e]
                 f = h.partner
                 q = self._face_point(i, f)
@@ -1022,7 +1024,7 @@ class Simulation:
     def wall_contacts_table(self) -> dict[str, np.ndarray]:
         """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
         sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.wall_contacts, np.arange(self.n) * self.k_walls, self.wall_count)
+        rows, d = self._table(self.wall_contacts, self.wall_start.to_numpy(), self.wall_count)
         face_body = self.face_body.to_numpy()
         return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
