@@ -358,6 +358,18 @@ class Simulation:
         return found
 
     @ti.func
+    def _offer(self, table: ti.template(), start: ti.template(), count: ti.template(), i, partner,
+               row: ti.template(), first, filled, write: ti.template()):
+        """A candidate of sphere i: counted (and, with write, put at row[first + filled]) unless
+        i's old row keeps it; returns the new fill."""
+        fill = filled
+        if not self._keeps(table, start[i], count[i], partner):
+            if ti.static(write):
+                row[first + fill] = ContactHistory(partner=partner)
+            fill += 1
+        return fill
+
+    @ti.func
     def _sphere_candidates(self, i, origin, cell, dims, skin, row: ti.template(), first, kept, write: ti.template()):
         """Sphere i's new sphere candidates: spheres j > i (not of its clump) within the radii
         plus the skin that its old row does not keep, in cell order. Returns kept plus their
@@ -375,10 +387,8 @@ class Simulation:
                     if j > i and not same_clump:
                         reach = self.radius[i] + self.radius[j] + skin
                         if (self.position[j] - pi).norm_sqr() < reach * reach:
-                            if not self._keeps(self.sphere_contacts, self.sphere_start[i], self.sphere_count[i], j):
-                                if ti.static(write):
-                                    row[first + filled] = ContactHistory(partner=j)
-                                filled += 1
+                            filled = self._offer(self.sphere_contacts, self.sphere_start, self.sphere_count, i, j,
+                                                 row, first, filled, write)
         return filled
 
     @ti.func
@@ -388,10 +398,8 @@ class Simulation:
         filled = kept
         for f in range(self.n_faces):
             if (self.position[i] - self._face_point(i, f)).norm() < self.radius[i] + skin:
-                if not self._keeps(self.wall_contacts, self.wall_start[i], self.wall_count[i], f):
-                    if ti.static(write):
-                        row[first + filled] = ContactHistory(partner=f)
-                    filled += 1
+                filled = self._offer(self.wall_contacts, self.wall_start, self.wall_count, i, f, row, first, filled,
+                                     write)
         return filled
 
     @ti.func
