@@ -2,7 +2,7 @@
 direct shear step of the quick cases, the Voronoi and render steps; a table, a JSON file
 and the scaling figure.
 
-    python benchmarks/suite.py [--sizes 1000 10000 100000] [--steps 200] [--warmup 3000]
+    python benchmarks/suite.py [--sizes 1000 10000 100000] [--steps 200] [--warmup 3000] [--windows 5]
                                [--threads 2] [--yade yade] [--arch cpu] [--out benchmarks/results]
 
 Packings (benchmarks/data/, built once): beds deposited under gravity (make_packing.py,
@@ -16,9 +16,11 @@ spheres in cell order (Packing.in_cell_order), for both engines.
 A reloaded packing has lost its contacts' tangential forces, so the bed first rearranges
 (the 1,000-sphere bed's contacts per sphere fall from 2.1 to 1.1 in 200 steps and are back
 at 2.0 after 3,000): both engines time their steps after `--warmup` steps, and each reports
-its contacts before and after the timed window. Each scene runs in its own process:
-`python -m tidem bench --phases` and `yade -jT -n -x benchmarks/yade_bench.py`, same
-packing, same warm-up, same steps, same threads.
+its contacts before and after the timed windows. Each engine times `--windows`
+consecutive windows and the median counts (single 200-step windows on this shared VM
+varied by 20 % for tidem and 60 % for YADE at 1,000 spheres). Each scene runs in its own
+process: `python -m tidem bench --phases` and `yade -jT -n -x benchmarks/yade_bench.py`,
+same packing, same warm-up, same windows, same threads.
 """
 import argparse
 import json
@@ -75,17 +77,18 @@ def last_json(text: str) -> dict:
     return json.loads([line for line in text.splitlines() if line.startswith("{")][-1])
 
 
-def tidem_bench(path: Path, steps: int, warmup: int, threads: int, arch: str) -> dict:
+def tidem_bench(path: Path, steps: int, warmup: int, windows: int, threads: int, arch: str) -> dict:
     out = subprocess.run([sys.executable, "-m", "tidem", "bench", "--packing", str(path), "--steps", str(steps),
-                          "--warmup", str(warmup), "--arch", arch, "--threads", str(threads), "--phases", "--json"],
+                          "--warmup", str(warmup), "--windows", str(windows), "--arch", arch, "--threads",
+                          str(threads), "--phases", "--json"],
                          capture_output=True, text=True, check=True)
     return last_json(out.stdout)
 
 
-def yade_bench(path: Path, steps: int, warmup: int, threads: int, yade: str) -> dict | None:
+def yade_bench(path: Path, steps: int, warmup: int, windows: int, threads: int, yade: str) -> dict | None:
     try:
         out = subprocess.run([yade, f"-j{threads}", "-n", "-x", str(HERE / "yade_bench.py"), str(path), str(steps),
-                              str(warmup)], capture_output=True, text=True, check=True)
+                              str(warmup), str(windows)], capture_output=True, text=True, check=True)
     except (FileNotFoundError, subprocess.CalledProcessError) as err:
         print(f"YADE not run: {err}", file=sys.stderr)
         return None
@@ -96,6 +99,12 @@ def shear_step(case: str | None, threads: int, arch: str) -> dict:
     command = [sys.executable, str(HERE / "shear_step.py"), "--arch", arch, "--threads", str(threads)]
     out = subprocess.run(command + ([case] if case else []), capture_output=True, text=True, check=True)
     return last_json(out.stdout)
+
+
+def rate(result: dict) -> str:
+    """'median (slowest-fastest window)' particle-steps/s."""
+    windows = result["window_particle_steps_per_s"]
+    return f"{result['particle_steps_per_s']:.3g} ({min(windows):.2g}-{max(windows):.2g})"
 
 
 def scaling_figure(rows: list[dict], path: Path) -> None:
@@ -119,6 +128,7 @@ def main():
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--warmup", type=int, default=3000, help="untimed steps after loading (both engines)")
+    parser.add_argument("--windows", type=int, default=5, help="timed windows per engine; the median counts")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--yade", default="yade")
@@ -131,8 +141,8 @@ def main():
     rows = []
     for n in args.sizes:
         path = packing_file(n, HERE / "data")
-        t = tidem_bench(path, args.steps, args.warmup, args.threads, args.arch)
-        y = yade_bench(path, args.steps, args.warmup, args.threads, args.yade)
+        t = tidem_bench(path, args.steps, args.warmup, args.windows, args.threads, args.arch)
+        y = yade_bench(path, args.steps, args.warmup, args.windows, args.threads, args.yade)
         rows.append({"scene": "deposited bed" if n <= DEPOSIT_MAX else "tiled beds", "n_particles": t["n_particles"], "tidem": t, "yade": y,
                      "ratio": t["particle_steps_per_s"] / y["particle_steps_per_s"] if y else None})
         print(f"{t['n_particles']:>8} spheres: tidem {t['particle_steps_per_s']:.3g} particle-steps/s"
@@ -140,18 +150,18 @@ def main():
     shear = [shear_step(case, args.threads, args.arch) for case in args.cases]
     cost = [1.0 / r["tidem"]["particle_steps_per_s"] for r in rows]
     report = {"packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
-              "warmup_steps": args.warmup,
+              "warmup_steps": args.warmup, "windows": args.windows,
               "cost_per_particle_step_max_over_min": max(cost) / min(cost)}
     (out / "suite.json").write_text(json.dumps(report, indent=2))
     scaling_figure(rows, out / "scaling.png")
-    lines = ["| scene | N | tidem particle-steps/s | YADE particle-steps/s | ratio | contacts per sphere, "
+    lines = ["| scene | N | tidem particle-steps/s (windows) | YADE particle-steps/s (windows) | ratio | contacts per sphere, "
              "tidem (YADE), window start / end |", "|---|---|---|---|---|---|"]
     for r in rows:
         y, t, n = r["yade"], r["tidem"], r["n_particles"]
         contacts = f"{t['contacts_before'] / n:.2f} / {t['contacts'] / n:.2f}" + (
             f" ({y['contacts_before'] / n:.2f} / {y['contacts'] / n:.2f})" if y else "")
-        lines.append(f"| {r['scene']} | {n:,} | {t['particle_steps_per_s']:.3g} | "
-                     + (f"{y['particle_steps_per_s']:.3g} | {r['ratio']:.2f} |" if y else "- | - |") + f" {contacts} |")
+        lines.append(f"| {r['scene']} | {n:,} | {rate(t)} | " + (f"{rate(y)} | {r['ratio']:.2f} |" if y else "- | - |")
+                     + f" {contacts} |")
     for s in shear:
         lines.append(f"| direct shear step, {s['case']} ({s['clumps']} clumps) | {s['n_particles']:,} | "
                      f"{s['particle_steps_per_s']:.3g} | - | - | - |")

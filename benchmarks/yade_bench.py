@@ -1,7 +1,8 @@
 """The `tidem bench` scene in YADE, for a same-packing ratio.
 
-Run: yade -jTHREADS -n -x benchmarks/yade_bench.py PACKING STEPS [WARMUP]
-Prints one JSON line with the same keys as `python -m tidem bench --json`.
+Run: yade -jTHREADS -n -x benchmarks/yade_bench.py PACKING STEPS [WARMUP] [WINDOWS]
+Prints one JSON line with the same keys as `python -m tidem bench --json` (WINDOWS
+consecutive windows of STEPS steps, default 1; the median window counts).
 The scene: facet box at the packing's bounds (shear box material of Table 1),
 CohFrictMat with Table 1's soil values, no cohesion, no moments, gravity,
 damping 0.2, dt = 0.3 x PWaveTimeStep, WARMUP warm-up steps (default 20), then STEPS timed.
@@ -19,6 +20,7 @@ from yade.wrapper import (Bo1_Facet_Aabb, Bo1_Sphere_Aabb, CohFrictMat, ForceRes
 
 packing_file, steps = sys.argv[1], int(sys.argv[2])
 warmup = int(sys.argv[3]) if len(sys.argv) > 3 else 20
+windows = int(sys.argv[4]) if len(sys.argv) > 4 else 1
 soil = O.materials.append(CohFrictMat(young=40e6, poisson=0.05, frictionAngle=math.radians(18), density=2350,
                                       isCohesive=False, momentRotationLaw=False))
 wall = O.materials.append(CohFrictMat(young=6e9, poisson=0.1, frictionAngle=math.radians(8), density=7800,
@@ -41,11 +43,15 @@ O.engines = [
 O.dt = 0.3 * utils.PWaveTimeStep()
 O.run(warmup, True)
 contacts_before = O.interactions.countReal()
-start = time.perf_counter()
-O.run(steps, True)
-seconds = time.perf_counter() - start
+times = []
+for _ in range(windows):
+    start = time.perf_counter()
+    O.run(steps, True)
+    times.append(time.perf_counter() - start)
+seconds = sorted(times)[len(times) // 2]
 n = len(sp)
 print(json.dumps({"engine": "yade", "n_particles": n, "steps": steps, "seconds": seconds,
-                  "particle_steps_per_s": n * steps / seconds, "contacts": O.interactions.countReal(),
+                  "particle_steps_per_s": n * steps / seconds,
+                  "window_particle_steps_per_s": [n * steps / t for t in times], "contacts": O.interactions.countReal(),
                   "contacts_before": contacts_before, "warmup_steps": warmup,
                   "dt": O.dt, "threads": O.numThreads}))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import taichi as ti
 
 from tidem.engine import Material, SHEAR_BOX, Scene, Simulation, backend, walls
@@ -31,12 +32,16 @@ def bench_scene(packing) -> Scene:
 
 
 def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: int = 20,
-              phases: bool = False, threads: int | None = None) -> dict:
-    """Time `steps` steps; returns the JSON fields of the spec plus the backend, the memory
-    per particle and, with `phases`, the seconds per step of each phase
-    (tidem/engine/phases.py, timed over another `steps` steps after the fused ones)."""
+              phases: bool = False, threads: int | None = None, windows: int = 1) -> dict:
+    """Time `windows` consecutive windows of `steps` steps; returns the JSON fields of the
+    spec (seconds and particle_steps_per_s of the median window, every window's rate in
+    window_particle_steps_per_s) plus the backend, the memory per particle and, with
+    `phases`, the seconds per step of each phase (tidem/engine/phases.py, timed over
+    another `steps` steps after the fused ones)."""
     if steps < 1:
         raise ValueError(f"--steps {steps} must be >= 1")
+    if windows < 1:
+        raise ValueError(f"--windows {windows} must be >= 1")
     used = backend.init(arch, threads=threads)
     packing = read_packing(packing_path)
     sim = Simulation(bench_scene(packing))
@@ -44,16 +49,20 @@ def run_bench(packing_path: str, steps: int = 200, arch: str = "auto", warmup: i
     ti.sync()
     contacts_before = _contact_count(sim)
     rebuilds0 = sim.rebuild_count
-    start = time.perf_counter()
-    sim.run(steps)
-    ti.sync()
-    seconds = time.perf_counter() - start
+    times = []
+    for _ in range(windows):
+        start = time.perf_counter()
+        sim.run(steps)
+        ti.sync()
+        times.append(time.perf_counter() - start)
+    seconds = float(np.median(times))
     n = sim.n
     result = {
         "n_particles": n,
         "steps": steps,
         "seconds": seconds,
         "particle_steps_per_s": n * steps / seconds,
+        "window_particle_steps_per_s": [n * steps / t for t in times],
         "contacts": _contact_count(sim),
         "contacts_before": contacts_before,
         "arch": used,

@@ -11,6 +11,7 @@ from tidem.engine.backend import ARCHES
 def _bench(args) -> int:
     from tidem.bench import run_bench
     result = run_bench(args.packing, steps=args.steps, arch=args.arch, warmup=args.warmup, phases=args.phases,
+                       windows=args.windows,
                        threads=args.threads)
     if args.json:
         print(json.dumps(result))
@@ -272,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--packing", required=True, help="sphere packing text file (x y z r [clump])")
     bench.add_argument("--steps", type=int, default=200, help="timed steps (default 200)")
     bench.add_argument("--warmup", type=int, default=20, help="untimed steps first, compilation included")
+    bench.add_argument("--windows", type=int, default=1, help="timed windows of --steps steps; the median counts")
     bench.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--phases", action="store_true",
