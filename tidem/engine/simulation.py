@@ -18,10 +18,9 @@ One step (YADE's engine order, :meth:`Simulation._step`):
 On the CPU a sample of up to SERIAL_MAX_SPHERES spheres runs many steps per
 launch on one thread (``_advance_serially``): on the 2-core test machine a
 parallel loop costs 80-180 us to start, more than a small sample's work, and
-two threads gain little on a memory-bound loop (settled beds, 2 threads:
-1,000 spheres 3.5e6 particle-steps/s serial vs 1.1e6 parallel; 10,000
-3.2e6 vs 2.4e6; 100,000 1.4e6 vs 1.8e6). Both launches run the same
-``_step``, bitwise.
+two threads gain little on a memory-bound loop (settled beds, 2 threads, a
+step serial vs parallel: 1,000 spheres 0.18 vs 0.98 ms; 10,000 1.83 vs 2.19 ms;
+100,000 21.3 vs 17.8 ms). Both launches run the same ``_step``, bitwise.
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
