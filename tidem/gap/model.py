@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from tidem.gap.features import features_of
-from tidem.gap.regions import run_profile
+from tidem.gap.regions import layer_profile, run_profile
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
@@ -55,8 +55,11 @@ class ModelRuns:
 
     @staticmethod
     def _curve(sigma_dir: Path) -> pd.DataFrame:
+        """A run's shear.csv, with its profile as one marker per layer (the same region
+        features as every particle's, and small: frames copy their attrs)."""
         frame = pd.read_csv(sigma_dir / "shear.csv")
-        frame.attrs["profile"] = run_profile(sigma_dir)
+        profile = run_profile(sigma_dir)
+        frame.attrs["profile"] = layer_profile(profile) if profile is not None else None
         return frame
 
     def features(self, curves: dict[float, pd.DataFrame], sigmas: list[float]) -> dict[str, float]:
