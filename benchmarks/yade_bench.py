@@ -9,6 +9,7 @@ damping 0.2, dt = 0.3 x PWaveTimeStep, WARMUP warm-up steps (default 20), then S
 """
 import json
 import math
+import statistics
 import sys
 import time
 
@@ -48,7 +49,7 @@ for _ in range(windows):
     start = time.perf_counter()
     O.run(steps, True)
     times.append(time.perf_counter() - start)
-seconds = sorted(times)[len(times) // 2]
+seconds = statistics.median(times)
 n = len(sp)
 print(json.dumps({"engine": "yade", "n_particles": n, "steps": steps, "seconds": seconds,
                   "particle_steps_per_s": n * steps / seconds,

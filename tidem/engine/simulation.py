@@ -335,13 +335,18 @@ class Simulation:
             keys[b + 1] = key
 
     @ti.func
+    def _carries_history(self, h):
+        """True for an entry a rebuild must keep: touching or bonded."""
+        return h.touching != 0 or h.bonded != 0
+
+    @ti.func
     def _copy_history(self, src: ti.template(), src_first, count, dst: ti.template(), dst_first):
         """Copy, in order, the entries of src[src_first:src_first + count] that carry history
         to dst from dst_first (src may be dst with the same first: a compaction); returns how many."""
         kept = 0
         for s in range(count):
             h = src[src_first + s]
-            if h.touching != 0 or h.bonded != 0:
+            if self._carries_history(h):
                 dst[dst_first + kept] = h
                 kept += 1
         return kept
@@ -352,7 +357,7 @@ class Simulation:
         found = False
         for s in range(count):
             h = table[first + s]
-            if h.partner == partner and (h.touching != 0 or h.bonded != 0):
+            if h.partner == partner and self._carries_history(h):
                 found = True
         return found
 
@@ -419,7 +424,7 @@ class Simulation:
         for i in range(self.n):
             kept = 0
             for e in range(start[i], start[i] + count[i]):
-                if table[e].touching != 0 or table[e].bonded != 0:
+                if self._carries_history(table[e]):
                     kept += 1
             self.rebuilt_count[i] = self._candidates(walls, i, origin, cell, dims, skin, 0, kept, False)
         total = 0
@@ -1011,19 +1016,19 @@ class Simulation:
     def inertias(self) -> np.ndarray:
         return self.inertia.to_numpy()
 
-    def _table(self, table, start, count) -> tuple[np.ndarray, dict]:
-        """The touching entries of a table's rows: their spheres and their fields."""
+    def _table(self, table, count) -> tuple[np.ndarray, dict]:
+        """The touching entries of a packed table (its rows fill its first entries in sphere
+        order): their spheres and their fields."""
         counts = count.to_numpy()
         rows = np.repeat(np.arange(self.n), counts)
-        entries = (start[rows] + np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)).astype(int)
-        data = table.to_numpy()
-        live = data["touching"][entries] != 0
-        return rows[live], {k: v[entries[live]] for k, v in data.items()}
+        data = {k: v[: len(rows)] for k, v in table.to_numpy().items()}
+        live = data["touching"] != 0
+        return rows[live], {k: v[live] for k, v in data.items()}
 
     def contacts(self) -> dict[str, np.ndarray]:
         """Current sphere-sphere contacts: id1 < id2, normal (1 to 2), normal_force (N,
         > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.sphere_contacts, self.sphere_start.to_numpy(), self.sphere_count)
+        rows, d = self._table(self.sphere_contacts, self.sphere_count)
         return {"id1": rows, "id2": d["partner"], "normal": d["normal"], "normal_force": d["normal_force"],
                 "shear_force": d["shear_force"], "bending_moment": d["bending_moment"],
                 "twisting_moment": d["twisting_moment"], "bonded": d["bonded"].astype(bool)}
@@ -1031,7 +1036,7 @@ class Simulation:
     def wall_contacts_table(self) -> dict[str, np.ndarray]:
         """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
         sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.wall_contacts, self.wall_start.to_numpy(), self.wall_count)
+        rows, d = self._table(self.wall_contacts, self.wall_count)
         face_body = self.face_body.to_numpy()
         return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
