@@ -194,3 +194,31 @@ def test_clump_members_use_their_material_and_the_pair_rule():
     sim.run(2000)
     deceleration = (v0 - sim.clump_state()["velocity"][0, 0]) / (sim.time - t0)
     assert deceleration == pytest.approx(math.tan(math.radians(5.0)) * G, rel=2e-2)
+
+
+def test_a_released_clump_flies_apart_its_members_keeping_their_velocity_and_spin():
+    """A two-sphere clump spinning at w about its centre, released: each member goes on
+    in a straight line at w x arm with spin w (no gravity, no damping, no contacts), and
+    the momentum (zero) and kinetic energy (the clump's rotational energy) are conserved."""
+    scene = Scene(gravity=(0, 0, 0), damping=0.0)
+    m = scene.add_material(ROCK)
+    r, w = 0.01, np.array([0.0, 0.0, 4.0])
+    scene.add_clump([[-0.03, 0, 0], [0.03, 0, 0]], [r, r], m, angular_velocity=w)
+    sim = Simulation(scene)
+    sim.run(37)
+    energy = sim.kinetic_energy()
+    x0 = sim.positions()
+    v0 = np.cross(w, x0 - x0.mean(axis=0))  # the members' velocity in the rigid rotation
+    np.testing.assert_allclose(sim.velocities(), v0, rtol=0, atol=1e-12)
+    state = sim.clump_state()
+    sim.release_clumps([0])
+    assert sim.packing().clumps.tolist() == [-1, -1]
+    steps = 250
+    sim.run(steps)
+    np.testing.assert_allclose(sim.positions(), x0 + v0 * steps * sim.dt, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.angular_velocities(), [w, w], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.masses() @ sim.velocities(), 0.0, atol=1e-15)
+    assert sim.kinetic_energy() == pytest.approx(energy, rel=1e-12)
+    np.testing.assert_array_equal(sim.clump_state()["position"], state["position"])  # stays where it was
+    with pytest.raises(ValueError, match=r"clump ids \[1\] must lie in \[0, 1\)"):
+        sim.release_clumps([1])

@@ -839,8 +839,9 @@ class Simulation:
         if ti.static(self.n_clumps > 0):
             ti.loop_config(serialize=self.serial)
             for c in range(self.n_clumps):
-                self._gather_clump_forces(c)
-                self._integrate_clump(c)
+                if self.member_count[c] > 0:  # a released clump (release_clumps) stays where it was
+                    self._gather_clump_forces(c)
+                    self._integrate_clump(c)
             ti.loop_config(serialize=self.serial)
             for i in range(self.n):
                 self._place_member(i)
@@ -920,6 +921,22 @@ class Simulation:
         if self._need_rebuild:
             self.rebuild_neighbors()
         self._bond_touching()
+
+    def release_clumps(self, ids) -> None:
+        """Break clumps `ids` into their member spheres (a crushed rock block): from now on
+        each member moves on its own (its own sphere's mass and inertia) from the velocity
+        and spin it had in the clump; the former members' contacts with each other start
+        at the neighbour rebuild this forces. A released clump's clump_state stays as it
+        was at its release."""
+        ids = np.unique(np.asarray(ids, dtype=np.int64).reshape(-1))
+        if len(ids) and not (0 <= ids.min() and ids.max() < self.n_clumps):
+            raise ValueError(f"clump ids {ids.tolist()} must lie in [0, {self.n_clumps})")
+        clump, count = self.clump.to_numpy(), self.member_count.to_numpy()
+        clump[np.isin(clump, ids)] = -1
+        count[ids] = 0
+        self.clump.from_numpy(clump)
+        self.member_count.from_numpy(count)
+        self._need_rebuild = True
 
     def set_cohesion_on_new_contacts(self, enabled: bool) -> None:
         """Bond every new cohesive contact from now on (YADE setCohesionOnNewContacts)."""
@@ -1072,13 +1089,15 @@ class Simulation:
         return float(np.mean(np.linalg.norm(net, axis=1)) / max(np.mean(contact), 1e-300))
 
     def kinetic_energy(self) -> float:
-        """Translational plus rotational kinetic energy (J) of free spheres and clumps, real masses."""
+        """Translational plus rotational kinetic energy (J) of free spheres and clumps (not
+        the released ones), real masses."""
         free = self.clump.to_numpy() < 0
         m, inertia = self.masses()[free], self.inertias()[free]
         v, w = self.velocities()[free], self.angular_velocities()[free]
         energy = 0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1))
         if self.n_clumps:
             c = self.clump_state()
-            energy += 0.5 * np.sum(c["mass"] * np.sum(c["velocity"] ** 2, 1))
-            energy += 0.5 * np.sum(c["angular_momentum"] * c["angular_velocity"])
+            whole = self.member_count.to_numpy()[:self.n_clumps] > 0
+            energy += 0.5 * np.sum((c["mass"] * np.sum(c["velocity"] ** 2, 1))[whole])
+            energy += 0.5 * np.sum(np.sum(c["angular_momentum"] * c["angular_velocity"], 1)[whole])
         return float(energy)
