@@ -64,6 +64,11 @@ class Rock:
     its mass from its polyhedron's volume and the rock density (Table 2).
     friction_deg: rock-rock (an assumption: Table 2 gives none);
     interface_friction_deg: soil-rock (Table 2: 5 deg, no cohesion);
+    crushing_strength_kpa: 0 keeps every block whole (the paper); > 0 crushes a block
+    into its member spheres once the largest normal force F on it reaches
+    crushing_strength x d^2 (McDowell and Bolton's characteristic stress F / d^2, d the
+    block's volume-equivalent diameter; one strength for all sizes, no Weibull scatter),
+    checked at every log row of the shear and every chunk of the consolidation;
     clearance: the least gap between blocks and to the walls when placed (m)."""
 
     content: float = 0.0
@@ -85,6 +90,7 @@ class Rock:
     poisson: float = 0.1
     friction_deg: float = 18.0
     interface_friction_deg: float = 5.0
+    crushing_strength_kpa: float = 0.0
     clearance: float = 0.002
 
 
@@ -142,7 +148,7 @@ RANGES = {
              "elongation": (0.1, 1.0), "flatness": (0.1, 1.0), "angularity": (0.0, 0.49),
              "radius_min": (1e-5, 1.0), "radius_max": (1e-5, 1.0), "density": (1.0, 1e5),
              "young_mpa": (1e-3, 1e6), "poisson": (0.0, 1.0), "friction_deg": (0.0, 89.0),
-             "interface_friction_deg": (0.0, 89.0), "clearance": (0.0, 1.0)},
+             "interface_friction_deg": (0.0, 89.0), "crushing_strength_kpa": (0.0, 1e7), "clearance": (0.0, 1.0)},
     "wall": {"young_gpa": (1e-6, 1e4), "poisson": (0.0, 1.0), "friction_deg": (0.0, 89.0)},
     "test": {"normal_stresses_kpa": (0.1, 1e5), "shear_strain_end": (0.001, 0.5),
              "inertial_number": (1e-7, 1e-2), "damping": (0.0, 0.9), "timestep_safety": (0.01, 1.0),

@@ -62,6 +62,9 @@ class DirectShearTest:
             scene.add_clump(packing.centers[members], packing.radii[members], rock, volume=volume)
         self.sim = Simulation(scene)
         self.block_volumes = np.asarray(sample.block_volumes, dtype=float)
+        # force (N) that crushes each block: strength x d^2, d its volume-equivalent diameter
+        self.crushing_force = (case.rock.crushing_strength_kpa * 1e3
+                               * np.cbrt(6.0 * self.block_volumes / math.pi) ** 2)
         self.upper = [self.sim.wall_index(n) for n in UPPER]
         self.lower = [self.sim.wall_index(n) for n in LOWER]
         self.platen = self.sim.wall_index("platen")
@@ -71,6 +74,32 @@ class DirectShearTest:
         # with density scaling the test's own inertial number is I sqrt(density_scale)
         self.shear_speed = case.test.inertial_number * box.height / (d_mean * math.sqrt(case.soil.density / normal_stress))
         self.d_mean = d_mean
+
+    def whole_blocks(self) -> np.ndarray:
+        """Per block: True while it is whole (a clump with members), False once crushed."""
+        clump = self.sim.clump.to_numpy()
+        return np.bincount(clump[clump >= 0], minlength=len(self.block_volumes)) > 0
+
+    def crush_blocks(self) -> int:
+        """Crush (Simulation.release_clumps) the whole blocks whose largest normal contact
+        force, from spheres or walls, reaches their crushing force; returns how many.
+        Nothing without a crushing strength."""
+        if not self.case.rock.crushing_strength_kpa:
+            return 0
+        sim = self.sim
+        largest = np.zeros(sim.n)
+        c, w = sim.contacts(), sim.wall_contacts_table()
+        for ids, force in ((c["id1"], c["normal_force"]), (c["id2"], c["normal_force"]),
+                           (w["sphere"], w["normal_force"])):
+            np.maximum.at(largest, ids, force)
+        clump = sim.clump.to_numpy()
+        members = clump >= 0
+        on_block = np.zeros(len(self.block_volumes))
+        np.maximum.at(on_block, clump[members], largest[members])
+        crush = np.flatnonzero(self.whole_blocks() & (on_block >= self.crushing_force))
+        if len(crush):
+            sim.release_clumps(crush)
+        return len(crush)
 
     def measured_normal_stress(self) -> float:
         return float(self.sim.wall_forces()[self.platen, 2] / self.box.area)
@@ -87,6 +116,7 @@ class DirectShearTest:
         error, ratio = math.inf, math.inf
         while sim.step_count < max_steps:
             sim.run(chunk)
+            self.crush_blocks()
             error = abs(self.measured_normal_stress() / self.normal_stress - 1.0)
             ratio = sim.unbalanced_force()
             if progress:
@@ -144,6 +174,7 @@ class DirectShearTest:
         while state["done"] < steps_total:
             n = min(log_steps, steps_total - state["done"])
             sim.run(n)
+            self.crush_blocks()
             state["done"] += n
             rows.append(self._row(state, inertial))
             k = len(rows) - 1
@@ -283,6 +314,7 @@ def _run_one(case: Case, sample: Sample, sigma_kpa: float, run_dir: Path, resume
     result.update({"consolidation": consolidation, "shear_speed": test.shear_speed, "dt": test.sim.dt,
                    "steps": test.sim.step_count, "wall_seconds_this_process": time.perf_counter() - started,
                    "spheres": test.sim.n, "clumps": test.sim.n_clumps,
+                   "blocks_crushed": int((~test.whole_blocks()).sum()),
                    "density_scale": test.sim.scene.density_scale})
     atomic_write_text(result_file, json.dumps(result, indent=2, default=float))
     checkpoint.unlink(missing_ok=True)
