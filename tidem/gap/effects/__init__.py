@@ -18,7 +18,9 @@ class Effect:
     """A switch of the model: `key` ("section.key") set to the strength, with `fixed` settings.
 
     span(case) -> (off, high): the strength the case has without the effect (its own value
-    of `key`) and the strongest plausible one, in the key's unit (`unit`)."""
+    of `key`) and the strongest plausible one, in the effect's unit (`unit`);
+    case_value(strength): the value of `key` at that strength (the strength itself, or
+    for example the inverse of a bond strength, so that 0 is "no effect")."""
 
     name: str
     key: str
@@ -27,10 +29,11 @@ class Effect:
     expected_signature: str
     applies: Callable[[Case], bool] = lambda case: True
     fixed: dict = field(default_factory=dict)
+    case_value: Callable[[float], float] = lambda strength: strength
 
     def overrides(self, strength: float) -> dict:
         """The case overrides that switch the effect on at `strength`."""
-        return {**self.fixed, self.key: float(strength)}
+        return {**self.fixed, self.key: float(self.case_value(strength))}
 
 
 def registry() -> dict[str, Effect]:
