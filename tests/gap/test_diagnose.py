@@ -1,8 +1,9 @@
-"""The diagnosis end to end on a tiny soil sample (tidem/gap/diagnose.py, twin.py): a twin
+"""The diagnosis end to end on tiny samples (tidem/gap/diagnose.py, twin.py): a twin
 made with strong rolling resistance is told from cohesion, named, and its held-out gap
 shrinks (expected to fail since the significance threshold became the seeds' largest null
-gap: see its mark); a null twin (another seed, noise, no effect) has no significant gap. The
-sample's seed scatter is 16 % on the peaks, with heavy tails."""
+gap: see its mark); a null twin (another seed, noise, no effect) has no significant gap; a
+tiny S-RM twin whose blocks crush is named, and its held-out gap shrinks. The soil sample's
+seed scatter is 16 % on the peaks, with heavy tails."""
 import json
 
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from tidem.gap.diagnose import NO_GAP, diagnose
 from tidem.gap.twin import make_twin
 
+from tests.geometry.test_sample import TINY_SRM
 from tests.sweep.test_executor import TINY
 
 BASE = {**TINY, "name": "tiny-gap",
@@ -54,3 +56,26 @@ def test_a_null_twin_has_no_significant_gap(cache, tmp_path):
                  cache=cache, jobs=2)
     assert len(d["seed_null_gaps"]) == 5 and d["significance_threshold"] >= max(d["seed_null_gaps"])
     assert d["verdict"] == NO_GAP, (d["gap_calibration"], d["seed_null_gaps"])
+
+
+SRM_BASE = {**TINY_SRM, "name": "tiny-srm-gap",
+            "test": {**TINY_SRM["test"], "normal_stresses_kpa": [25.0, 50.0], "shear_strain_end": 0.03,
+                     "log_every_strain": 0.0025}}
+
+
+@pytest.mark.slow  # 5 min 24 s here (4 tiny S-RM samples); python -m pytest -m slow
+def test_a_crushing_blocks_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
+    """Blocks as strong as the larger normal stress (crushing strength 50 kPa, weakness 20 /MPa,
+    the top of the effect's range) crush in the twin; the diagnosis, fitted at 50 kPa and
+    held out at 25 kPa, names breakable_blocks over the interface friction. Measured: gap
+    index 5.36 against the seeds' largest null gap 3.21, weakness 17.6 /MPa fitted, 0.97 of
+    the gap explained by its confirming run, held-out gap 3.59 -> 2.69 (shrinkage 0.25)."""
+    index = make_twin(SRM_BASE, {"rock.crushing_strength_kpa": 50.0}, tmp_path / "twin",
+                      {"effect": "breakable_blocks"}, noise=0.02, cache=cache, jobs=2)
+    d = diagnose(SRM_BASE, index, tmp_path / "diagnosis", holdout_kpa=[25.0],
+                 effect_names=["breakable_blocks", "interface_friction"], seeds=3, noise=0.02,
+                 cache=cache, jobs=2, confirm=1)
+    assert d["verdict"] == "breakable_blocks", d["ranking"]
+    top = d["ranking"][0]
+    assert top["confirmed"] and top["explained_fraction"] >= 0.5
+    assert d["shrinkage"] > 0.0
