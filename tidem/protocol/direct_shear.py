@@ -82,8 +82,8 @@ class DirectShearTest:
 
     def crush_blocks(self) -> int:
         """Crush (Simulation.release_clumps) the whole blocks whose largest normal contact
-        force, from spheres or walls, reaches their crushing force; returns how many.
-        Nothing without a crushing strength."""
+        force, from spheres or walls, reaches their crushing force (> 0; a crushed block has
+        no members left, so no force); returns how many. Nothing without a crushing strength."""
         if not self.case.rock.crushing_strength_kpa:
             return 0
         sim = self.sim
@@ -96,7 +96,7 @@ class DirectShearTest:
         members = clump >= 0
         on_block = np.zeros(len(self.block_volumes))
         np.maximum.at(on_block, clump[members], largest[members])
-        crush = np.flatnonzero(self.whole_blocks() & (on_block >= self.crushing_force))
+        crush = np.flatnonzero(on_block >= self.crushing_force)
         if len(crush):
             sim.release_clumps(crush)
         return len(crush)

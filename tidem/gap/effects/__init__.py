@@ -20,7 +20,7 @@ class Effect:
     span(case) -> (off, high): the strength the case has without the effect (its own value
     of `key`) and the strongest plausible one, in the effect's unit (`unit`);
     case_value(strength): the value of `key` at that strength (the strength itself, or
-    for example the inverse of a bond strength, so that 0 is "no effect")."""
+    for example the inverse of a crushing strength, so that 0 is "no effect")."""
 
     name: str
     key: str
