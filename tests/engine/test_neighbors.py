@@ -22,7 +22,7 @@ def polydisperse_scene(max_neighbors=48):
 def row_partners(sim, i):
     """The partners in sphere i's packed row, in row order."""
     start, count = sim.sphere_start[i], sim.sphere_count[i]
-    return sim.sphere_contacts.partner.to_numpy()[start: start + count]
+    return sim.sphere_contacts.frictional.partner.to_numpy()[start: start + count]
 
 
 def test_rows_hold_every_pair_within_the_skin_for_a_three_to_one_radius_ratio():

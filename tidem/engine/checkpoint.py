@@ -14,19 +14,27 @@ from pathlib import Path
 import numpy as np
 import taichi as ti
 
+from tidem.engine.history import HistoryTable
 from tidem.io_atomic import atomic_path
 
 
-def _fields(sim) -> dict:
-    return {name: value for name, value in vars(sim).items()
-            if isinstance(value, (ti.ScalarField, ti.MatrixField, ti.StructField))}
+def fields_of(sim) -> dict:
+    """Every Taichi field of the simulation by name; a contact table's parts as
+    <table>_<part> (tidem/engine/history.py)."""
+    out = {}
+    for name, value in vars(sim).items():
+        if isinstance(value, (ti.ScalarField, ti.MatrixField, ti.StructField)):
+            out[name] = value
+        elif isinstance(value, HistoryTable):
+            out.update({f"{name}_{part}": field for part, field in value.parts.items()})
+    return out
 
 
 def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
     """Write the simulation's state to path (.npz), with `extra` (a JSON-able dict of the
     caller's own state) in the same file, so the two can never disagree."""
     arrays = {"extra": np.array(json.dumps(extra or {}))}
-    for name, field in _fields(sim).items():
+    for name, field in fields_of(sim).items():
         data = field.to_numpy()
         if isinstance(data, dict):
             arrays.update({f"{name}.{member}": value for member, value in data.items()})
@@ -45,7 +53,7 @@ def load(sim, path: str | os.PathLike) -> dict:
     the saved `extra` dict."""
     with np.load(path) as data:
         try:
-            for name, field in _fields(sim).items():
+            for name, field in fields_of(sim).items():
                 if isinstance(field, ti.StructField):
                     field.from_numpy({key.split(".", 1)[1]: data[key] for key in data.files
                                       if key.startswith(name + ".")})

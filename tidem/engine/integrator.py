@@ -14,19 +14,29 @@ def damped(acceleration: vec3, velocity: vec3, dt: real, damping: real) -> vec3:
     return out
 
 
+SMALL_ROTATION_SQ = 1e-4  # below this squared angle (rad^2) the half-angle series are exact in float64
+
+
 @ti.func
 def rotate_quaternion(q: quat, rotation: vec3) -> quat:
-    """q rotated by the rotation vector `rotation` (rad, global frame): exp(rotation/2) q, renormalised."""
-    angle = rotation.norm()
+    """q rotated by the rotation vector `rotation` (rad, global frame): exp(rotation/2) q, renormalised.
+
+    dq = (cos(a/2), sin(a/2)/a rotation), a = |rotation|; below a = 0.01 rad (every step of
+    a stable DEM run) cos(a/2) and sin(a/2)/a come from their series to a^4, whose first
+    dropped terms (a^6/46080, a^6/645120) are below float64's rounding."""
+    angle_sq = rotation.norm_sqr()
     out = q
-    if angle > 0.0:
-        axis = rotation / angle
-        s = ti.sin(0.5 * angle)
-        dq = quat(ti.cos(0.5 * angle), axis[0] * s, axis[1] * s, axis[2] * s)
-        out = quat(dq[0] * q[0] - dq[1] * q[1] - dq[2] * q[2] - dq[3] * q[3],
-                   dq[0] * q[1] + dq[1] * q[0] + dq[2] * q[3] - dq[3] * q[2],
-                   dq[0] * q[2] - dq[1] * q[3] + dq[2] * q[0] + dq[3] * q[1],
-                   dq[0] * q[3] + dq[1] * q[2] - dq[2] * q[1] + dq[3] * q[0])
+    if angle_sq > 0.0:
+        c, s = 0.0, 0.0
+        if angle_sq < SMALL_ROTATION_SQ:
+            c = 1.0 - angle_sq / 8.0 + angle_sq * angle_sq / 384.0
+            s = 0.5 - angle_sq / 48.0 + angle_sq * angle_sq / 3840.0
+        else:
+            angle = ti.sqrt(angle_sq)
+            c = ti.cos(0.5 * angle)
+            s = ti.sin(0.5 * angle) / angle
+        dq = quat(c, rotation[0] * s, rotation[1] * s, rotation[2] * s)
+        out = quat_multiply(dq, q)
         out = out / out.norm()
     return out
 

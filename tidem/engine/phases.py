@@ -15,6 +15,8 @@ import time
 import numpy as np
 import taichi as ti
 
+from tidem.engine.checkpoint import fields_of
+
 
 @ti.kernel
 def _sphere_contacts(sim: ti.template()):
@@ -82,13 +84,7 @@ def phase_times(sim, steps: int) -> dict:
 
 def field_bytes(sim) -> int:
     """Bytes of every Taichi field the simulation holds (its state, contact tables, walls)."""
-    total = 0
-    for value in vars(sim).values():
-        if isinstance(value, ti.lang.struct.StructField):
-            total += sum(_bytes(getattr(value, k)) for k in value.keys)
-        elif isinstance(value, ti.Field):
-            total += _bytes(value)
-    return total
+    return sum(_bytes(field) for field in fields_of(sim).values()) + sum(_bytes(v) for v in sim.tri_vertex)
 
 
 def _bytes(field) -> int:

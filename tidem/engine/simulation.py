@@ -42,6 +42,7 @@ from tidem.engine import backend
 from tidem.engine.contact_law import (PairParameters, bond, contact_physics, force_on_body1,
                                       moment_on_body2, update_contact)
 from tidem.engine.facet_geometry import nearest_on_face
+from tidem.engine.history import HistoryTable
 from tidem.engine.integrator import (aspherical_rotation_step, damped, damped_torque, rotate_quaternion,
                                     rotation_matrix)
 from tidem.engine.scene import Scene
@@ -128,13 +129,15 @@ class Simulation:
         self._allocate_clumps(scene, spheres)
 
         # contact tables and neighbour grid
-        self.sphere_contacts = ContactHistory.field(shape=pool)  # packed rows, see the module docstring
+        # a part of the history that no material pair can give (moments, bonds) is not stored
+        moments, bonds = bool(mats["moment_law"].any()), bool(mats["cohesive"].any())
+        self.sphere_contacts = HistoryTable(pool, moments, bonds)  # packed rows, see the module docstring
         self.sphere_start = ti.field(ti.i32, shape=n)
         self.sphere_count = ti.field(ti.i32, shape=n)
-        self.wall_contacts = ContactHistory.field(shape=wall_pool)  # packed the same way
+        self.wall_contacts = HistoryTable(wall_pool, moments, bonds)  # packed the same way
         self.wall_start = ti.field(ti.i32, shape=n)
         self.wall_count = ti.field(ti.i32, shape=n)
-        self.rebuilt_contacts = ContactHistory.field(shape=max(pool, wall_pool))  # the rows a rebuild writes
+        self.rebuilt_contacts = HistoryTable(max(pool, wall_pool), moments, bonds)  # the rows a rebuild writes
         self.rebuilt_start = ti.field(ti.i32, shape=n)
         self.rebuilt_count = ti.field(ti.i32, shape=n)
         # deterministic force sums (no floating-point atomics): each contact's force on
@@ -157,7 +160,7 @@ class Simulation:
         self.cell_members = ti.field(ti.i32, shape=n)
         self.lower = vec3.field(shape=())
         self.upper = vec3.field(shape=())
-        self.max_displacement = ti.field(real, shape=())
+        self.max_displacement_sq = ti.field(real, shape=())  # largest squared sphere move since the rebuild (m^2)
         self.max_wall_displacement = ti.field(real, shape=())
 
         # run-time settings (0-d fields: kernels take no arguments, launches stay cheap)
@@ -345,9 +348,9 @@ class Simulation:
         to dst from dst_first (src may be dst with the same first: a compaction); returns how many."""
         kept = 0
         for s in range(count):
-            h = src[src_first + s]
+            h = src.load(src_first + s)
             if self._carries_history(h):
-                dst[dst_first + kept] = h
+                dst.store(dst_first + kept, h)
                 kept += 1
         return kept
 
@@ -356,7 +359,7 @@ class Simulation:
         """True when an entry of table[first:first + count] that carries history names partner."""
         found = False
         for s in range(count):
-            h = table[first + s]
+            h = table.load(first + s)
             if h.partner == partner and self._carries_history(h):
                 found = True
         return found
@@ -369,7 +372,7 @@ class Simulation:
         fill = filled
         if not self._keeps(table, start[i], count[i], partner):
             if ti.static(write):
-                row[first + fill] = ContactHistory(partner=partner)
+                row.store(first + fill, ContactHistory(partner=partner))
             fill += 1
         return fill
 
@@ -424,7 +427,7 @@ class Simulation:
         for i in range(self.n):
             kept = 0
             for e in range(start[i], start[i] + count[i]):
-                if self._carries_history(table[e]):
+                if self._carries_history(table.load(e)):
                     kept += 1
             self.rebuilt_count[i] = self._candidates(walls, i, origin, cell, dims, skin, 0, kept, False)
         total = 0
@@ -445,7 +448,7 @@ class Simulation:
             self._candidates(walls, i, origin, cell, dims, skin, first, kept, True)
         ti.loop_config(serialize=self.serial)
         for e in range(total):
-            table[e] = self.rebuilt_contacts[e]
+            table.store(e, self.rebuilt_contacts.load(e))
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             start[i] = self.rebuilt_start[i]
@@ -456,7 +459,7 @@ class Simulation:
         table, start, count = ((self.wall_contacts, self.wall_start, self.wall_count) if walls else
                                (self.sphere_contacts, self.sphere_start, self.sphere_count))
         total = self._count_rows(table, start, count, walls, *grid)
-        capacity = table.shape[0]
+        capacity = table.capacity
         if total > capacity:
             name, option, per_sphere = (("sphere-wall", "max_wall_contacts", self.k_walls) if walls else
                                         ("sphere-sphere", "max_neighbors", self.k_spheres))
@@ -474,7 +477,7 @@ class Simulation:
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             for s in range(self.sphere_count[i]):
-                ti.atomic_add(self.partner_count[self.sphere_contacts[self.sphere_start[i] + s].partner], 1)
+                ti.atomic_add(self.partner_count[self.sphere_contacts.partner(self.sphere_start[i] + s)], 1)
         total = 0
         ti.loop_config(serialize=True)
         for j in range(self.n):
@@ -485,7 +488,7 @@ class Simulation:
         for i in range(self.n):
             for s in range(self.sphere_count[i]):
                 e = self.sphere_start[i] + s
-                j = self.sphere_contacts[e].partner
+                j = self.sphere_contacts.partner(e)
                 slot = ti.atomic_add(self.partner_count[j], 1)
                 self.partner_entries[self.partner_start[j] + slot] = e
         ti.loop_config(serialize=self.serial)
@@ -497,7 +500,7 @@ class Simulation:
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             self.position_at_rebuild[i] = self.position[i]
-        self.max_displacement[None] = 0.0
+        self.max_displacement_sq[None] = 0.0
         self.max_wall_displacement[None] = 0.0
 
     def rebuild_neighbors(self) -> None:
@@ -540,7 +543,7 @@ class Simulation:
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
         for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
-            h = self.sphere_contacts[e]
+            h = self.sphere_contacts.load(e)
             j = h.partner
             ri, rj = self.radius[i], self.radius[j]
             d = self.position[j] - self.position[i]
@@ -556,7 +559,7 @@ class Simulation:
                                      - wi.cross(ri * n))
                 h = update_contact(h, phys, n, penetration, relative_velocity, wj - wi,
                                    0.5 * dt * n.dot(wi + wj), dt, bond_new)
-                self.sphere_contacts[e] = h
+                self.sphere_contacts.store(e, h)
                 if h.touching != 0:
                     f1 = force_on_body1(h)
                     m2 = moment_on_body2(h)
@@ -590,7 +593,7 @@ class Simulation:
         same point q (a convex edge or vertex shared by two faces): only one contact counts."""
         duplicate = 0
         for t in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
-            g = self.wall_contacts[t].partner
+            g = self.wall_contacts.partner(t)
             if g < f and self.face_body[g] == self.face_body[f]:
                 if (self._face_point(i, g) - q).norm() < 1e-9 * self.radius[i]:
                     duplicate = 1
@@ -603,7 +606,7 @@ class Simulation:
         dt, bond_new = self.dt_now[None], self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
         for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
-            h = self.wall_contacts[e]
+            h = self.wall_contacts.load(e)
             f = h.partner
             r = self.radius[i]
             q = self._face_point(i, f)
@@ -624,7 +627,7 @@ class Simulation:
                 relative_velocity = (self.velocity[i] - self.wall_velocity[b]) + w.cross(-(r - 0.5 * penetration) * n)
                 h = update_contact(h, phys, n, penetration, relative_velocity, w, 0.5 * dt * n.dot(w),
                                    dt, bond_new)
-                self.wall_contacts[e] = h
+                self.wall_contacts.store(e, h)
                 if h.touching != 0:
                     f1 = force_on_body1(h)
                     m2 = moment_on_body2(h)
@@ -654,7 +657,7 @@ class Simulation:
             for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
                 for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
                     if self.wall_entry_stiffness[e] > 0.0:  # touching (the others add exact zeros)
-                        b = self.face_body[self.wall_contacts[e].partner]
+                        b = self.face_body[self.wall_contacts.partner(e)]
                         self.wall_partial_force[c, b] += self.wall_entry_force[e]
                         self.wall_partial_torque[c, b] += self.wall_entry_torque[e]
                         self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[e]
@@ -675,21 +678,21 @@ class Simulation:
         ti.loop_config(serialize=self.serial)
         for i in range(self.n):
             for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
-                h = self.sphere_contacts[e]
+                h = self.sphere_contacts.load(e)
                 j = h.partner
                 d = self.position[j] - self.position[i]
                 if h.touching == 0 and d.norm() < self.radius[i] + self.radius[j]:
                     h = ContactHistory(partner=j, touching=1, normal=d.normalized())
-                self.sphere_contacts[e] = bond(h, self._sphere_pair_physics(i, j))
+                self.sphere_contacts.store(e, bond(h, self._sphere_pair_physics(i, j)))
             for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
-                h = self.wall_contacts[e]
+                h = self.wall_contacts.load(e)
                 f = h.partner
                 q = self._face_point(i, f)
                 d = self.position[i] - q
                 r = self.radius[i]
                 if h.touching == 0 and d.norm() < r and not self._is_duplicate(i, f, q):
                     h = ContactHistory(partner=f, touching=1, normal=d.normalized())
-                self.wall_contacts[e] = bond(h, self._wall_pair_physics(i, self.face_body[f]))
+                self.wall_contacts.store(e, bond(h, self._wall_pair_physics(i, self.face_body[f])))
 
     # ------------------------------------------------------------------ motion
     @ti.func
@@ -716,7 +719,7 @@ class Simulation:
             self.position[i] += v * dt
             self.rotation[i] += w * dt
             self.orientation[i] = rotate_quaternion(self.orientation[i], w * dt)
-            ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
+            ti.atomic_max(self.max_displacement_sq[None], (self.position[i] - self.position_at_rebuild[i]).norm_sqr())
 
     @ti.func
     def _gather_clump_forces(self, c):
@@ -762,7 +765,7 @@ class Simulation:
             self.angular_velocity[i] = w
             self.orientation[i] = q
             self.rotation[i] = self.clump_rotation[c]
-            ti.atomic_max(self.max_displacement[None], (self.position[i] - self.position_at_rebuild[i]).norm())
+            ti.atomic_max(self.max_displacement_sq[None], (self.position[i] - self.position_at_rebuild[i]).norm_sqr())
 
     @ti.kernel
     def _place_members_now(self):
@@ -811,7 +814,7 @@ class Simulation:
             self.wall_reference[b] += step
             wall_move = ti.max(wall_move, step.norm())
         self.max_wall_displacement[None] += wall_move
-        d = self.max_displacement[None]
+        d = ti.sqrt(self.max_displacement_sq[None])
         return int(2.0 * d > skin or d + self.max_wall_displacement[None] > skin)
 
     @ti.kernel
@@ -1038,7 +1041,7 @@ class Simulation:
         order): their spheres and their fields."""
         counts = count.to_numpy()
         rows = np.repeat(np.arange(self.n), counts)
-        data = {k: v[: len(rows)] for k, v in table.to_numpy().items()}
+        data = table.to_numpy(len(rows))
         live = data["touching"] != 0
         return rows[live], {k: v[live] for k, v in data.items()}
 
