@@ -1,8 +1,9 @@
-"""The two ways a step is launched (tidem/engine/simulation.py): many steps in one serial
-launch (small CPU samples) and one parallel launch per step give the same state, bitwise,
-for every part of the step: sphere and wall contacts with moments and bonds, clumps, a
-servo platen and the neighbour rebuilds. And the kernels compiled fast (as in the tests)
-give the state of the fully optimised ones, bitwise."""
+"""The three ways a step is launched (tidem/engine/simulation.py): many steps in one serial
+launch, many steps in one launch of lanes (one per CPU thread) and one parallel launch per
+step give the same state, bitwise, for every part of the step: sphere and wall contacts
+with moments and bonds, clumps, a servo platen and the neighbour rebuilds; the automatic
+choice takes lanes only where the sphere order keeps contacts within a lane. And the
+kernels compiled fast (as in the tests) give the state of the fully optimised ones, bitwise."""
 import os
 import subprocess
 import sys
@@ -13,7 +14,9 @@ import numpy as np
 from geometry.cloud import random_cloud
 from tests.engine.test_clumps import asymmetric_clump
 from tidem.engine import Material, Scene, Simulation, backend, walls
-from tidem.engine.simulation import SERIAL_MAX_SPHERES
+from tidem.bench import bench_scene
+from tidem.engine.simulation import LANES_MAX_CROSSING
+from tidem.packing import Packing
 
 L = 0.12
 
@@ -37,10 +40,8 @@ def mixed_scene():
     return scene
 
 
-def settle_bond_and_press(serial: bool) -> Simulation:
-    sim = Simulation(mixed_scene())
-    assert sim.n <= SERIAL_MAX_SPHERES and sim.serial  # a small CPU sample steps serially by default
-    sim.serial = serial
+def settle_bond_and_press(stepping: str) -> Simulation:
+    sim = Simulation(mixed_scene(), stepping=stepping)
     sim.run(6000)
     sim.set_cohesion_now()
     sim.set_wall_servo("lid", (0, 0, 1), 20.0, max_speed=2.0)
@@ -50,20 +51,52 @@ def settle_bond_and_press(serial: bool) -> Simulation:
     return sim
 
 
-def test_serial_and_parallel_launches_give_the_same_state_bitwise():
-    serial, parallel = settle_bond_and_press(True), settle_bond_and_press(False)
-    assert serial.step_count == parallel.step_count == 9507
-    assert serial.time == parallel.time
-    assert serial.rebuild_count == parallel.rebuild_count > 10
-    assert parallel.wall_forces()[5, 2] > 1.0  # the servo brought the lid onto the sample
-    assert parallel.contacts()["bonded"].any()
+def assert_same_state(a: Simulation, b: Simulation) -> None:
+    assert a.step_count == b.step_count and a.time == b.time and a.rebuild_count == b.rebuild_count
     for read in ("positions", "velocities", "angular_velocities", "orientations", "wall_forces",
                  "wall_torques", "wall_velocities"):
-        np.testing.assert_array_equal(getattr(serial, read)(), getattr(parallel, read)(), err_msg=read)
+        np.testing.assert_array_equal(getattr(a, read)(), getattr(b, read)(), err_msg=read)
     for key in ("position", "angular_momentum"):
-        np.testing.assert_array_equal(serial.clump_state()[key], parallel.clump_state()[key])
-    for key, values in serial.contacts().items():
-        np.testing.assert_array_equal(values, parallel.contacts()[key], err_msg=key)
+        np.testing.assert_array_equal(a.clump_state()[key], b.clump_state()[key])
+    for key, values in a.contacts().items():
+        np.testing.assert_array_equal(values, b.contacts()[key], err_msg=key)
+
+
+def test_serial_lanes_and_parallel_launches_give_the_same_state_bitwise():
+    serial = settle_bond_and_press("serial")
+    assert serial.step_count == 9507 and serial.rebuild_count > 10
+    assert serial.wall_forces()[5, 2] > 1.0  # the servo brought the lid onto the sample
+    assert serial.contacts()["bonded"].any()
+    for stepping in ("lanes", "parallel"):
+        other = settle_bond_and_press(stepping)
+        assert other.launch == stepping
+        assert_same_state(serial, other)
+
+
+def bed(order: str) -> Packing:
+    """1,400 spheres in a box, in cell order or shuffled, grown by a tenth so that they overlap
+    and push apart (contacts and rebuilds at once): six SUM_CHUNK chunks, so two lanes both
+    get spheres (and contacts that cross between them)."""
+    cloud = random_cloud((0, 0, 0), (0.16, 0.16, 0.08), (0.004, 0.006), 1400, seed=5).in_cell_order()
+    cloud = Packing(cloud.centers, 1.1 * cloud.radii, cloud.clumps)
+    if order == "shuffled":
+        keep = np.random.default_rng(0).permutation(len(cloud.radii))
+        cloud = Packing(cloud.centers[keep], cloud.radii[keep], cloud.clumps[keep])
+    return cloud
+
+
+def test_lanes_share_a_bed_bitwise_and_are_chosen_only_for_an_ordered_one():
+    if backend.cpu_threads() < 2:
+        return  # the automatic choice needs two threads; the bitwise part runs above
+    states = []
+    for order, stepping in (("cells", "serial"), ("cells", None), ("shuffled", None)):
+        sim = Simulation(bench_scene(bed(order)), stepping=stepping)
+        sim.run(600)
+        states.append(sim)
+    assert states[1].launch == "lanes" and states[1].lane_crossing <= LANES_MAX_CROSSING
+    assert states[2].launch == "serial" and states[2].lane_crossing > 0.3  # about half the contacts cross
+    assert states[0].rebuild_count > 10 and len(states[0].contacts()["id1"]) > 20
+    assert_same_state(states[0], states[1])
 
 
 RUN_IN_A_FRESH_PROCESS = """

@@ -1,7 +1,7 @@
 """Where a step's time goes: the step of Simulation._advance split into its phases, each
 run as its own kernel and timed (for benchmarks only: the fused step does the same work in
 three loops, so the phases' sum is the step plus the extra loops and launches; the loops run
-serially for a simulation that steps serially), and the memory the simulation's fields take.
+on one thread for a CPU sample of up to SERIAL_MAX_SPHERES spheres), and the memory the simulation's fields take.
 
 Phases: neighbour search (the rebuilds of the contact rows, amortised over the steps),
 sphere contacts (the contact law on every row, then each sphere gathers its partners'
@@ -20,10 +20,10 @@ from tidem.engine.checkpoint import fields_of
 
 @ti.kernel
 def _sphere_contacts(sim: ti.template()):
-    ti.loop_config(serialize=sim.serial)
+    ti.loop_config(serialize=sim.serial_loops)
     for i in range(sim.n):
         sim._sphere_rows(i)
-    ti.loop_config(serialize=sim.serial)
+    ti.loop_config(serialize=sim.serial_loops)
     for j in range(sim.n):
         sim._gather_partners(j)
 
@@ -31,7 +31,7 @@ def _sphere_contacts(sim: ti.template()):
 @ti.kernel
 def _wall_contacts(sim: ti.template()):
     if ti.static(sim.n_faces > 0):
-        ti.loop_config(serialize=sim.serial)
+        ti.loop_config(serialize=sim.serial_loops)
         for i in range(sim.n):
             sim._wall_rows(i)
         sim._sum_wall_forces()
@@ -39,9 +39,9 @@ def _wall_contacts(sim: ti.template()):
 
 @ti.kernel
 def _integration(sim: ti.template()):
-    ti.loop_config(serialize=sim.serial)
+    ti.loop_config(serialize=sim.serial_loops)
     for j in range(sim.n):
-        sim._move_sphere(j)
+        ti.atomic_max(sim.max_displacement_sq[None], sim._move_sphere(j))
     sim._move_clumps()
 
 

@@ -15,12 +15,27 @@ One step (YADE's engine order, :meth:`Simulation._step`):
 4. ``_move_walls``: walls advance by their velocity; returns whether the next
    step must rebuild.
 
-On the CPU a sample of up to SERIAL_MAX_SPHERES spheres runs many steps per
-launch on one thread (``_advance_serially``): on the 2-core test machine a
-parallel loop costs 80-180 us to start, more than a small sample's work, and
-two threads gain little on a memory-bound loop (settled beds, 2 threads, a
-step serial vs parallel: 1,000 spheres 0.18 vs 0.98 ms; 10,000 1.83 vs 2.19 ms;
-100,000 21.3 vs 17.8 ms). Both launches run the same ``_step``, bitwise.
+How steps are launched (``Simulation(stepping=...)``; all three run the same arithmetic in
+the same order, so they give bitwise the same state, tested):
+
+* ``"lanes"`` (``_advance_in_lanes``), the CPU with two or more threads: one launch for many
+  steps, one lane per thread, each lane a fixed contiguous share of the spheres (whole
+  SUM_CHUNK chunks) and of the clumps, the lanes meeting at spinning barriers wherever a
+  loop reads what another lane wrote; lane 0 moves the walls. On the 2-core test VM a Taichi
+  parallel loop costs 90-180 us to start (an idle virtual CPU halts and must be woken), more
+  than a small step's work; spinning lanes pay it once per launch. Inside a lane a field
+  that one iteration owns is updated as ``x[i] = x[i] + v``: Taichi keeps ``+=`` on a field
+  atomic in a nested loop.
+* ``"serial"`` (``_advance_serially``): many steps in one launch on one thread.
+* ``"parallel"`` (``_advance``): a parallel launch per step (the GPU).
+
+With ``stepping=None`` the choice is made at every rebuild (``_choose_launch``): one thread
+or a small sample steps serially; above SERIAL_MAX_SPHERES lanes; in between lanes only where
+the sphere order keeps contacts within a lane (a lane reading spheres that another lane has
+just moved waits for their cache lines). Measured with 2 threads: the 10,000-sphere bed in
+cell order 1.5-1.6x faster in lanes than serially, the same bed shuffled 0.95x, the
+100,000 bed 1.3x the parallel launches, the quick shear samples (spheres in the order they
+were built) 0.55-0.6x: those step serially.
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
@@ -59,14 +74,24 @@ class InstabilityError(RuntimeError):
 
 ivec3 = ti.types.vector(3, ti.i32)
 SUM_CHUNK = 256  # spheres per partial sum of the wall forces (a fixed summation order)
-SERIAL_MAX_SPHERES = 20000  # CPU samples up to this size step serially (see Simulation._advance_serially)
+SERIAL_MAX_SPHERES = 20000  # up to this size the rebuild runs on one thread and lanes must pay (_choose_launch)
+LANE_STRIDE = 512  # Taichi's CPU range-for gives a thread at least 512 iterations: one lane each
+LANE_SPIN_LIMIT = 10 ** 9  # spins of a lane at a barrier before the launch counts as stalled
+
+
+STEPPINGS = ("serial", "lanes", "parallel")
+LANES_MIN_CHUNKS = 2  # SUM_CHUNK chunks per lane, at least, for lanes to share the work evenly
+# most sphere-table entries whose two spheres lie in different lanes' shares for lanes to
+# pay below SERIAL_MAX_SPHERES (10,000-sphere bed in cell order: 0.017, lanes 1.5x faster
+# than serial; the same bed shuffled: 0.50, lanes 0.95x)
+LANES_MAX_CROSSING = 0.1
 
 
 @ti.data_oriented
 class Simulation:
     """Runs a :class:`Scene`. Read state with the numpy accessors, step with :meth:`run`."""
 
-    def __init__(self, scene: Scene, arch: str | None = None):
+    def __init__(self, scene: Scene, arch: str | None = None, stepping: str | None = None):
         scene.validate()
         if arch:
             backend.init(arch)
@@ -172,9 +197,24 @@ class Simulation:
         self.damping[None] = scene.damping
         self.gravity[None] = vec3(*scene.gravity)
         self.bond_new[None] = int(scene.cohesion_on_new_contacts)
-        # one thread, many steps per launch: below this size (or on one thread) a parallel
-        # loop's start costs more than its work
-        self.serial = backend.current() == "cpu" and (n <= SERIAL_MAX_SPHERES or backend.cpu_threads() == 1)
+        # how steps are launched (the module docstring): fixed, or chosen at each rebuild ("auto")
+        if stepping not in (None,) + STEPPINGS:
+            raise ValueError(f"stepping '{stepping}' must be one of {STEPPINGS} or None (chosen by the sample)")
+        cpu = backend.current() == "cpu"
+        self.stepping = stepping or "auto"
+        self.serial = self.stepping == "serial"  # compile-time: every loop of the step on one thread
+        lanes_possible = cpu and backend.cpu_threads() > 1 and self.stepping in ("auto", "lanes")
+        self.lanes = backend.cpu_threads() if lanes_possible else 0
+        self.launch = stepping or ("parallel" if not cpu else "lanes" if self.lanes else "serial")
+        # the neighbour rebuild, the checks and the benchmark phases: one thread for a small
+        # CPU sample (a parallel loop would cost more to start than its work)
+        self.serial_loops = self.serial or (cpu and n <= SERIAL_MAX_SPHERES)
+        self.lane_crossing = 0.0  # see _choose_launch
+        self.lane_arrivals = ti.field(ti.i32, shape=())
+        self.lane_steps = ti.field(ti.i32, shape=())
+        self.lane_rebuild = ti.field(ti.i32, shape=())
+        self.lane_stalled = ti.field(ti.i32, shape=())
+        self.lane_moved = ti.field(real, shape=max(self.lanes, 1))
         self.density_scale = float(scene.density_scale)  # compile-time constants
         self.facet_radius_factor = float(scene.facet_radius_factor)
         if self.n_clumps:
@@ -287,7 +327,7 @@ class Simulation:
     def _bounds(self):
         self.lower[None] = vec3(1e300, 1e300, 1e300)
         self.upper[None] = vec3(-1e300, -1e300, -1e300)
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             ti.atomic_min(self.lower[None], self.position[i])
             ti.atomic_max(self.upper[None], self.position[i])
@@ -304,25 +344,25 @@ class Simulation:
     @ti.kernel
     def _bin_spheres(self, origin: vec3, cell: real, dims: ivec3):
         n_cells = dims[0] * dims[1] * dims[2]
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for c in range(n_cells):
             self.cell_count[c] = 0
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
             ti.atomic_add(self.cell_count[c], 1)
         ti.loop_config(serialize=True)
         for c in range(n_cells):
             self.cell_start[c] = 0 if c == 0 else self.cell_start[c - 1] + self.cell_count[c - 1]
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for c in range(n_cells):
             self.cell_fill[c] = self.cell_start[c]
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
             slot = ti.atomic_add(self.cell_fill[c], 1)
             self.cell_members[slot] = i
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for c in range(n_cells):  # sorted members: rows come out in the same order on every run
             self._sort_range(self.cell_members, self.cell_start[c], self.cell_count[c])
 
@@ -423,7 +463,7 @@ class Simulation:
                     origin: vec3, cell: real, dims: ivec3, skin: real) -> ti.i32:
         """Each rebuilt row's length (kept history plus new candidates) and first entry (rows
         packed in sphere order); returns the entries in all."""
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             kept = 0
             for e in range(start[i], start[i] + count[i]):
@@ -441,15 +481,15 @@ class Simulation:
     def _fill_rows(self, table: ti.template(), start: ti.template(), count: ti.template(), walls: ti.template(),
                    origin: vec3, cell: real, dims: ivec3, skin: real, total: ti.i32):
         """Write the rebuilt rows (history first, then the new candidates) and adopt them."""
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             first = self.rebuilt_start[i]
             kept = self._copy_history(table, start[i], count[i], self.rebuilt_contacts, first)
             self._candidates(walls, i, origin, cell, dims, skin, first, kept, True)
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for e in range(total):
             table.store(e, self.rebuilt_contacts.load(e))
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             start[i] = self.rebuilt_start[i]
             count[i] = self.rebuilt_count[i]
@@ -471,10 +511,10 @@ class Simulation:
     @ti.kernel
     def _build_partner_rows(self):
         """For each sphere j, the sorted list of the sphere-table entries that name it."""
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for j in range(self.n):
             self.partner_count[j] = 0
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             for s in range(self.sphere_count[i]):
                 ti.atomic_add(self.partner_count[self.sphere_contacts.partner(self.sphere_start[i] + s)], 1)
@@ -484,20 +524,20 @@ class Simulation:
             self.partner_start[j] = total
             total += self.partner_count[j]
             self.partner_count[j] = 0
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             for s in range(self.sphere_count[i]):
                 e = self.sphere_start[i] + s
                 j = self.sphere_contacts.partner(e)
                 slot = ti.atomic_add(self.partner_count[j], 1)
                 self.partner_entries[self.partner_start[j] + slot] = e
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for j in range(self.n):
             self._sort_range(self.partner_entries, self.partner_start[j], self.partner_count[j])
 
     @ti.kernel
     def _mark_rebuilt(self):
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             self.position_at_rebuild[i] = self.position[i]
         self.max_displacement_sq[None] = 0.0
@@ -521,6 +561,22 @@ class Simulation:
         self._mark_rebuilt()
         self.rebuild_count += 1
         self._need_rebuild = False
+        if self.stepping == "auto" and self.lanes:
+            self._choose_launch()
+
+    def _choose_launch(self) -> None:
+        """Auto stepping on the CPU: lanes for a sample above SERIAL_MAX_SPHERES; below it,
+        lanes only where each lane gets LANES_MIN_CHUNKS chunks and the sphere order keeps
+        contacts within a lane (at most LANES_MAX_CROSSING of the entries cross: a lane
+        reading spheres that another lane has just moved waits for their cache lines),
+        else one serial launch."""
+        share = -(-self.n_chunks // self.lanes) * SUM_CHUNK
+        counts = self.sphere_count.to_numpy()
+        rows = np.repeat(np.arange(self.n) // share, counts)
+        partners = self.sphere_contacts.frictional.partner.to_numpy()[:len(rows)] // share
+        self.lane_crossing = float(np.mean(rows != partners)) if len(rows) else 0.0
+        big, even = self.n > SERIAL_MAX_SPHERES, self.n_chunks >= LANES_MIN_CHUNKS * self.lanes
+        self.launch = "lanes" if big or (even and self.lane_crossing <= LANES_MAX_CROSSING) else "serial"
 
     # ------------------------------------------------------------------ contacts
     @ti.func
@@ -579,8 +635,8 @@ class Simulation:
             e = self.partner_entries[r]
             force_j -= self.pair_force[e]
             torque_j += self.pair_torque[e]
-        self.force[j] += force_j
-        self.torque[j] += torque_j
+        self.force[j] = self.force[j] + force_j
+        self.torque[j] = self.torque[j] + torque_j
 
     @ti.func
     def _face_point(self, i, f):
@@ -650,17 +706,27 @@ class Simulation:
         SUM_CHUNK spheres in parallel, then the chunks in order."""
         ti.loop_config(serialize=self.serial)
         for c in range(self.n_chunks):
-            for b in range(self.n_walls):
-                self.wall_partial_force[c, b] = vec3(0.0, 0.0, 0.0)
-                self.wall_partial_torque[c, b] = vec3(0.0, 0.0, 0.0)
-                self.wall_partial_stiffness[c, b] = 0.0
-            for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
-                for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
-                    if self.wall_entry_stiffness[e] > 0.0:  # touching (the others add exact zeros)
-                        b = self.face_body[self.wall_contacts.partner(e)]
-                        self.wall_partial_force[c, b] += self.wall_entry_force[e]
-                        self.wall_partial_torque[c, b] += self.wall_entry_torque[e]
-                        self.wall_partial_stiffness[c, b] += self.wall_entry_stiffness[e]
+            self._sum_wall_chunk(c)
+        self._combine_wall_chunks()
+
+    @ti.func
+    def _sum_wall_chunk(self, c):
+        """The wall sums of the spheres of chunk c (its entries in row order)."""
+        for b in range(self.n_walls):
+            self.wall_partial_force[c, b] = vec3(0.0, 0.0, 0.0)
+            self.wall_partial_torque[c, b] = vec3(0.0, 0.0, 0.0)
+            self.wall_partial_stiffness[c, b] = 0.0
+        for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
+            for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
+                if self.wall_entry_stiffness[e] > 0.0:  # touching (the others add exact zeros)
+                    b = self.face_body[self.wall_contacts.partner(e)]
+                    self.wall_partial_force[c, b] = self.wall_partial_force[c, b] + self.wall_entry_force[e]
+                    self.wall_partial_torque[c, b] = self.wall_partial_torque[c, b] + self.wall_entry_torque[e]
+                    self.wall_partial_stiffness[c, b] = self.wall_partial_stiffness[c, b] + self.wall_entry_stiffness[e]
+
+    @ti.func
+    def _combine_wall_chunks(self):
+        """Each wall's sums: its chunks' partial sums in chunk order."""
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             force, torque, stiffness = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
@@ -675,7 +741,7 @@ class Simulation:
     @ti.kernel
     def _bond_touching(self):
         """Bond every overlapping (or already touching) contact of a cohesive pair."""
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
                 h = self.sphere_contacts.load(e)
@@ -697,9 +763,11 @@ class Simulation:
     # ------------------------------------------------------------------ motion
     @ti.func
     def _integrate_sphere(self, i):
-        """Leapfrog of free sphere i under its contact force, gravity and damping."""
+        """Leapfrog of free sphere i under its contact force, gravity and damping; returns its
+        squared displacement since the last rebuild (m^2; 0 for a clump member)."""
         dt, gravity = self.dt_now[None], self.gravity[None]
         damping, density_scale = self.damping[None], self.density_scale
+        moved = 0.0
         if self.clump[i] < 0:
             blocked = self.blocked[i]
             m = self.mass[i]
@@ -716,10 +784,11 @@ class Simulation:
             w += damped(alpha, w, dt, damping) * dt
             self.velocity[i] = v
             self.angular_velocity[i] = w
-            self.position[i] += v * dt
-            self.rotation[i] += w * dt
+            self.position[i] = self.position[i] + v * dt
+            self.rotation[i] = self.rotation[i] + w * dt
             self.orientation[i] = rotate_quaternion(self.orientation[i], w * dt)
-            ti.atomic_max(self.max_displacement_sq[None], (self.position[i] - self.position_at_rebuild[i]).norm_sqr())
+            moved = (self.position[i] - self.position_at_rebuild[i]).norm_sqr()
+        return moved
 
     @ti.func
     def _gather_clump_forces(self, c):
@@ -742,7 +811,7 @@ class Simulation:
         acc = (self.clump_force[c] + m * gravity) / (m * s)
         v += damped(acc, v, dt, damping) * dt
         self.clump_velocity[c] = v
-        self.clump_position[c] += v * dt
+        self.clump_position[c] = self.clump_position[c] + v * dt
         torque = damped_torque(self.clump_torque[c], self.clump_angular_velocity[c], damping)
         q, angular_momentum, w = aspherical_rotation_step(self.clump_orientation[c],
                                                           self.clump_angular_momentum[c], torque,
@@ -750,11 +819,13 @@ class Simulation:
         self.clump_orientation[c] = q
         self.clump_angular_momentum[c] = angular_momentum
         self.clump_angular_velocity[c] = w
-        self.clump_rotation[c] += w * dt
+        self.clump_rotation[c] = self.clump_rotation[c] + w * dt
 
     @ti.func
     def _place_member(self, i):
-        """A clump member follows its clump rigidly: position, velocity, spin, orientation."""
+        """A clump member follows its clump rigidly: position, velocity, spin, orientation.
+        Returns its squared displacement since the last rebuild (m^2; 0 for a free sphere)."""
+        moved = 0.0
         c = self.clump[i]
         if c >= 0:
             q = self.clump_orientation[c]
@@ -765,12 +836,13 @@ class Simulation:
             self.angular_velocity[i] = w
             self.orientation[i] = q
             self.rotation[i] = self.clump_rotation[c]
-            ti.atomic_max(self.max_displacement_sq[None], (self.position[i] - self.position_at_rebuild[i]).norm_sqr())
+            moved = (self.position[i] - self.position_at_rebuild[i]).norm_sqr()
+        return moved
 
     @ti.kernel
     def _place_members_now(self):
         for i in range(self.n):
-            self._place_member(i)
+            ti.atomic_max(self.max_displacement_sq[None], self._place_member(i))
 
     @ti.func
     def _servo_walls(self):
@@ -805,22 +877,22 @@ class Simulation:
         for t in range(self.n_tris):
             shift = self.wall_velocity[self.tri_body[t]] * dt
             for k in ti.static(range(3)):
-                self.tri_vertex[k][t] += shift
+                self.tri_vertex[k][t] = self.tri_vertex[k][t] + shift
         wall_move = 0.0
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             step = self.wall_velocity[b] * dt
-            self.wall_displacement[b] += step
-            self.wall_reference[b] += step
+            self.wall_displacement[b] = self.wall_displacement[b] + step
+            self.wall_reference[b] = self.wall_reference[b] + step
             wall_move = ti.max(wall_move, step.norm())
-        self.max_wall_displacement[None] += wall_move
+        self.max_wall_displacement[None] = self.max_wall_displacement[None] + wall_move
         d = ti.sqrt(self.max_displacement_sq[None])
         return int(2.0 * d > skin or d + self.max_wall_displacement[None] > skin)
 
     @ti.kernel
     def _all_finite(self) -> ti.i32:
         ok = 1
-        ti.loop_config(serialize=self.serial)
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             s = self.position[i].sum() + self.velocity[i].sum() + self.angular_velocity[i].sum()
             if not (s == s and ti.abs(s) < 1e300):
@@ -830,24 +902,29 @@ class Simulation:
     # ------------------------------------------------------------------ the step
     @ti.func
     def _move_sphere(self, j):
-        """Sphere j takes its wall contacts' force (after its partners') and moves."""
+        """Sphere j takes its wall contacts' force (after its partners') and moves; returns
+        its squared displacement since the last rebuild (m^2)."""
         if ti.static(self.n_faces > 0):
             if self.wall_count[j] > 0:  # without wall entries the share is zero
-                self.force[j] += self.wall_share_force[j]
-                self.torque[j] += self.wall_share_torque[j]
-        self._integrate_sphere(j)
+                self.force[j] = self.force[j] + self.wall_share_force[j]
+                self.torque[j] = self.torque[j] + self.wall_share_torque[j]
+        return self._integrate_sphere(j)
+
+    @ti.func
+    def _move_clump(self, c):
+        if self.member_count[c] > 0:  # a released clump (release_clumps) stays where it was
+            self._gather_clump_forces(c)
+            self._integrate_clump(c)
 
     @ti.func
     def _move_clumps(self):
         if ti.static(self.n_clumps > 0):
             ti.loop_config(serialize=self.serial)
             for c in range(self.n_clumps):
-                if self.member_count[c] > 0:  # a released clump (release_clumps) stays where it was
-                    self._gather_clump_forces(c)
-                    self._integrate_clump(c)
+                self._move_clump(c)
             ti.loop_config(serialize=self.serial)
             for i in range(self.n):
-                self._place_member(i)
+                ti.atomic_max(self.max_displacement_sq[None], self._place_member(i))
 
     @ti.func
     def _step(self) -> ti.i32:
@@ -862,7 +939,7 @@ class Simulation:
             self._sum_wall_forces()
         for j in range(self.n):
             self._gather_partners(j)
-            self._move_sphere(j)
+            ti.atomic_max(self.max_displacement_sq[None], self._move_sphere(j))
         self._move_clumps()
         self._servo_walls()
         return self._move_walls()
@@ -871,6 +948,80 @@ class Simulation:
     def _advance(self) -> ti.i32:
         """One step, its loops parallel. Returns 1 when the next step must rebuild."""
         return self._step()
+
+    @ti.func
+    def _lane_barrier(self, passed):
+        """Wait, spinning (so the thread stays awake), until every lane has reached barrier
+        number passed + 1 of this launch; returns passed + 1. A lane that spins more than
+        LANE_SPIN_LIMIT times marks the launch stalled rather than hang."""
+        ti.atomic_add(self.lane_arrivals[None], 1)
+        target = (passed + 1) * self.lanes
+        spins = 0
+        while spins < LANE_SPIN_LIMIT:
+            # an atomic that changes nothing reads the count afresh (a plain load would be
+            # hoisted out of the loop, and an atomic add of 0 simplified into one)
+            if ti.atomic_max(self.lane_arrivals[None], -1) >= target:
+                break
+            spins += 1
+        if spins >= LANE_SPIN_LIMIT:
+            self.lane_stalled[None] = 1
+        return passed + 1
+
+    @ti.kernel
+    def _advance_in_lanes(self, steps: ti.i32) -> ti.types.vector(2, ti.i32):
+        """Up to `steps` steps in one launch on `lanes` threads: each lane owns a contiguous
+        share of the spheres (whole SUM_CHUNK chunks) and of the clumps, and does the step's
+        loops on them, with a barrier wherever the next loop reads what other lanes wrote;
+        lane 0 does the walls. The same arithmetic in the same order as ``_step``, so the
+        state is bitwise the one of the serial launch. Returns (steps done, 1 when the next
+        step must rebuild)."""
+        self.lane_arrivals[None] = 0
+        self.lane_steps[None] = 0
+        self.lane_rebuild[None] = 0
+        self.lane_stalled[None] = 0
+        for t in range(self.lanes * LANE_STRIDE):
+            lane = t // LANE_STRIDE
+            if t % LANE_STRIDE != 0:
+                continue
+            chunks = (self.n_chunks + self.lanes - 1) // self.lanes
+            first_chunk, end_chunk = lane * chunks, ti.min((lane + 1) * chunks, self.n_chunks)
+            lo, hi = ti.min(first_chunk * SUM_CHUNK, self.n), ti.min(end_chunk * SUM_CHUNK, self.n)
+            clumps = (self.n_clumps + self.lanes - 1) // self.lanes
+            passed = 0
+            for _ in range(steps):
+                if self.lane_rebuild[None] == 0 and self.lane_stalled[None] == 0:
+                    for i in range(lo, hi):
+                        self._sphere_rows(i)
+                        if ti.static(self.n_faces > 0):
+                            self._wall_rows(i)
+                    if ti.static(self.n_faces > 0):
+                        for c in range(first_chunk, end_chunk):
+                            self._sum_wall_chunk(c)
+                    passed = self._lane_barrier(passed)
+                    moved = 0.0
+                    for j in range(lo, hi):
+                        self._gather_partners(j)
+                        moved = ti.max(moved, self._move_sphere(j))
+                    if ti.static(self.n_clumps > 0):
+                        passed = self._lane_barrier(passed)
+                        for c in range(lane * clumps, ti.min((lane + 1) * clumps, self.n_clumps)):
+                            self._move_clump(c)
+                        passed = self._lane_barrier(passed)
+                        for i in range(lo, hi):
+                            moved = ti.max(moved, self._place_member(i))
+                    self.lane_moved[lane] = moved
+                    passed = self._lane_barrier(passed)
+                    if lane == 0:
+                        for other in range(self.lanes):
+                            self.max_displacement_sq[None] = ti.max(self.max_displacement_sq[None],
+                                                                    self.lane_moved[other])
+                        if ti.static(self.n_faces > 0):
+                            self._combine_wall_chunks()
+                        self._servo_walls()
+                        self.lane_rebuild[None] = self._move_walls()
+                        self.lane_steps[None] = self.lane_steps[None] + 1
+                    passed = self._lane_barrier(passed)
+        return ti.Vector([self.lane_steps[None], self.lane_rebuild[None]])
 
     @ti.kernel
     def _advance_serially(self, steps: ti.i32) -> ti.types.vector(2, ti.i32):
@@ -889,8 +1040,13 @@ class Simulation:
         while steps > 0:
             if self._need_rebuild:
                 self.rebuild_neighbors()
-            if self.serial:
+            if self.launch == "serial":
                 done, rebuild = (int(v) for v in self._advance_serially(steps))
+            elif self.launch == "lanes":
+                done, rebuild = (int(v) for v in self._advance_in_lanes(steps))
+                if self.lane_stalled[None]:
+                    raise RuntimeError(f"the {self.lanes} stepping lanes stalled at step {self.step_count + done}: "
+                                       "a thread did not reach a barrier (too few CPU threads?)")
             else:
                 done, rebuild = 1, self._advance()
             for _ in range(done):
