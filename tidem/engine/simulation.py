@@ -100,6 +100,7 @@ class Simulation:
         spheres = scene.sphere_arrays()
         mats = scene.materials.arrays()
         self.scene = scene
+        self._initial_values = []  # see _initially
         self.n = n = len(spheres["radius"])
         self.dt = scene.resolved_timestep()
         self.time = 0.0
@@ -130,25 +131,25 @@ class Simulation:
 
         rho = mats["density"][spheres["material"]]
         mass = rho * 4.0 / 3.0 * math.pi * radius ** 3
-        self.position.from_numpy(spheres["position"])
-        self.velocity.from_numpy(spheres["velocity"])
-        self.angular_velocity.from_numpy(spheres["angular_velocity"])
-        self.orientation.from_numpy(np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
-        self.radius.from_numpy(radius)
-        self.mass.from_numpy(mass)
-        self.inertia.from_numpy(0.4 * mass * radius ** 2)
-        self.material.from_numpy(spheres["material"])
-        self.clump.from_numpy(spheres["clump"])
-        self.blocked.from_numpy(spheres["blocked"])
+        self._initially(self.position, spheres["position"])
+        self._initially(self.velocity, spheres["velocity"])
+        self._initially(self.angular_velocity, spheres["angular_velocity"])
+        self._initially(self.orientation, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
+        self._initially(self.radius, radius)
+        self._initially(self.mass, mass)
+        self._initially(self.inertia, 0.4 * mass * radius ** 2)
+        self._initially(self.material, spheres["material"])
+        self._initially(self.clump, spheres["clump"])
+        self._initially(self.blocked, spheres["blocked"])
 
         # materials
         m = len(mats["young"])
         self.young = ti.field(real, shape=m)
         self.poisson = ti.field(real, shape=m)
-        self.young.from_numpy(mats["young"])
-        self.poisson.from_numpy(mats["poisson"])
+        self._initially(self.young, mats["young"])
+        self._initially(self.poisson, mats["poisson"])
         self.pair = PairParameters.field(shape=(m, m))
-        self.pair.from_numpy({k: mats[k] for k in PairParameters.members.keys()})
+        self._initially(self.pair, {k: mats[k] for k in PairParameters.members.keys()})
 
         self._allocate_walls(scene)
         self._allocate_clumps(scene, spheres)
@@ -193,10 +194,10 @@ class Simulation:
         self.damping = ti.field(real, shape=())
         self.gravity = vec3.field(shape=())
         self.bond_new = ti.field(ti.i32, shape=())
-        self.dt_now[None] = self.dt
-        self.damping[None] = scene.damping
-        self.gravity[None] = vec3(*scene.gravity)
-        self.bond_new[None] = int(scene.cohesion_on_new_contacts)
+        self._initially(self.dt_now, self.dt)
+        self._initially(self.damping, scene.damping)
+        self._initially(self.gravity, vec3(*scene.gravity))
+        self._initially(self.bond_new, int(scene.cohesion_on_new_contacts))
         # how steps are launched (the module docstring): fixed, or chosen at each rebuild ("auto")
         if stepping not in (None,) + STEPPINGS:
             raise ValueError(f"stepping '{stepping}' must be one of {STEPPINGS} or None (chosen by the sample)")
@@ -217,9 +218,21 @@ class Simulation:
         self.lane_moved = ti.field(real, shape=max(self.lanes, 1))
         self.density_scale = float(scene.density_scale)  # compile-time constants
         self.facet_radius_factor = float(scene.facet_radius_factor)
+        for field, values in self._initial_values:
+            if field.shape == ():
+                field[None] = values
+            else:
+                field.from_numpy(values)
+        del self._initial_values
         if self.n_clumps:
             self._place_members_now()
         self._need_rebuild = True
+
+    def _initially(self, field, values) -> None:
+        """Give `field` its initial values once every field of the simulation is declared: a
+        write to a field closes Taichi's tree of the fields declared so far, and a process may
+        hold 512 trees; so each Simulation makes one."""
+        self._initial_values.append((field, values))
 
     def _allocate_clumps(self, scene: Scene, spheres: dict) -> None:
         clumps = scene.clumps
@@ -251,20 +264,20 @@ class Simulation:
             w = np.array(scene.clump_velocities[c][1])
             rot = Rotation.from_quat(np.roll(props.orientation, -1)).as_matrix()
             angular_momentum.append(rot @ (props.principal_inertia * scene.density_scale * (rot.T @ w)))
-        self.member_offset.from_numpy(offsets)
+        self._initially(self.member_offset, offsets)
         first = np.array([np.flatnonzero(ids == c)[0] for c in range(nc)], np.int32)
         count = np.bincount(ids[ids >= 0], minlength=nc).astype(np.int32)
         if any(np.any(ids[f:f + k] != c) for c, (f, k) in enumerate(zip(first, count))):
             raise ValueError("clump members must be consecutive spheres (add them with Scene.add_clump)")
-        self.member_first.from_numpy(first)
-        self.member_count.from_numpy(count)
-        self.clump_position.from_numpy(np.array([p.center for p in clumps]))
-        self.clump_velocity.from_numpy(np.array([v[0] for v in scene.clump_velocities], float))
-        self.clump_angular_velocity.from_numpy(np.array([v[1] for v in scene.clump_velocities], float))
-        self.clump_angular_momentum.from_numpy(np.array(angular_momentum))
-        self.clump_orientation.from_numpy(np.array([p.orientation for p in clumps]))
-        self.clump_inertia.from_numpy(np.array([p.principal_inertia for p in clumps]))
-        self.clump_mass.from_numpy(np.array([p.mass for p in clumps]))
+        self._initially(self.member_first, first)
+        self._initially(self.member_count, count)
+        self._initially(self.clump_position, np.array([p.center for p in clumps]))
+        self._initially(self.clump_velocity, np.array([v[0] for v in scene.clump_velocities], float))
+        self._initially(self.clump_angular_velocity, np.array([v[1] for v in scene.clump_velocities], float))
+        self._initially(self.clump_angular_momentum, np.array(angular_momentum))
+        self._initially(self.clump_orientation, np.array([p.orientation for p in clumps]))
+        self._initially(self.clump_inertia, np.array([p.principal_inertia for p in clumps]))
+        self._initially(self.clump_mass, np.array([p.mass for p in clumps]))
 
     def _allocate_walls(self, scene: Scene) -> None:
         walls = scene.walls
@@ -312,15 +325,15 @@ class Simulation:
         if walls:
             verts = np.array(tri_v)
             for k in range(3):
-                self.tri_vertex[k].from_numpy(verts[:, k, :])
-            self.tri_body.from_numpy(np.array(tri_body, np.int32))
-            self.face_first.from_numpy(np.array(face_first, np.int32))
-            self.face_tri_count.from_numpy(np.array(face_count, np.int32))
-            self.face_body.from_numpy(np.array(face_body, np.int32))
-            self.face_normal.from_numpy(np.array(face_normal))
-            self.wall_velocity.from_numpy(np.array([w.velocity for w in walls], float))
-            self.wall_reference.from_numpy(np.array([w.reference_point for w in walls]))
-            self.wall_material.from_numpy(np.array([w.material for w in walls], np.int32))
+                self._initially(self.tri_vertex[k], verts[:, k, :])
+            self._initially(self.tri_body, np.array(tri_body, np.int32))
+            self._initially(self.face_first, np.array(face_first, np.int32))
+            self._initially(self.face_tri_count, np.array(face_count, np.int32))
+            self._initially(self.face_body, np.array(face_body, np.int32))
+            self._initially(self.face_normal, np.array(face_normal))
+            self._initially(self.wall_velocity, np.array([w.velocity for w in walls], float))
+            self._initially(self.wall_reference, np.array([w.reference_point for w in walls]))
+            self._initially(self.wall_material, np.array([w.material for w in walls], np.int32))
 
     # ------------------------------------------------------------------ neighbour search
     @ti.kernel
