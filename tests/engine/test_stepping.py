@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from geometry.cloud import random_cloud
 from tests.engine.test_clumps import asymmetric_clump
@@ -86,8 +87,8 @@ def bed(order: str) -> Packing:
 
 
 def test_lanes_share_a_bed_bitwise_and_are_chosen_only_for_an_ordered_one():
-    if backend.cpu_threads() < 2:
-        return  # the automatic choice needs two threads; the bitwise part runs above
+    if backend.cpu_threads() != 2:
+        pytest.skip("the bed is sized for two lanes (six chunks); the lanes' bitwise state is tested above")
     states = []
     for order, stepping in (("cells", "serial"), ("cells", None), ("shuffled", None)):
         sim = Simulation(bench_scene(bed(order)), stepping=stepping)
