@@ -35,7 +35,7 @@ the sphere order keeps contacts within a lane (a lane reading spheres that anoth
 just moved waits for their cache lines). Measured with 2 threads: the 10,000-sphere bed in
 cell order 1.5-1.6x faster in lanes than serially, the same bed shuffled 0.95x, the
 100,000 bed 1.3x the parallel launches, the quick shear samples (spheres in the order they
-were built) 0.55-0.6x: those step serially.
+were built) 0.45-0.75x: those step serially.
 
 Contact history lives in the rows of two tables (sphere-sphere, j > i; and
 sphere-wall face), so a rebuild keeps every entry that carries history and
@@ -583,13 +583,16 @@ class Simulation:
         contacts within a lane (at most LANES_MAX_CROSSING of the entries cross: a lane
         reading spheres that another lane has just moved waits for their cache lines),
         else one serial launch."""
+        if self.n > SERIAL_MAX_SPHERES:
+            self.launch = "lanes"  # the crossing is not measured (it would read the table back each rebuild)
+            return
         share = -(-self.n_chunks // self.lanes) * SUM_CHUNK
         counts = self.sphere_count.to_numpy()
         rows = np.repeat(np.arange(self.n) // share, counts)
         partners = self.sphere_contacts.frictional.partner.to_numpy()[:len(rows)] // share
         self.lane_crossing = float(np.mean(rows != partners)) if len(rows) else 0.0
-        big, even = self.n > SERIAL_MAX_SPHERES, self.n_chunks >= LANES_MIN_CHUNKS * self.lanes
-        self.launch = "lanes" if big or (even and self.lane_crossing <= LANES_MAX_CROSSING) else "serial"
+        even = self.n_chunks >= LANES_MIN_CHUNKS * self.lanes
+        self.launch = "lanes" if even and self.lane_crossing <= LANES_MAX_CROSSING else "serial"
 
     # ------------------------------------------------------------------ contacts
     @ti.func
