@@ -1,0 +1,51 @@
+"""The engine's state after a fixed run equals, bitwise, a reference saved by an earlier
+build of the engine: a rewrite of the engine's code (its modules, the order its loops are
+written in) must leave the arithmetic as it was. Two scenes: the mixed scene of
+test_stepping (cohesive bonds, rolling moments, three clumps, walls with friction, a servo
+lid; 9,507 steps, serial launch) and the benchmark scene of a 1,400-sphere bed (600 steps,
+the launch chosen by the sample). The reference was written on this project's x86-64 test
+machine with Taichi 1.7.4 (`python -m tests.engine.test_reference_state` writes it anew);
+Taichi compiles for the host's CPU, so another processor may round differently."""
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tests.engine.test_stepping import bed, settle_bond_and_press
+from tidem.bench import bench_scene
+from tidem.engine import Simulation
+
+REFERENCE = Path(__file__).parent / "data" / "engine_reference.npz"
+READS = ("positions", "velocities", "angular_velocities", "orientations", "rotations", "forces", "torques",
+         "wall_forces", "wall_torques", "wall_velocities", "wall_displacements")
+
+
+def state_arrays(sim: Simulation, prefix: str) -> dict:
+    """Every part of the state a caller can read, as arrays named prefix/part."""
+    out = {f"{prefix}/{read}": getattr(sim, read)() for read in READS}
+    out.update({f"{prefix}/clump_{k}": v for k, v in sim.clump_state().items()})
+    out.update({f"{prefix}/contact_{k}": v for k, v in sim.contacts().items()})
+    out.update({f"{prefix}/wall_contact_{k}": v for k, v in sim.wall_contacts_table().items()})
+    out[f"{prefix}/clock"] = np.array([sim.time, sim.step_count, sim.rebuild_count])
+    return out
+
+
+def reference_run_states() -> dict:
+    mixed = settle_bond_and_press("serial")
+    bed_sim = Simulation(bench_scene(bed("cells")))
+    bed_sim.run(600)
+    return {**state_arrays(mixed, "mixed"), **state_arrays(bed_sim, "bed")}
+
+
+def test_the_engine_gives_the_reference_state_bitwise():
+    states = reference_run_states()
+    with np.load(REFERENCE) as reference:
+        assert sorted(reference.files) == sorted(states)
+        for name, value in states.items():
+            np.testing.assert_array_equal(value, reference[name], err_msg=name)
+
+
+if __name__ == "__main__":
+    from tidem.engine import backend
+    backend.init("cpu")
+    np.savez_compressed(sys.argv[1] if len(sys.argv) > 1 else REFERENCE, **reference_run_states())
