@@ -1,4 +1,4 @@
-"""Rigid clumps (tidem/engine/clumps.py and the clump kernels of tidem/engine/simulation.py)."""
+"""Rigid clumps (tidem/engine/clumps.py and the clump kernels of tidem/engine/motion.py)."""
 import math
 
 import numpy as np

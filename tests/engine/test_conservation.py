@@ -1,4 +1,4 @@
-"""Conservation laws of the contact forces and the leapfrog integrator (tidem/engine/simulation.py)."""
+"""Conservation laws of the contact forces and the leapfrog integrator (tidem/engine/forces.py, tidem/engine/motion.py)."""
 import numpy as np
 
 from geometry.cloud import random_cloud

@@ -1,4 +1,4 @@
-"""Neighbour rows: completeness for polydisperse spheres, capacity errors (tidem/engine/simulation.py)."""
+"""Neighbour rows: completeness for polydisperse spheres, capacity errors (tidem/engine/neighbors.py)."""
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree

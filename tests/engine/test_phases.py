@@ -5,7 +5,7 @@ import numpy as np
 from geometry.cloud import random_cloud
 from tidem.bench import bench_scene
 from tidem.engine import Simulation
-from tidem.engine.phases import PHASES, field_bytes, phase_times
+from tidem.engine.phases import field_bytes, phase_names, phase_times
 
 
 def test_phase_timed_steps_give_the_fused_steps_state_bitwise():
@@ -13,7 +13,7 @@ def test_phase_timed_steps_give_the_fused_steps_state_bitwise():
     fused, phased = Simulation(bench_scene(cloud)), Simulation(bench_scene(cloud))
     fused.run(300)
     times = phase_times(phased, 300)
-    assert set(PHASES) <= set(times) and all(v >= 0 for v in times.values())
+    assert set(phase_names(phased)) <= set(times) and all(v >= 0 for v in times.values())
     assert phased.step_count == fused.step_count == 300 and phased.rebuild_count == fused.rebuild_count
     np.testing.assert_array_equal(phased.positions(), fused.positions())
     np.testing.assert_array_equal(phased.wall_forces(), fused.wall_forces())

@@ -1,4 +1,4 @@
-"""The three ways a step is launched (tidem/engine/simulation.py): many steps in one serial
+"""The three ways a step is launched (tidem/engine/stepping.py): many steps in one serial
 launch, many steps in one launch of lanes (one per CPU thread) and one parallel launch per
 step give the same state, bitwise, for every part of the step: sphere and wall contacts
 with moments and bonds, clumps, a servo platen and the neighbour rebuilds; the automatic
@@ -16,7 +16,7 @@ from geometry.cloud import random_cloud
 from tests.engine.test_clumps import asymmetric_clump
 from tidem.engine import Material, Scene, Simulation, backend, walls
 from tidem.bench import bench_scene
-from tidem.engine.simulation import LANES_MAX_CROSSING
+from tidem.engine.stepping import LANES_MAX_CROSSING
 from tidem.packing import Packing
 
 L = 0.12

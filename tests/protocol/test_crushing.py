@@ -40,6 +40,6 @@ def test_strong_blocks_never_crush_and_weak_ones_crush_and_lower_the_peak(srm, t
     crushed = ~weak.whole_blocks()
     assert 0 < crushed.sum() < len(crushed)
     # a crushed block's spheres are free now, the others still clumps of the block they were
-    clump = weak.sim.clump.to_numpy()
+    clump = weak.sim.clump_ids()
     assert not np.isin(np.flatnonzero(crushed), clump).any() and np.isin(np.flatnonzero(~crushed), clump).all()
     assert weak_curve["shear_stress"].max() < 0.8 * curve["shear_stress"].max()

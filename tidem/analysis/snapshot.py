@@ -29,7 +29,7 @@ from tidem.io_atomic import atomic_path
 def capture(sim, block_volumes: np.ndarray, extra: dict) -> dict[str, np.ndarray]:
     """The arrays of a snapshot of a Simulation now; block_volumes: (K,) m3 of its clumps;
     extra: the box and scalar entries, stored as arrays."""
-    position, radius, clump = sim.positions(), sim.radii(), sim.clump.to_numpy()
+    position, radius, clump = sim.positions(), sim.radii(), sim.clump_ids()
     rotation = sim.rotations()
     clumps = sim.clump_state()
     members = clump >= 0

@@ -1,13 +1,14 @@
-"""Where a step's time goes: the step of Simulation._advance split into its phases, each
-run as its own kernel and timed (for benchmarks only: the fused step does the same work in
-three loops, so the phases' sum is the step plus the extra loops and launches; the loops run
-on one thread for a CPU sample of up to SERIAL_MAX_SPHERES spheres), and the memory the simulation's fields take.
+"""Where a step's time goes: each phase of the step (Simulation.step_phases, the list every
+launch runs, tidem/engine/stepping.py) run as its own kernel and timed, and the memory the
+simulation's fields take. For benchmarks only: the fused step does the same work in fewer
+launches, so the phases' sum is the step plus the extra launches; the loops run on one
+thread for a CPU sample of up to SERIAL_MAX_SPHERES spheres.
 
-Phases: neighbour search (the rebuilds of the contact rows, amortised over the steps),
-sphere contacts (the contact law on every row, then each sphere gathers its partners'
-shares), wall contacts (sphere-facet law and the wall force sums), integration (spheres,
-then clumps and their members), walls (servo and wall motion, the rebuild test), output
-(reading positions, velocities and wall forces back to numpy, once per call).
+Phases: neighbor_search (the rebuilds of the contact rows, amortised over the steps), then
+the step's own (contacts: the contact law on every sphere's rows; wall_sums; motion: each
+sphere gathers its shares and moves; clumps and members where the scene has clumps; walls:
+their sums, servo and motion, the rebuild test), and output (reading positions, velocities
+and wall forces back to numpy, once per call).
 """
 
 import time
@@ -15,50 +16,23 @@ import time
 import numpy as np
 import taichi as ti
 
-from tidem.engine.checkpoint import fields_of
+from tidem.engine.fields import all_fields
 
 
 @ti.kernel
-def _sphere_contacts(sim: ti.template()):
-    ti.loop_config(serialize=sim.serial_loops)
-    for i in range(sim.n):
-        sim._sphere_rows(i)
-    ti.loop_config(serialize=sim.serial_loops)
-    for j in range(sim.n):
-        sim._gather_partners(j)
+def _timed_phase(sim: ti.template(), p: ti.template()) -> ti.i32:
+    return sim._run_phase(p, sim.serial_loops)
 
 
-@ti.kernel
-def _wall_contacts(sim: ti.template()):
-    if ti.static(sim.n_faces > 0):
-        ti.loop_config(serialize=sim.serial_loops)
-        for i in range(sim.n):
-            sim._wall_rows(i)
-        sim._sum_wall_forces()
-
-
-@ti.kernel
-def _integration(sim: ti.template()):
-    ti.loop_config(serialize=sim.serial_loops)
-    for j in range(sim.n):
-        ti.atomic_max(sim.max_displacement_sq[None], sim._move_sphere(j))
-    sim._move_clumps()
-
-
-@ti.kernel
-def _walls(sim: ti.template()) -> ti.i32:
-    sim._servo_walls()
-    return sim._move_walls()
-
-
-PHASES = ("neighbor_search", "sphere_contacts", "wall_contacts", "integration", "walls")
+def phase_names(sim) -> tuple:
+    """The phases :func:`phase_times` reports for this simulation's scene."""
+    return ("neighbor_search",) + tuple(phase.name for phase in sim.step_phases)
 
 
 def phase_times(sim, steps: int) -> dict:
     """Seconds per step of each phase over `steps` steps (the simulation advances by them),
     and of one output read-back ("output_per_call")."""
-    kernels = {"sphere_contacts": _sphere_contacts, "wall_contacts": _wall_contacts, "integration": _integration}
-    spent = dict.fromkeys(PHASES, 0.0)
+    spent = dict.fromkeys(phase_names(sim), 0.0)
     for _ in range(int(steps)):
         if sim._need_rebuild:
             ti.sync()
@@ -66,14 +40,12 @@ def phase_times(sim, steps: int) -> dict:
             sim.rebuild_neighbors()
             ti.sync()
             spent["neighbor_search"] += time.perf_counter() - start
-        for name, kernel in kernels.items():
+        for p, phase in enumerate(sim.step_phases):
             start = time.perf_counter()
-            kernel(sim)
+            rebuild = _timed_phase(sim, p)
             ti.sync()
-            spent[name] += time.perf_counter() - start
-        start = time.perf_counter()
-        sim._need_rebuild = bool(_walls(sim))
-        spent["walls"] += time.perf_counter() - start
+            spent[phase.name] += time.perf_counter() - start
+        sim._need_rebuild = bool(rebuild)
         sim.time += sim.dt
         sim.step_count += 1
     start = time.perf_counter()
@@ -84,7 +56,7 @@ def phase_times(sim, steps: int) -> dict:
 
 def field_bytes(sim) -> int:
     """Bytes of every Taichi field the simulation holds (its state, contact tables, walls)."""
-    return sum(_bytes(field) for field in fields_of(sim).values()) + sum(_bytes(v) for v in sim.tri_vertex)
+    return sum(_bytes(field) for field in all_fields(sim).values())
 
 
 def _bytes(field) -> int:

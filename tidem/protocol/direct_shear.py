@@ -77,7 +77,7 @@ class DirectShearTest:
 
     def whole_blocks(self) -> np.ndarray:
         """Per block: True while it is whole (a clump with members), False once crushed."""
-        clump = self.sim.clump.to_numpy()
+        clump = self.sim.clump_ids()
         return np.bincount(clump[clump >= 0], minlength=len(self.block_volumes)) > 0
 
     def crush_blocks(self) -> int:
@@ -92,7 +92,7 @@ class DirectShearTest:
         for ids, force in ((c["id1"], c["normal_force"]), (c["id2"], c["normal_force"]),
                            (w["sphere"], w["normal_force"])):
             np.maximum.at(largest, ids, force)
-        clump = sim.clump.to_numpy()
+        clump = sim.clump_ids()
         members = clump >= 0
         on_block = np.zeros(len(self.block_volumes))
         np.maximum.at(on_block, clump[members], largest[members])

@@ -1,0 +1,136 @@
+"""Reading the state back: numpy copies of the simulation's fields, in SI units.
+
+Callers read the state through these methods (never the Taichi fields): positions (m),
+velocities (m/s), forces (N), contact tables, clump states, wall forces, and the derived
+unbalanced force and kinetic energy.
+"""
+import math
+
+import numpy as np
+
+
+class StateReadback:
+    """The read-back methods (a part of :class:`tidem.engine.simulation.Simulation`)."""
+
+    def wall_velocities(self) -> np.ndarray:
+        """(B, 3) current wall velocities (m/s)."""
+        return self.wall_velocity.to_numpy()[: len(self.wall_names)]
+
+    def wall_forces(self) -> np.ndarray:
+        """(B, 3) net force (N) the spheres exert on each wall body, from the last step."""
+        return self.wall_force.to_numpy()[: len(self.wall_names)]
+
+    def wall_torques(self) -> np.ndarray:
+        """(B, 3) net torque (N m) on each wall body about its (moving) reference point."""
+        return self.wall_torque.to_numpy()[: len(self.wall_names)]
+
+    def wall_displacements(self) -> np.ndarray:
+        """(B, 3) displacement (m) of each wall body since the start."""
+        return self.wall_displacement.to_numpy()[: len(self.wall_names)]
+
+    def positions(self) -> np.ndarray:
+        return self.position.to_numpy()
+
+    def velocities(self) -> np.ndarray:
+        return self.velocity.to_numpy()
+
+    def angular_velocities(self) -> np.ndarray:
+        return self.angular_velocity.to_numpy()
+
+    def rotations(self) -> np.ndarray:
+        """(N, 3) cumulative rotation vectors, sum of w dt (rad)."""
+        return self.rotation.to_numpy()
+
+    def orientations(self) -> np.ndarray:
+        """(N, 4) unit quaternions (w, x, y, z)."""
+        return self.orientation.to_numpy()
+
+    def forces(self) -> np.ndarray:
+        """(N, 3) contact force (N) on each sphere from the last step (gravity excluded)."""
+        return self.force.to_numpy()
+
+    def torques(self) -> np.ndarray:
+        return self.torque.to_numpy()
+
+    def radii(self) -> np.ndarray:
+        return self.radius.to_numpy()
+
+    def masses(self) -> np.ndarray:
+        return self.mass.to_numpy()
+
+    def inertias(self) -> np.ndarray:
+        return self.inertia.to_numpy()
+
+    def clump_ids(self) -> np.ndarray:
+        """(N,) the clump each sphere belongs to, -1 for a free sphere (and for the members of
+        a released clump)."""
+        return self.clump.to_numpy()
+
+    def _table(self, table, count) -> tuple[np.ndarray, dict]:
+        """The touching entries of a packed table (its rows fill its first entries in sphere
+        order): their spheres and their fields."""
+        counts = count.to_numpy()
+        rows = np.repeat(np.arange(self.n), counts)
+        data = table.to_numpy(len(rows))
+        live = data["touching"] != 0
+        return rows[live], {k: v[live] for k, v in data.items()}
+
+    def contacts(self) -> dict[str, np.ndarray]:
+        """Current sphere-sphere contacts: id1 < id2, normal (1 to 2), normal_force (N,
+        > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
+        rows, d = self._table(self.sphere_contacts, self.sphere_count)
+        return {"id1": rows, "id2": d["partner"], "normal": d["normal"], "normal_force": d["normal_force"],
+                "shear_force": d["shear_force"], "bending_moment": d["bending_moment"],
+                "twisting_moment": d["twisting_moment"], "bonded": d["bonded"].astype(bool)}
+
+    def wall_contacts_table(self) -> dict[str, np.ndarray]:
+        """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
+        sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
+        rows, d = self._table(self.wall_contacts, self.wall_count)
+        face_body = self.face_body.to_numpy()
+        return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
+                "normal_force": d["normal_force"], "shear_force": d["shear_force"],
+                "bending_moment": d["bending_moment"], "twisting_moment": d["twisting_moment"],
+                "bonded": d["bonded"].astype(bool)}
+
+    def clump_state(self) -> dict[str, np.ndarray]:
+        """Per clump: position (centre of mass, m), velocity, angular_velocity (global,
+        rad/s), angular_momentum (N m s), orientation (w, x, y, z), rotation (cumulative
+        rotation vector, rad), mass (kg), principal_inertia (kg m2)."""
+        k = self.n_clumps
+        return {"position": self.clump_position.to_numpy()[:k], "velocity": self.clump_velocity.to_numpy()[:k],
+                "angular_velocity": self.clump_angular_velocity.to_numpy()[:k],
+                "angular_momentum": self.clump_angular_momentum.to_numpy()[:k],
+                "orientation": self.clump_orientation.to_numpy()[:k],
+                "rotation": self.clump_rotation.to_numpy()[:k], "mass": self.clump_mass.to_numpy()[:k],
+                "principal_inertia": self.clump_inertia.to_numpy()[:k]}
+
+    def packing(self):
+        """The current spheres as a Packing (clump ids in the fifth column)."""
+        from tidem.packing import Packing
+        return Packing(self.positions(), self.radii(), self.clump_ids())
+
+    def unbalanced_force(self) -> float:
+        """YADE's unbalancedForce over the free spheres (-): mean |contact force +
+        weight| / mean |contact force| over the contacts; inf with no contacts."""
+        free = self.clump_ids() < 0
+        net = self.forces()[free] + self.masses()[free, None] * np.asarray(self.scene.gravity)
+        c = self.contacts()
+        if not len(c["normal_force"]) or not free.any():
+            return math.inf
+        contact = np.linalg.norm(c["normal_force"][:, None] * c["normal"] + c["shear_force"], axis=1)
+        return float(np.mean(np.linalg.norm(net, axis=1)) / max(np.mean(contact), 1e-300))
+
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy (J) of free spheres and clumps (not
+        the released ones), real masses."""
+        free = self.clump_ids() < 0
+        m, inertia = self.masses()[free], self.inertias()[free]
+        v, w = self.velocities()[free], self.angular_velocities()[free]
+        energy = 0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1))
+        if self.n_clumps:
+            c = self.clump_state()
+            whole = self.member_count.to_numpy()[:self.n_clumps] > 0
+            energy += 0.5 * np.sum((c["mass"] * np.sum(c["velocity"] ** 2, 1))[whole])
+            energy += 0.5 * np.sum(np.sum(c["angular_momentum"] * c["angular_velocity"], 1)[whole])
+        return float(energy)
