@@ -43,7 +43,7 @@ from geometry.gradation import Gradation, draw_blocks
 from geometry.placement import place_blocks
 from geometry.polyhedra import BlockShape, block_size, equivalent_diameter, random_polyhedron
 from tidem.case import Case
-from tidem.case_materials import rock_material, soil_material, wall_material
+from tidem.case_scene import preparation_materials, preparation_stress
 from tidem.packing import Packing, read_packing, write_packing
 
 SAMPLE_FORMAT = 1  # bump when a change to the builder changes the samples it makes
@@ -122,9 +122,7 @@ def build_sample(case: Case, progress=None) -> Sample:
         clumps.append(Clump(centers, radii, float(block.volume)))
         if k % 50 == 0:
             say(f"filling blocks with spheres: {k + 1} of {len(blocks)}")
-    materials = (soil_material(case, soil.preparation_friction_deg, cohesion=False, rolling=False),
-                 rock_material(case, min(rock.friction_deg, soil.preparation_friction_deg)),
-                 wall_material(case, friction_deg=0.0))
+    materials = preparation_materials(case)
     cloud_seed = int(rng.integers(2 ** 31))
     geometry_seconds = time.perf_counter() - started
     for attempt in (1, 2):
@@ -139,7 +137,7 @@ def build_sample(case: Case, progress=None) -> Sample:
             f"({sum(len(c.radii) for c in clumps)} member spheres)")
         compacted = compact(
             cloud, clumps, box.length, box.width, box.height, *materials,
-            interface_friction_deg=rock.interface_friction_deg, stress=soil.preparation_stress_kpa * 1e3,
+            interface_friction_deg=rock.interface_friction_deg, stress=preparation_stress(case),
             progress=lambda step, height, err, ratio: say(f"compaction: step {step}, platen {height:.4f} m, "
                                                           f"unbalanced force {ratio:.2e}"))
         if compacted.report["platen_at_target_height"] or attempt == 2:

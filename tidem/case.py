@@ -261,14 +261,24 @@ def check_normal_stresses(values_kpa, where: str = "--sigma") -> tuple:
     return tuple(float(v) for v in values_kpa)
 
 
-def load_case(path: str | Path | None = None) -> Case:
-    """Read a case TOML file; None gives the embedded default quick soil case."""
+def case_data(path: str | Path | None = None) -> dict:
+    """A case file's TOML data, its "name" defaulting to the file's stem (None: the embedded
+    default quick soil case, "soil-quick"); CaseError for a file that is not TOML."""
     if path is None:
-        text = resources.files("tidem").joinpath("default_case.toml").read_text()
-        return parse_case(tomllib.loads(text), "soil-quick")
-    path = Path(path)
+        text, name = resources.files("tidem").joinpath("default_case.toml").read_text(), "soil-quick"
+    else:
+        path = Path(path)
+        text, name = path.read_text(), path.stem
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise CaseError(f"{path}: not valid TOML: {err}") from None
-    return parse_case(data, path.stem)
+    data.setdefault("name", name)
+    return data
+
+
+def load_case(path: str | Path | None = None) -> Case:
+    """Read and check a case TOML file (None: the embedded default quick soil case); every
+    command reads its case through here or through :func:`case_data`."""
+    data = case_data(path)
+    return parse_case(data, data["name"])

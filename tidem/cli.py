@@ -5,7 +5,8 @@ import argparse
 import json
 import sys
 
-from tidem.engine.backend import ARCHES
+from tidem.cli_options import add_arch_argument, add_executor_arguments, add_quiet_argument
+from tidem.gap.cli import add_gap_parser
 
 
 def _bench(args) -> int:
@@ -100,8 +101,9 @@ def _sweep(args) -> int:
     from pathlib import Path
 
     from tidem.sweep.executor import run_sweep, sweep_table
-    from tidem.sweep.spec import case_data_of, grid
-    specs = grid(case_data_of(args.case), args.set or [], args.sigma or ())  # every run checked first
+    from tidem.case import case_data
+    from tidem.sweep.spec import grid
+    specs = grid(case_data(args.case), args.set or [], args.sigma or ())  # every run checked first
     out = Path(args.out or f"runs/sweep-{specs[0].case().name}")
 
     def progress(done, total, record):
@@ -122,8 +124,8 @@ def _calibrate(args) -> int:
     from pathlib import Path
 
     from tidem.sweep.calibrate import calibrate, parse_bounds
-    from tidem.sweep.spec import case_data_of
-    data = case_data_of(args.case)
+    from tidem.case import case_data
+    data = case_data(args.case)
     out = Path(args.out or f"runs/calibrate-{data['name']}")
     report = calibrate(data, args.observed, parse_bounds(args.params), out, args.holdout_sigma or (),
                        jobs=args.jobs, scheduler=args.scheduler, max_evaluations=args.max_evaluations)
@@ -197,12 +199,6 @@ def _sample(args) -> int:
     return 0
 
 
-def add_executor_arguments(parser) -> None:
-    """Where a sweep's runs go: --jobs local processes or a Dask --scheduler."""
-    parser.add_argument("--jobs", type=int, help="local processes (default: all cores)")
-    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler to send the runs to")
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tidem", description=__doc__)
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND")
@@ -210,8 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("case", nargs="?", help="case TOML file (see cases/)")
     run.add_argument("--out", help="run directory (default runs/<case name>)")
     run.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa), overriding the case")
-    run.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
-    run.add_argument("--quiet", action="store_true", help="no progress output")
+    add_arch_argument(run)
+    add_quiet_argument(run)
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.add_argument("--no-render", action="store_true", help="skip the renders, animations and report")
@@ -223,13 +219,13 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("run_dir", help="a run directory with snapshots (analysed: volumetric strain pictures too)")
     render.add_argument("--width", type=int, default=640, help="picture width in pixels (default 640)")
     render.add_argument("--no-animations", action="store_true", help="pictures, VTK and report only")
-    render.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
+    add_arch_argument(render)
     render.set_defaults(func=_render)
     gallery = sub.add_parser("gallery", help="the renders/ gallery of the quick cases (runs them unless finished)")
     gallery.add_argument("--out", default="renders", help="gallery folder (default renders)")
     gallery.add_argument("--runs", default="runs", help="where the quick cases' runs are or go (default runs)")
-    gallery.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
-    gallery.add_argument("--quiet", action="store_true", help="no progress output")
+    add_arch_argument(gallery)
+    add_quiet_argument(gallery)
     gallery.set_defaults(func=_gallery)
     sweep = sub.add_parser("sweep", help="runs of every combination of --set values (local processes or Dask)")
     sweep.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
@@ -238,8 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa) of every run")
     sweep.add_argument("--out", help="sweep folder (default runs/sweep-<case>): sweep.csv and the cached runs")
     add_executor_arguments(sweep)
-    sweep.add_argument("--arch", choices=ARCHES, default="cpu", help="Taichi backend of each run (default cpu)")
-    sweep.add_argument("--quiet", action="store_true", help="no progress output")
+    add_arch_argument(sweep, "cpu", " of each run")
+    add_quiet_argument(sweep)
     sweep.set_defaults(func=_sweep)
     calib = sub.add_parser("calibrate", help="fit micro-parameters to observed curves")
     calib.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
@@ -259,22 +255,21 @@ def build_parser() -> argparse.ArgumentParser:
     cross.add_argument("--out", help="folder (default runs/crosscheck-<case>)")
     cross.add_argument("--threads", type=int, default=2, help="YADE threads (-j, default 2)")
     cross.add_argument("--yade", default="yade", help="the YADE executable (default yade)")
-    cross.add_argument("--quiet", action="store_true", help="no progress output")
+    add_quiet_argument(cross)
     cross.set_defaults(func=_crosscheck)
     sample = sub.add_parser("sample", help="build (or reuse from the cache) a case's sample and export it")
     sample.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
     sample.add_argument("--out", help="export folder (default runs/<case name>/sample)")
-    sample.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
-    sample.add_argument("--quiet", action="store_true", help="no progress output")
+    add_arch_argument(sample)
+    add_quiet_argument(sample)
     sample.set_defaults(func=_sample)
-    from tidem.gap.cli import add_gap_parser
     add_gap_parser(sub)
     bench = sub.add_parser("bench", help="time the engine on a sphere packing (x y z r file)")
     bench.add_argument("--packing", required=True, help="sphere packing text file (x y z r [clump])")
     bench.add_argument("--steps", type=int, default=200, help="timed steps (default 200)")
     bench.add_argument("--warmup", type=int, default=20, help="untimed steps first, compilation included")
     bench.add_argument("--windows", type=int, default=1, help="timed windows of --steps steps; the median counts")
-    bench.add_argument("--arch", choices=ARCHES, default="auto", help="Taichi backend (default auto)")
+    add_arch_argument(bench)
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--phases", action="store_true",
                        help="also time each phase of the step (neighbour search, contacts, walls, integration)")

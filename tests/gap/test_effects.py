@@ -3,7 +3,8 @@ import pytest
 
 from tidem.case import CaseError
 from tidem.gap.effects import effects_for, registry
-from tidem.sweep.spec import RunSpec, case_data_of
+from tidem.case import case_data
+from tidem.sweep.spec import RunSpec
 
 from tests.geometry.test_sample import TINY_SRM
 
@@ -17,7 +18,7 @@ def test_the_registry_has_the_effects_of_the_issue():
 
 @pytest.mark.parametrize("name", sorted(registry()))
 def test_each_effect_changes_its_key_within_the_case_ranges(name):
-    data = TINY_SRM if name in ROCK_EFFECTS else case_data_of(None)
+    data = TINY_SRM if name in ROCK_EFFECTS else case_data(None)
     base = RunSpec(data).case()
     effect = registry()[name]
     off, high = effect.span(base)
@@ -37,7 +38,7 @@ def test_breakable_blocks_weakness_is_the_inverse_crushing_strength_and_zero_nev
 
 
 def test_soil_cases_have_no_rock_effects_and_unknown_names_are_refused():
-    soil = RunSpec(case_data_of(None)).case()
+    soil = RunSpec(case_data(None)).case()
     assert not ROCK_EFFECTS & set(effects_for(soil))
     with pytest.raises(CaseError, match="interface_friction"):
         effects_for(soil, ["interface_friction"])

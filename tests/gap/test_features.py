@@ -56,7 +56,7 @@ def test_the_envelope_of_the_peaks():
     # each peak is read 0.2 % low alike: c and tan(phi) scale together
     assert f["friction_deg"] == pytest.approx(phi, abs=0.2)
     assert f["cohesion"] == pytest.approx(c, rel=0.01)
-    assert f"peak@20" in f and f"residual@40" in f
+    assert "peak@20" in f and "residual@40" in f
 
 
 def test_a_short_last_log_step_does_not_make_a_steep_slope():

@@ -14,7 +14,7 @@ from tidem.case import CaseError, load_case, parse_case
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.gap.regions import REGION_LAYERS, region_features, run_profile
 from geometry.sample import build_sample
-from tidem.protocol.direct_shear import DirectShearTest, curve_summary, mohr_coulomb
+from tidem.protocol.direct_shear import DirectShearTest, curve_summary
 
 TINY = {
     "name": "tiny",
@@ -105,14 +105,6 @@ def test_frictionless_cohesionless_sample_shears_at_a_much_lower_stress_ratio(ti
     ratio_rough = curve_summary(rough, 20e3)["peak_shear_stress"] / 20e3
     ratio_slick = curve_summary(slick, 20e3)["peak_shear_stress"] / 20e3
     assert ratio_slick < 0.6 * ratio_rough
-
-
-def test_mohr_coulomb_fit_recovers_a_line():
-    sigma = np.array([10e3, 20e3, 40e3])
-    tau = 5e3 + sigma * np.tan(np.radians(30))
-    env = mohr_coulomb(sigma, tau)
-    assert env["cohesion"] == pytest.approx(5e3) and env["friction_deg"] == pytest.approx(30.0)
-    assert env["r2"] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("data, message", [

@@ -25,10 +25,11 @@ import pandas as pd
 
 from geometry.sample import cached_sample
 from tidem.case import Case, CaseError
-from tidem.case_materials import soil_material, wall_material
+from tidem.case_scene import soil_material, wall_material
 from tidem.io_atomic import atomic_write_text
 from tidem.packing import write_packing
-from tidem.protocol.direct_shear import LOWER, UPPER, DirectShearTest, curve_summary, mohr_coulomb
+from tidem.mohr_coulomb import mohr_coulomb
+from tidem.protocol.direct_shear import LOWER, UPPER, DirectShearTest, curve_summary
 
 YADE_SCRIPT = Path(__file__).with_name("yade_direct_shear.py")
 INSTALL_HINT = "YADE is not installed: apt-get install yade (Debian/Ubuntu, YADE 2023.02a), then run again"

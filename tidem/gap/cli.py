@@ -5,13 +5,15 @@ import sys
 from pathlib import Path
 
 from tidem.case import CaseError
+from tidem.cli_options import add_executor_arguments, add_quiet_argument
 
 
 def _twin(args) -> int:
     from tidem.gap.effects import effects_for
     from tidem.gap.twin import make_twin
-    from tidem.sweep.spec import RunSpec, case_data_of, parse_value
-    data = case_data_of(args.case)
+    from tidem.case import case_data
+    from tidem.sweep.spec import RunSpec, parse_value
+    data = case_data(args.case)
     case = RunSpec(data).case()
     if bool(args.effect) == bool(args.set):
         raise CaseError("gap twin: give either --effect NAME --strength X or --set SECTION.KEY=VALUE ...")
@@ -46,8 +48,8 @@ def _progress(quiet: bool):
 
 def _diagnose(args) -> int:
     from tidem.gap.diagnose import diagnose
-    from tidem.sweep.spec import case_data_of
-    d = diagnose(case_data_of(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
+    from tidem.case import case_data
+    d = diagnose(case_data(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
                  args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet))
     print(f"verdict: {d['verdict']} (calibration gap index {d['gap_calibration']:.2f}, significant from "
           f"{d['significance_threshold']:.2f}: {d['significant_gap']:g} or the largest seed null gap)")
@@ -63,8 +65,8 @@ def _diagnose(args) -> int:
 
 def _validate(args) -> int:
     from tidem.gap.validate import validate
-    from tidem.sweep.spec import case_data_of
-    report = validate(case_data_of(args.case), args.out, args.effects, args.seeds, args.noise, args.twin_seed,
+    from tidem.case import case_data
+    report = validate(case_data(args.case), args.out, args.effects, args.seeds, args.noise, args.twin_seed,
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
                       progress=_progress(args.quiet), fields=args.fields)
     for row in report["twins"]:
@@ -80,7 +82,6 @@ def _validate(args) -> int:
 
 def add_gap_parser(sub) -> None:
     """The `gap` subcommand and its three actions."""
-    from tidem.cli import add_executor_arguments
     gap = sub.add_parser("gap", help="diagnose the sim-to-real gap (twin, diagnose, validate)")
     actions = gap.add_subparsers(dest="action", metavar="ACTION", required=True)
     twin = actions.add_parser("twin", help="'measured' data from the model with a hidden effect, another seed, noise")
@@ -114,7 +115,6 @@ def add_gap_parser(sub) -> None:
 
 
 def _common(parser) -> None:
-    from tidem.cli import add_executor_arguments
     from tidem.gap.diagnose import SEEDS
     parser.add_argument("--holdout-sigma", type=float, nargs="+", metavar="KPA",
                         help="observed normal stresses kept out of the diagnosis (default the largest)")
@@ -123,5 +123,5 @@ def _common(parser) -> None:
                         help=f"packing seeds of the model's scatter, 3 to 20 (default {SEEDS})")
     parser.add_argument("--noise", type=float, default=0.0,
                         help="measurement noise of the shear stress, x the peak (default 0; validate: 0.02)")
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_quiet_argument(parser)
     add_executor_arguments(parser)

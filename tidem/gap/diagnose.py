@@ -35,7 +35,7 @@ from tidem.gap.scatter import mean_and_scale, seed_null_gaps
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
-from tidem.sweep.calibrate import check_same_box, read_observed
+from tidem.observed import check_same_box, read_observed
 
 SEEDS = 5
 PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range above its off strength

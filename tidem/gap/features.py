@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from tidem.gap.regions import QUANTITIES, region_features
+from tidem.mohr_coulomb import mohr_coulomb
 
 SMOOTHING_STRAIN = 0.01                       # running-mean width (strain)
 WINDOWS = ((0.0, 0.02), (0.02, 0.06), (0.06, 0.12), (0.12, 0.2), (0.2, 0.25))  # strain windows
@@ -98,12 +99,6 @@ def curve_features(frame: pd.DataFrame) -> dict[str, float]:
     return features
 
 
-def envelope(sigmas_pa: np.ndarray, peaks_pa: np.ndarray) -> dict[str, float]:
-    """Least-squares tau = c + sigma tan(phi) of the peaks: cohesion (Pa) and friction_deg."""
-    slope, intercept = np.polyfit(sigmas_pa, peaks_pa, 1)
-    return {"cohesion": float(intercept), "friction_deg": float(math.degrees(math.atan(slope)))}
-
-
 def features_of(curves: dict[float, pd.DataFrame], shear_disp_scale: float | None = None) -> dict[str, float]:
     """All features of curves by normal stress (kPa): "<feature>@<sigma kPa>" for each curve
     and, with two or more normal stresses, the envelope's "cohesion" and "friction_deg".
@@ -122,7 +117,8 @@ def features_of(curves: dict[float, pd.DataFrame], shear_disp_scale: float | Non
                 out[f"{name}@{sigma:g}"] = value
     if len(curves) >= 2:
         sigmas = np.array(sorted(curves))
-        out.update(envelope(1e3 * sigmas, np.array([out[f"peak@{s:g}"] for s in sigmas])))
+        fit = mohr_coulomb(1e3 * sigmas, np.array([out[f"peak@{s:g}"] for s in sigmas]))
+        out.update(cohesion=fit["cohesion"], friction_deg=fit["friction_deg"])
     return out
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tidem.gap.model import output_overrides
 from tidem.io_atomic import atomic_write_text
-from tidem.sweep.calibrate import observed_from_run
+from tidem.observed import observed_from_run
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 

@@ -21,11 +21,12 @@ import pandas as pd
 
 from geometry.sample import Sample, cached_sample
 from tidem.case import Case, check_normal_stresses
-from tidem.case_materials import rock_material, soil_material, wall_material
-from tidem.engine import Scene, Simulation
+from tidem.case_scene import crushing_forces, shear_scene
+from tidem.engine import Simulation
 from tidem.analysis import snapshot as snapshot_io
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.io_atomic import atomic_write_text
+from tidem.mohr_coulomb import mohr_coulomb
 from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
@@ -45,31 +46,15 @@ class DirectShearTest:
         top = float(np.max(packing.centers[:, 2] + packing.radii))
         self.box = ShearBox(box.length, box.width, box.height, top=top + 2 * case.soil.radius_max,
                             overhang=0.3 * box.length + 2 * case.soil.radius_max, gap=box.gap)
-        scene = Scene(gravity=(0, 0, -9.81), damping=case.test.damping, timestep_safety=case.test.timestep_safety,
-                      density_scale=case.test.density_scale)
-        soil = scene.add_material(soil_material(case))
-        rock = scene.add_material(rock_material(case))
-        wall = scene.add_material(wall_material(case))
-        scene.materials.set_pair(soil, rock, friction_deg=case.rock.interface_friction_deg, is_cohesive=False,
-                                 moment_law=False)
         self.platen_height = top + 0.25 * case.soil.radius_min
-        for body in self.box.wall_bodies(wall, platen_height=self.platen_height):
-            scene.add_wall(body)
-        free = packing.clumps < 0
-        scene.add_spheres(packing.centers[free], packing.radii[free], soil)
-        for k, volume in enumerate(sample.block_volumes):
-            members = packing.clumps == k
-            scene.add_clump(packing.centers[members], packing.radii[members], rock, volume=volume)
-        self.sim = Simulation(scene)
+        self.sim = Simulation(shear_scene(case, packing, sample.block_volumes, self.box, self.platen_height))
         self.block_volumes = np.asarray(sample.block_volumes, dtype=float)
-        # force (N) that crushes each block: strength x d^2, d its volume-equivalent diameter
-        self.crushing_force = (case.rock.crushing_strength_kpa * 1e3
-                               * np.cbrt(6.0 * self.block_volumes / math.pi) ** 2)
+        self.crushing_force = crushing_forces(case, self.block_volumes)  # N per block
         self.upper = [self.sim.wall_index(n) for n in UPPER]
         self.lower = [self.sim.wall_index(n) for n in LOWER]
         self.platen = self.sim.wall_index("platen")
         self.target_force = normal_stress * self.box.area
-        d_mean = packing.radii[free].mean() * 2
+        d_mean = packing.radii[packing.clumps < 0].mean() * 2
         # shear speed (relative, m/s) from the inertial number I = (v / H) d sqrt(rho / sigma), real rho;
         # with density scaling the test's own inertial number is I sqrt(density_scale)
         self.shear_speed = case.test.inertial_number * box.height / (d_mean * math.sqrt(case.soil.density / normal_stress))
@@ -241,17 +226,6 @@ def curve_summary(frame: pd.DataFrame, normal_stress: float) -> dict:
         "box_force_disagreement_mean": float(agreement.mean() / max(tau[k], 1e-300)) if len(agreement) else None,
         "inertial_number": float(frame["inertial_number"].iloc[0]),
     }
-
-
-def mohr_coulomb(sigma: np.ndarray, tau: np.ndarray) -> dict:
-    """Least-squares tau = c + sigma tan(phi): cohesion (Pa), friction_deg, r2, rms residual (Pa)."""
-    slope, intercept = np.polyfit(sigma, tau, 1)
-    fit = intercept + slope * sigma
-    ss_res = float(np.sum((tau - fit) ** 2))
-    ss_tot = float(np.sum((tau - tau.mean()) ** 2))
-    return {"cohesion": float(intercept), "friction_deg": float(math.degrees(math.atan(slope))),
-            "r2": 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0, "rms_residual": math.sqrt(ss_res / len(tau)),
-            "points": len(tau)}
 
 
 def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False) -> dict:

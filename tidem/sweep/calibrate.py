@@ -1,19 +1,7 @@
 """Calibration of micro-parameters against measured shear curves (the paper's manual
 fit of friction, cohesion and the soil-rock interface, done by an optimizer).
 
-Observed data (shared/spec/interfaces.md): a TOML or JSON file naming one CSV per
-normal stress (columns shear_strain, shear_stress in Pa, optionally normal_disp in m)
-and the box size:
-
-    box_length = 0.2        # m
-    box_width = 0.2         # m
-    [[curve]]
-    sigma_kpa = 13.9
-    file = "obs_13.9.csv"   # relative to the TOML file
-    profile = "profile_13.9.csv"   # optional: the end-of-shear height profile (tidem/gap/regions.py)
-
-A curve's profile is read into its frame's ``attrs["profile"]``; the gap diagnosis uses it,
-the calibration does not.
+Observed data: an index of measured curves (tidem/observed.py).
 
 Loss (stated): for each calibration normal stress, the model's shear stress at the
 observed strains minus the observed, divided by the observed peak, and (when
@@ -31,8 +19,6 @@ parameters).
 from __future__ import annotations
 
 import json
-import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,85 +26,10 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from tidem.case import CaseError
-from tidem.gap.regions import layer_profile, read_profile, run_profile
 from tidem.io_atomic import atomic_write_text
+from tidem.observed import Observed, check_same_box, read_observed
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # Python 3.10
-    import tomli as tomllib
-
-
-@dataclass(frozen=True)
-class Observed:
-    """Measured curves by normal stress (kPa) and the box they were measured in (m)."""
-
-    curves: dict
-    box_length: float
-    box_width: float
-
-
-def read_observed(path: str | Path) -> Observed:
-    """Observed curves from their TOML/JSON index (format in the module docstring)."""
-    path = Path(path)
-    text = path.read_text()
-    data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
-    for key in ("box_length", "box_width", "curve"):
-        if key not in data:
-            raise CaseError(f"{path}: the observed data needs '{key}'")
-    curves = {}
-    for entry in data["curve"]:
-        frame = pd.read_csv(path.parent / entry["file"])
-        missing = {"shear_strain", "shear_stress"} - set(frame.columns)
-        if missing:
-            raise CaseError(f"{entry['file']}: missing column(s) {sorted(missing)}")
-        if "profile" in entry:
-            try:
-                frame.attrs["profile"] = read_profile(path.parent / entry["profile"])
-            except ValueError as err:
-                raise CaseError(str(err)) from None
-        curves[float(entry["sigma_kpa"])] = frame
-    return Observed(curves, float(data["box_length"]), float(data["box_width"]))
-
-
-def with_noise(curve: pd.DataFrame, noise: float, rng: np.random.Generator) -> pd.DataFrame:
-    """The curve with Gaussian noise of `noise` x its peak added to its shear stress (the
-    measurement noise model of twin data)."""
-    stress = curve["shear_stress"]
-    return curve.assign(shear_stress=stress + noise * stress.max() * rng.standard_normal(len(curve)))
-
-
-def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0, seed: int = 0) -> Path:
-    """Observed data made from a tidem run (twin data): each normal stress's shear_strain,
-    shear_stress and normal_disp, with Gaussian noise of `noise` x the curve's peak added to
-    the stress, and, when the run wrote snapshots, its end-of-shear profile as one marker
-    per layer (noise-free); written beside the TOML index `index`."""
-    run_dir, index = Path(run_dir), Path(index)
-    index.parent.mkdir(parents=True, exist_ok=True)
-    case = json.loads((run_dir / "case.json").read_text())
-    rng = np.random.default_rng(seed)
-    lines = [f"box_length = {case['box']['length']}", f"box_width = {case['box']['width']}"]
-    for folder in sorted(run_dir.glob("sigma_*")):
-        frame = with_noise(pd.read_csv(folder / "shear.csv")[["shear_strain", "shear_stress", "normal_disp"]],
-                           noise, rng)
-        name = f"observed_{folder.name}.csv"
-        frame.to_csv(index.parent / name, index=False)
-        lines += ["[[curve]]", f"sigma_kpa = {folder.name.removeprefix('sigma_')}", f'file = "{name}"']
-        profile = run_profile(folder)
-        if profile is not None:
-            layer_profile(profile).to_csv(index.parent / f"profile_{folder.name}.csv", index=False)
-            lines.append(f'profile = "profile_{folder.name}.csv"')
-    index.write_text("\n".join(lines) + "\n")
-    return index
-
-
-def check_same_box(case, observed: Observed) -> None:
-    """CaseError unless the observed curves come from a box of the case's length and width."""
-    if not (np.isclose(case.box.length, observed.box_length) and np.isclose(case.box.width, observed.box_width)):
-        raise CaseError(f"the observed box is {observed.box_length} x {observed.box_width} m, the case's "
-                        f"{case.box.length} x {case.box.width} m: stresses would not compare")
 
 
 def parse_bounds(texts: list[str]) -> dict[str, tuple[float, float]]:

@@ -8,7 +8,6 @@ import itertools
 import json
 import sys
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 from tidem.case import Case, CaseError, check_normal_stresses, parse_case
 
@@ -46,18 +45,6 @@ class RunSpec:
         text = json.dumps({"format": RUN_FORMAT, "case": asdict(self.case()), "sigmas": self.sigmas()},
                           sort_keys=True, default=list)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def case_data_of(path: str | Path | None) -> dict:
-    """A case file's TOML data (None: the embedded default case)."""
-    from importlib import resources
-    if path is None:
-        data = tomllib.loads(resources.files("tidem").joinpath("default_case.toml").read_text())
-        data.setdefault("name", "soil-quick")
-        return data
-    data = tomllib.loads(Path(path).read_text())
-    data.setdefault("name", Path(path).stem)
-    return data
 
 
 def parse_value(text: str):
