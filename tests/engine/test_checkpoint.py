@@ -45,3 +45,25 @@ def test_a_checkpoint_of_another_scene_is_refused(tmp_path):
     other.add_sphere((0, 0, 0), 0.01)
     with pytest.raises(ValueError, match="does not match this scene"):
         checkpoint.load(Simulation(other), tmp_path / "state.npz")
+
+
+def test_a_checkpoint_keeps_a_servo_and_a_released_clump(tmp_path):
+    """The declared state (tidem.engine.fields.STATE_FIELDS) covers what the API changes during
+    a run: a servo-controlled wall and a clump released into its spheres continue bitwise."""
+    scene = scene_with_everything()
+    scene.add_wall(walls.rectangle("lid", (0, 0, 0.06), (0.1, 0, 0), (0, 0.1, 0), 0))
+    sim = Simulation(scene)
+    sim.run(6000)
+    sim.set_wall_servo("lid", (0, 0, 1), 0.5, max_speed=0.5, integral_gain=0.05)
+    sim.release_clumps([0])
+    sim.run(9000)  # the lid comes down onto the settled spheres
+    checkpoint.save(sim, tmp_path / "state.npz")
+    sim.run(800)
+    restored = Simulation(scene)
+    checkpoint.load(restored, tmp_path / "state.npz")
+    restored.run(800)
+    assert (restored.clump_ids() == -1).all() and restored.kinetic_energy() == sim.kinetic_energy()
+    np.testing.assert_array_equal(restored.positions(), sim.positions())
+    np.testing.assert_array_equal(restored.wall_forces(), sim.wall_forces())
+    np.testing.assert_array_equal(restored.wall_velocities(), sim.wall_velocities())
+    assert abs(restored.wall_forces()[1, 2]) > 0.0  # the lid carries load: the servo acted
