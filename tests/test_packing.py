@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tidem.packing import Packing, read_packing, write_packing
+from tidem.packing import Packing, cell_order, read_packing, write_packing
 
 
 def test_round_trip_keeps_every_digit_and_the_clump_column(tmp_path):
@@ -54,3 +54,16 @@ def test_cell_order_keeps_every_sphere_and_each_clump_whole_and_contiguous():
     free = ordered.clumps < 0
     x_cells = cell[free, 0]
     assert np.all(np.diff(x_cells) >= 0)  # free spheres run through the cells in x order
+
+
+def test_cell_order_depends_on_where_the_bodies_are_not_on_their_given_order():
+    rng = np.random.default_rng(5)
+    centers, radii = rng.uniform(0, 0.1, (60, 3)), rng.uniform(0.002, 0.004, 60)
+    clumps = np.full(60, -1)
+    clumps[10:14] = 0
+    order = cell_order(centers, radii, clumps)
+    np.testing.assert_array_equal(order[cell_order(centers[order], radii[order], clumps[order])], order)
+    free = rng.permutation(np.r_[0:10, 14:60])
+    shuffle = np.r_[free[:20], np.arange(10, 14), free[20:]]  # the clump's members stay together, in order
+    again = shuffle[cell_order(centers[shuffle], radii[shuffle], clumps[shuffle])]
+    np.testing.assert_array_equal(again, order)  # the same spheres in the same places, whatever the file order

@@ -42,25 +42,36 @@ class Packing:
         return (self.centers - r).min(axis=0), (self.centers + r).max(axis=0)
 
     def in_cell_order(self) -> Packing:
-        """The same spheres, bodies (free spheres; clumps kept whole, members in their order)
-        sorted by the grid cell, of side the largest diameter, of their centre (x, then y,
-        then z): contact partners end up near each other in memory, which speeds the contact
-        loop of large samples. Clump ids are renumbered in their new order."""
-        n = len(self)
-        body = np.where(self.clumps < 0, -1 - np.arange(n), self.clumps)
-        _, inverse = np.unique(body, return_inverse=True)
-        centre = np.zeros((inverse.max() + 1, 3))
-        np.add.at(centre, inverse, self.centers)
-        centre /= np.bincount(inverse)[:, None]
-        cell = np.floor((centre - centre.min(axis=0)) / (2.0 * self.radii.max())).astype(np.int64)
-        rank = np.empty(len(centre), np.int64)
-        rank[np.lexsort((cell[:, 2], cell[:, 1], cell[:, 0]))] = np.arange(len(centre))
-        order = np.lexsort((np.arange(n), rank[inverse]))
+        """The same spheres in :func:`cell_order` (contact partners end up near each other in
+        memory, which speeds the contact loop of large samples); clump ids are renumbered in
+        their new order."""
+        order = cell_order(self.centers, self.radii, self.clumps)
         clumps = self.clumps[order]
         members = clumps >= 0
         _, first, renumbered = np.unique(clumps[members], return_index=True, return_inverse=True)
         clumps[members] = np.argsort(np.argsort(first))[renumbered]
         return Packing(self.centers[order], self.radii[order], clumps)
+
+
+def cell_order(centers: np.ndarray, radii: np.ndarray, clumps: np.ndarray) -> np.ndarray:
+    """The permutation that sorts bodies (free spheres; clumps kept whole, members in their
+    order) by the grid cell, of side the largest diameter, of their centre (x, then y, then
+    z), and within a cell by the centre's coordinates: new position k holds sphere order[k].
+    The sorted order depends on where the bodies are, not on the order they are given in
+    (only exact duplicates keep their given order), so sorting again gives the identity."""
+    n = len(radii)
+    body = np.where(clumps < 0, -1 - np.arange(n), clumps)
+    _, inverse = np.unique(body, return_inverse=True)
+    centre = np.zeros((inverse.max() + 1, 3))
+    np.add.at(centre, inverse, centers)
+    centre /= np.bincount(inverse)[:, None]
+    first = np.full(len(centre), n)
+    np.minimum.at(first, inverse, np.arange(n))
+    cell = np.floor((centre - centre.min(axis=0)) / (2.0 * radii.max())).astype(np.int64)
+    rank = np.empty(len(centre), np.int64)
+    rank[np.lexsort((first, centre[:, 2], centre[:, 1], centre[:, 0], cell[:, 2], cell[:, 1], cell[:, 0]))] = \
+        np.arange(len(centre))
+    return np.lexsort((np.arange(n), rank[inverse]))
 
 
 def read_packing(path: str | os.PathLike) -> Packing:

@@ -1,4 +1,6 @@
-"""Neighbour rows: completeness for polydisperse spheres, capacity errors (tidem/engine/neighbors.py)."""
+"""Neighbour rows: completeness for polydisperse spheres, capacity errors (tidem/engine/neighbors.py).
+The scenes keep their spheres in the given order (Scene.sphere_order), so a row's index is the
+sphere's id."""
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -8,7 +10,7 @@ from tidem.engine import CapacityError, Material, Scene, Simulation, walls
 
 
 def polydisperse_scene(max_neighbors=48):
-    scene = Scene(gravity=(0, 0, 0), damping=0.0, max_neighbors=max_neighbors)
+    scene = Scene(gravity=(0, 0, 0), damping=0.0, max_neighbors=max_neighbors, sphere_order="given")
     m = scene.add_material(Material())
     big = random_cloud((0, 0, 0), (0.2, 0.2, 0.2), (0.015, 0.018), 40, seed=1)
     scene.add_spheres(big.centers, big.radii, m)
@@ -50,7 +52,7 @@ def test_a_full_contact_table_is_an_error_naming_the_capacity():
 
 def test_static_shear_force_survives_many_neighbor_rebuilds():
     """A held tangential force is identical after rebuilds that reshuffle the row."""
-    scene = Scene(gravity=(0, 0, 0), damping=0.0)
+    scene = Scene(gravity=(0, 0, 0), damping=0.0, sphere_order="given")
     m = scene.add_material(Material(young=40e6, poisson=0.5, friction_deg=30.0))
     scene.add_sphere((0, 0, 0), 0.01, m, blocked="xyzXYZ")
     scene.add_sphere((0.0199, 0, 0), 0.01, m, velocity=(0, 1e-3, 0), blocked="xyzXYZ")
@@ -77,7 +79,7 @@ def test_static_shear_force_survives_many_neighbor_rebuilds():
 def test_a_full_wall_table_is_an_error_naming_the_capacity():
     """A sphere in a box corner is within reach of three faces; a table of one entry per
     sphere on average (two for the two spheres) cannot hold them."""
-    scene = Scene(gravity=(0, 0, 0), max_wall_contacts=1)
+    scene = Scene(gravity=(0, 0, 0), max_wall_contacts=1, sphere_order="given")
     m = scene.add_material(Material())
     for name, edge1, edge2 in (("floor", (1, 0, 0), (0, 1, 0)), ("x0", (0, 1, 0), (0, 0, 1)),
                                ("y0", (1, 0, 0), (0, 0, 1))):

@@ -1,11 +1,13 @@
-"""The engine's state after a fixed run equals, bitwise, a reference saved by an earlier
-build of the engine: a rewrite of the engine's code (its modules, the order its loops are
-written in) must leave the arithmetic as it was. Two scenes: the mixed scene of
-test_stepping (cohesive bonds, rolling moments, three clumps, walls with friction, a servo
-lid; 9,507 steps, serial launch) and the benchmark scene of a 1,400-sphere bed (600 steps,
-the launch chosen by the sample). The reference was written on this project's x86-64 test
-machine with Taichi 1.7.4 (`python -m tests.engine.test_reference_state` writes it anew);
-Taichi compiles for the host's CPU, so another processor may round differently."""
+"""The engine's state after a fixed run equals, bitwise, a saved reference: a rewrite of the
+engine's code (its modules, the order its loops are written in) must leave the arithmetic as
+it was. Scenes: the mixed scene of test_stepping (cohesive bonds, rolling moments, three
+clumps, walls with friction, a servo lid; 9,507 steps, serial launch), stepped in the order
+its spheres are given ("mixed": the reference of the engine as it was before it was split
+into modules, 2026-12-15) and sorted by cell, the default ("mixed_cells"); and the benchmark
+scene of a 1,400-sphere bed in cell order (600 steps, the launch chosen by the sample, lanes
+on two threads). The reference was written on this project's x86-64 test machine with
+Taichi 1.7.4 (`python -m tests.engine.test_reference_state` writes it anew); Taichi compiles
+for the host's CPU, so another processor may round differently."""
 import sys
 from pathlib import Path
 
@@ -31,10 +33,11 @@ def state_arrays(sim: Simulation, prefix: str) -> dict:
 
 
 def reference_run_states() -> dict:
-    mixed = settle_bond_and_press("serial")
+    given = settle_bond_and_press("serial", sphere_order="given")
+    cells = settle_bond_and_press("serial")
     bed_sim = Simulation(bench_scene(bed("cells")))
     bed_sim.run(600)
-    return {**state_arrays(mixed, "mixed"), **state_arrays(bed_sim, "bed")}
+    return {**state_arrays(given, "mixed"), **state_arrays(cells, "mixed_cells"), **state_arrays(bed_sim, "bed")}
 
 
 def test_the_engine_gives_the_reference_state_bitwise():

@@ -22,9 +22,10 @@ from tidem.packing import Packing
 L = 0.12
 
 
-def mixed_scene():
-    """A walled column of cohesive spheres with rolling resistance, three clumps on top and a lid."""
-    scene = Scene(gravity=(0, 0, -9.81), damping=0.3, timestep_safety=0.5)
+def mixed_scene(shuffle=None, sphere_order="cells"):
+    """A walled column of cohesive spheres with rolling resistance, three clumps on top and a lid;
+    shuffle: a permutation of the 250 column spheres, the order they are added in."""
+    scene = Scene(gravity=(0, 0, -9.81), damping=0.3, timestep_safety=0.5, sphere_order=sphere_order)
     soil = scene.add_material(Material(young=40e6, poisson=0.05, friction_deg=18.0, moment_law=True,
                                        eta_roll=0.3, is_cohesive=True, normal_cohesion=2e4,
                                        shear_cohesion=2e4))
@@ -37,12 +38,13 @@ def mixed_scene():
     for center in ((0.03, 0.03, 0.17), (0.08, 0.07, 0.17), (0.05, 0.09, 0.13)):
         asymmetric_clump(scene, soil, center=center)
     cloud = random_cloud((0, 0, 0), (L, L, 0.11), (0.006, 0.009), 250, seed=3)
-    scene.add_spheres(cloud.centers, cloud.radii, soil)
+    keep = np.arange(250) if shuffle is None else shuffle
+    scene.add_spheres(cloud.centers[keep], cloud.radii[keep], soil)
     return scene
 
 
-def settle_bond_and_press(stepping: str) -> Simulation:
-    sim = Simulation(mixed_scene(), stepping=stepping)
+def settle_bond_and_press(stepping: str, shuffle=None, sphere_order="cells") -> Simulation:
+    sim = Simulation(mixed_scene(shuffle, sphere_order), stepping=stepping)
     sim.run(6000)
     sim.set_cohesion_now()
     sim.set_wall_servo("lid", (0, 0, 1), 20.0, max_speed=2.0)
@@ -78,8 +80,8 @@ def bed(order: str) -> Packing:
     """1,400 spheres in a box, in cell order or shuffled, grown by a tenth so that they overlap
     and push apart (contacts and rebuilds at once): six SUM_CHUNK chunks, so two lanes both
     get spheres (and contacts that cross between them)."""
-    cloud = random_cloud((0, 0, 0), (0.16, 0.16, 0.08), (0.004, 0.006), 1400, seed=5).in_cell_order()
-    cloud = Packing(cloud.centers, 1.1 * cloud.radii, cloud.clumps)
+    cloud = random_cloud((0, 0, 0), (0.16, 0.16, 0.08), (0.004, 0.006), 1400, seed=5)
+    cloud = Packing(cloud.centers, 1.1 * cloud.radii, cloud.clumps).in_cell_order()
     if order == "shuffled":
         keep = np.random.default_rng(0).permutation(len(cloud.radii))
         cloud = Packing(cloud.centers[keep], cloud.radii[keep], cloud.clumps[keep])
@@ -91,7 +93,9 @@ def test_lanes_share_a_bed_bitwise_and_are_chosen_only_for_an_ordered_one():
         pytest.skip("the bed is sized for two lanes (six chunks); the lanes' bitwise state is tested above")
     states = []
     for order, stepping in (("cells", "serial"), ("cells", None), ("shuffled", None)):
-        sim = Simulation(bench_scene(bed(order)), stepping=stepping)
+        scene = bench_scene(bed(order))
+        scene.sphere_order = "given"  # the engine keeps the file's order (by default it sorts by cell)
+        sim = Simulation(scene, stepping=stepping)
         sim.run(600)
         states.append(sim)
     assert states[1].launch == "lanes" and states[1].lane_crossing <= LANES_MAX_CROSSING

@@ -1,5 +1,10 @@
 """The simulation's Taichi fields: declared once from the scene, with their initial values.
 
+The spheres are kept in the order of Scene.sphere_order: by default sorted by grid cell
+(tidem.packing.cell_order, clumps kept whole), so that contact partners lie near each other
+in memory and the CPU lanes share few contacts, whatever order the scene lists them in; the
+read-back (tidem/engine/readback.py) returns them in the scene's order.
+
 A write to a Taichi field closes the tree of the fields declared so far, and a process
 may hold 512 trees; so a Simulation declares every field first and writes their initial
 values last (:meth:`FieldAllocation._write_initial_values`), making one tree.
@@ -18,6 +23,7 @@ from tidem.engine.forces import SUM_CHUNK
 from tidem.engine.history import HistoryTable
 from tidem.engine.scene import Scene
 from tidem.engine.types import real, vec3
+from tidem.packing import cell_order
 
 STATE_FIELDS = (
     # spheres (position_at_rebuild: where the rebuild test measures the moves from)
@@ -72,6 +78,12 @@ class FieldAllocation:
         run-time settings (their initial values kept for _write_initial_values)."""
         self._initial_values = []  # see _initially
         spheres = scene.sphere_arrays()
+        # the engine's order of the spheres (Scene.sphere_order): row k holds the scene's
+        # sphere sphere_order[k]; the scene's sphere i is row sphere_rank[i]
+        self.sphere_order = (cell_order(spheres["position"], spheres["radius"], spheres["clump"])
+                             if scene.sphere_order == "cells" else np.arange(self.n))
+        self.sphere_rank = np.argsort(self.sphere_order)
+        spheres = {key: values[self.sphere_order] for key, values in spheres.items()}
         mats = scene.materials.arrays()
         self._allocate_spheres(spheres, mats)
         self._allocate_materials(mats)

@@ -2,7 +2,9 @@
 
 Callers read the state through these methods (never the Taichi fields): positions (m),
 velocities (m/s), forces (N), contact tables, clump states, wall forces, and the derived
-unbalanced force and kinetic energy.
+unbalanced force and kinetic energy. Spheres come back in the scene's order and contacts
+name the scene's sphere ids, whatever order the engine keeps them in
+(``Simulation.sphere_order``, tidem/engine/fields.py).
 """
 import math
 
@@ -28,43 +30,47 @@ class StateReadback:
         """(B, 3) displacement (m) of each wall body since the start."""
         return self.wall_displacement.to_numpy()[: len(self.wall_names)]
 
+    def _in_scene_order(self, field) -> np.ndarray:
+        """A per-sphere field's values, sphere i of the scene in row i."""
+        return field.to_numpy()[self.sphere_rank]
+
     def positions(self) -> np.ndarray:
-        return self.position.to_numpy()
+        return self._in_scene_order(self.position)
 
     def velocities(self) -> np.ndarray:
-        return self.velocity.to_numpy()
+        return self._in_scene_order(self.velocity)
 
     def angular_velocities(self) -> np.ndarray:
-        return self.angular_velocity.to_numpy()
+        return self._in_scene_order(self.angular_velocity)
 
     def rotations(self) -> np.ndarray:
         """(N, 3) cumulative rotation vectors, sum of w dt (rad)."""
-        return self.rotation.to_numpy()
+        return self._in_scene_order(self.rotation)
 
     def orientations(self) -> np.ndarray:
         """(N, 4) unit quaternions (w, x, y, z)."""
-        return self.orientation.to_numpy()
+        return self._in_scene_order(self.orientation)
 
     def forces(self) -> np.ndarray:
         """(N, 3) contact force (N) on each sphere from the last step (gravity excluded)."""
-        return self.force.to_numpy()
+        return self._in_scene_order(self.force)
 
     def torques(self) -> np.ndarray:
-        return self.torque.to_numpy()
+        return self._in_scene_order(self.torque)
 
     def radii(self) -> np.ndarray:
-        return self.radius.to_numpy()
+        return self._in_scene_order(self.radius)
 
     def masses(self) -> np.ndarray:
-        return self.mass.to_numpy()
+        return self._in_scene_order(self.mass)
 
     def inertias(self) -> np.ndarray:
-        return self.inertia.to_numpy()
+        return self._in_scene_order(self.inertia)
 
     def clump_ids(self) -> np.ndarray:
         """(N,) the clump each sphere belongs to, -1 for a free sphere (and for the members of
         a released clump)."""
-        return self.clump.to_numpy()
+        return self._in_scene_order(self.clump)
 
     def _table(self, table, count) -> tuple[np.ndarray, dict]:
         """The touching entries of a packed table (its rows fill its first entries in sphere
@@ -76,19 +82,24 @@ class StateReadback:
         return rows[live], {k: v[live] for k, v in data.items()}
 
     def contacts(self) -> dict[str, np.ndarray]:
-        """Current sphere-sphere contacts: id1 < id2, normal (1 to 2), normal_force (N,
-        > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
+        """Current sphere-sphere contacts: id1 < id2 (the scene's sphere ids), normal (1 to 2),
+        normal_force (N, > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
         rows, d = self._table(self.sphere_contacts, self.sphere_count)
-        return {"id1": rows, "id2": d["partner"], "normal": d["normal"], "normal_force": d["normal_force"],
-                "shear_force": d["shear_force"], "bending_moment": d["bending_moment"],
-                "twisting_moment": d["twisting_moment"], "bonded": d["bonded"].astype(bool)}
+        id1, id2 = self.sphere_order[rows], self.sphere_order[d["partner"]]
+        # a pair the engine holds the other way round: body 1 and body 2 swap, so the normal,
+        # the shear force and the bending moment change sign (tidem/engine/contact_law.py)
+        sign = np.where(id1 < id2, 1.0, -1.0)[:, None]
+        return {"id1": np.minimum(id1, id2), "id2": np.maximum(id1, id2), "normal": sign * d["normal"],
+                "normal_force": d["normal_force"], "shear_force": sign * d["shear_force"],
+                "bending_moment": sign * d["bending_moment"], "twisting_moment": d["twisting_moment"],
+                "bonded": d["bonded"].astype(bool)}
 
     def wall_contacts_table(self) -> dict[str, np.ndarray]:
         """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
         sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
         rows, d = self._table(self.wall_contacts, self.wall_count)
         face_body = self.face_body.to_numpy()
-        return {"sphere": rows, "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
+        return {"sphere": self.sphere_order[rows], "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
                 "bending_moment": d["bending_moment"], "twisting_moment": d["twisting_moment"],
                 "bonded": d["bonded"].astype(bool)}

@@ -45,7 +45,10 @@ class Scene:
     3.7 spheres per sphere in the quick soil sample, 15 at most; one row may
     hold more than the average); cohesion_on_new_contacts: bond every new cohesive contact;
     facet_radius_factor: the wall side's radius in Ip2 is this times the sphere
-    radius (1: the spec and YADE's Wall; 2: YADE 2023 facets).
+    radius (1: the spec and YADE's Wall; 2: YADE 2023 facets); sphere_order: how the
+    engine orders the spheres in memory, "cells" (sorted by grid cell, the same state for
+    any order the spheres are added in) or "given" (the order they are added in); the
+    read-back is in the given order either way.
     """
 
     materials: MaterialTable = field(default_factory=MaterialTable)
@@ -59,6 +62,7 @@ class Scene:
     max_wall_contacts: int = 8
     cohesion_on_new_contacts: bool = False
     facet_radius_factor: float = 1.0
+    sphere_order: str = "cells"
     walls: list[WallBody] = field(default_factory=list)
     clumps: list[ClumpProperties] = field(default_factory=list)
     clump_velocities: list[tuple] = field(default_factory=list)
@@ -197,6 +201,8 @@ class Scene:
             raise ValueError(f"skin = {self.skin} m must be > 0")
         if self.max_neighbors < 1 or self.max_wall_contacts < 1:
             raise ValueError("max_neighbors and max_wall_contacts must be >= 1")
+        if self.sphere_order not in ("cells", "given"):
+            raise ValueError(f"sphere_order = {self.sphere_order!r} must be 'cells' or 'given'")
         if self.facet_radius_factor <= 0:
             raise ValueError(f"facet_radius_factor = {self.facet_radius_factor} must be > 0")
         self.resolved_timestep()

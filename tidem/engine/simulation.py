@@ -128,7 +128,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         for field_, value in ((self.velocity, velocity), (self.angular_velocity, angular_velocity)):
             if value is not None:
                 arr = field_.to_numpy()
-                arr[ids] = value
+                arr[self.sphere_rank[ids]] = value
                 field_.from_numpy(arr)
 
     def wall_index(self, name: str) -> int:
