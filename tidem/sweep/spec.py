@@ -16,7 +16,7 @@ if sys.version_info >= (3, 11):
 else:  # Python 3.10
     import tomli as tomllib
 
-RUN_FORMAT = 1  # bump when a change of the code changes what a run gives
+RUN_FORMAT = 2  # bump when a change of the code changes what a run gives
 
 
 @dataclass(frozen=True)
