@@ -1,9 +1,15 @@
-"""The benchmark suite of issue 11: tidem and YADE on the same settled dense packings, the
-direct shear step of the quick cases, the Voronoi and render steps; a table, a JSON file
-and the scaling figure.
+"""The benchmark suite: tidem and YADE on the same settled packings, the direct shear step of
+the quick cases, the Voronoi and render steps; a table, a JSON file and the scaling figure.
 
-    python benchmarks/suite.py [--sizes 1000 10000 100000] [--steps 200] [--warmup 3000] [--windows 5]
-                               [--threads 2] [--yade yade] [--arch cpu] [--out benchmarks/results]
+    python benchmarks/suite.py [--scenes compact shuffled beds] [--sizes 1000 10000 100000] [--steps 200]
+                               [--warmup 3000] [--windows 5] [--threads 2] [--yade yade] [--arch cpu]
+                               [--out benchmarks/results]
+
+Scenes: "compact" (the headline, a user's kind of sample): a block of spheres, r 3.9-7.2 mm,
+placed by random sequential addition in a cube (geometry.cloud.random_cloud: largest first,
+so the file lists them in no spatial order), settled under a strong gravity and relaxed at
+1 g, in the order the generator wrote them; "shuffled": the same packing, its lines shuffled; "beds" (a
+secondary row, flattering to tidem): flat deposited beds listed in cell order.
 
 Packings (benchmarks/data/, built once): beds deposited under gravity (make_packing.py,
 d 0.6-1.8 cm, Table 1 soil) of up to DEPOSIT_MAX spheres, all of the same height, so the
@@ -34,6 +40,34 @@ import numpy as np
 HERE = Path(__file__).parent
 DEPOSIT_MAX = 10_000
 TILE_SETTLE_STEPS = 20_000
+COMPACT_RADII = (0.0039, 0.0072)  # m
+COMPACT_CLOUD_FRACTION = 0.28  # solid fraction of the cube the cloud is placed in (random addition jams near 0.3)
+COMPACT_GRAVITY = 20.0  # x g while the cloud settles, so that it settles in COMPACT_SETTLE_STEPS
+COMPACT_SETTLE_STEPS = 15_000
+COMPACT_RELAX_STEPS = 10_000  # then at 1 g, so that the block springs back from its 20 g overlaps
+
+
+def compact_file(n: int, data: Path, shuffled: bool) -> Path:
+    """benchmarks/data/compact_<n>[_shuffled].txt: the compact block of n spheres in the order
+    the generator wrote them, or the same lines shuffled (seed 0)."""
+    from geometry.cloud import random_cloud
+    from tidem.packing import Packing, read_packing, write_packing
+    path = data / f"compact_{n}{'_shuffled' if shuffled else ''}.txt"
+    if path.exists():
+        return path
+    data.mkdir(parents=True, exist_ok=True)
+    if shuffled:
+        packing = read_packing(compact_file(n, data, False))
+        keep = np.random.default_rng(0).permutation(len(packing))
+        write_packing(path, Packing(packing.centers[keep], packing.radii[keep], packing.clumps[keep]))
+        return path
+    r_min, r_max = COMPACT_RADII
+    mean_volume = math.pi * (r_max ** 4 - r_min ** 4) / (3 * (r_max - r_min))  # of r uniform in [r_min, r_max]
+    side = (n * mean_volume / COMPACT_CLOUD_FRACTION) ** (1 / 3)
+    cloud = random_cloud((0, 0, 0), (side, side, side), COMPACT_RADII, n, seed=1)
+    settled = settled_in_bench_scene(cloud, COMPACT_SETTLE_STEPS, gravity_factor=COMPACT_GRAVITY)
+    write_packing(path, settled_in_bench_scene(settled, COMPACT_RELAX_STEPS))
+    return path
 
 
 def packing_file(n: int, data: Path) -> Path:
@@ -62,11 +96,14 @@ def packing_file(n: int, data: Path) -> Path:
     return path
 
 
-def settled_in_bench_scene(packing, steps: int):
-    """The packing after `steps` steps of the `tidem bench` scene."""
+def settled_in_bench_scene(packing, steps: int, gravity_factor: float = 1.0):
+    """The packing (in its own order) after `steps` steps of the `tidem bench` scene, gravity
+    times gravity_factor."""
     from tidem.bench import bench_scene
     from tidem.engine import Simulation
-    sim = Simulation(bench_scene(packing))
+    scene = bench_scene(packing)
+    scene.gravity = tuple(gravity_factor * g for g in scene.gravity)
+    sim = Simulation(scene)
     sim.run(steps)
     print(f"settled {sim.n} spheres for {steps} steps: {len(sim.contacts()['id1']) / sim.n:.2f} contacts per sphere",
           flush=True)
@@ -118,13 +155,15 @@ def scaling_figure(rows: list[dict], path: Path) -> None:
         ax.loglog(n, [1e9 / r["yade"]["particle_steps_per_s"] for r in rows], "s--", label="YADE 2023.02a")
     ax.set_xlabel("spheres")
     ax.set_ylabel("ns per particle-step")
-    ax.set_title("settled dense packings, same threads")
+    ax.set_title("settled compact packings in generator order, same threads")
     ax.legend()
     fig.savefig(path, dpi=120, bbox_inches="tight")
 
 
 def main():
     parser = argparse.ArgumentParser()
+    parser.add_argument("--scenes", nargs="+", choices=["compact", "shuffled", "beds"],
+                        default=["compact", "shuffled", "beds"])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--warmup", type=int, default=3000, help="untimed steps after loading (both engines)")
@@ -139,21 +178,29 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for n in args.sizes:
-        path = packing_file(n, HERE / "data")
-        t = tidem_bench(path, args.steps, args.warmup, args.windows, args.threads, args.arch)
-        y = yade_bench(path, args.steps, args.warmup, args.windows, args.threads, args.yade)
-        rows.append({"scene": "deposited bed" if n <= DEPOSIT_MAX else "tiled beds", "n_particles": t["n_particles"], "tidem": t, "yade": y,
-                     "ratio": t["particle_steps_per_s"] / y["particle_steps_per_s"] if y else None})
-        print(f"{t['n_particles']:>8} spheres: tidem {t['particle_steps_per_s']:.3g} particle-steps/s"
-              + (f", YADE {y['particle_steps_per_s']:.3g}, ratio {rows[-1]['ratio']:.2f}" if y else ""), flush=True)
+    for scene in args.scenes:
+        for n in args.sizes:
+            if scene == "beds":
+                path = packing_file(n, HERE / "data")
+                name = "flat deposited bed, cell order" if n <= DEPOSIT_MAX else "tiled flat beds, cell order"
+            else:
+                path = compact_file(n, HERE / "data", shuffled=scene == "shuffled")
+                name = "compact block, generator order" if scene == "compact" else "compact block, shuffled"
+            t = tidem_bench(path, args.steps, args.warmup, args.windows, args.threads, args.arch)
+            y = yade_bench(path, args.steps, args.warmup, args.windows, args.threads, args.yade)
+            rows.append({"scene": name, "n_particles": t["n_particles"], "tidem": t, "yade": y,
+                         "ratio": t["particle_steps_per_s"] / y["particle_steps_per_s"] if y else None})
+            print(f"{name}, {t['n_particles']:>8} spheres: tidem {t['particle_steps_per_s']:.3g} particle-steps/s"
+                  + (f", YADE {y['particle_steps_per_s']:.3g}, ratio {rows[-1]['ratio']:.2f}" if y else ""),
+                  flush=True)
     shear = [shear_step(case, args.threads, args.arch) for case in args.cases]
-    cost = [1.0 / r["tidem"]["particle_steps_per_s"] for r in rows]
+    headline = [r for r in rows if r["scene"].startswith("compact block, generator")] or rows
+    cost = [1.0 / r["tidem"]["particle_steps_per_s"] for r in headline]
     report = {"packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
               "warmup_steps": args.warmup, "windows": args.windows,
               "cost_per_particle_step_max_over_min": max(cost) / min(cost)}
     (out / "suite.json").write_text(json.dumps(report, indent=2))
-    scaling_figure(rows, out / "scaling.png")
+    scaling_figure(headline, out / "scaling.png")
     lines = ["| scene | N | tidem particle-steps/s (windows) | YADE particle-steps/s (windows) | ratio | contacts per sphere, "
              "tidem (YADE), window start / end |", "|---|---|---|---|---|---|"]
     for r in rows:
@@ -167,7 +214,8 @@ def main():
                      f"{s['particle_steps_per_s']:.3g} | - | - | - |")
     (out / "suite.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    print(f"cost per particle-step, largest over smallest: {report['cost_per_particle_step_max_over_min']:.2f}")
+    print(f"cost per particle-step of the compact blocks in generator order, largest over smallest: "
+          f"{report['cost_per_particle_step_max_over_min']:.2f}")
 
 
 if __name__ == "__main__":
