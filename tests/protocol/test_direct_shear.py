@@ -80,9 +80,11 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     strains = np.array([float(snap["shear_strain"]) for snap in snaps])
     np.testing.assert_allclose(strains, np.arange(11) * 0.025, atol=case.test.log_every_strain / 10)
     # after consolidation the contact forces point along the load (vertical, 90 deg from +x); the
-    # shear turns them towards the compression direction of the simple shear (135 deg)
-    first, last = (fabric_summary(s["contact_normal"], s["contact_normal_force"]) for s in (snaps[0], snaps[-1]))
-    assert abs(first["theta_f_deg"] - 90) < 15 and last["theta_f_deg"] > 110
+    # shear turns them towards the compression direction of the simple shear (135 deg): the median
+    # over the shear's snapshots, since one snapshot of this ~200-sphere sample swings by some 20
+    # deg (measured: 130-156 deg from 2.5 to 20 % strain, back to 107-116 deg at 22.5-25 %)
+    theta = [fabric_summary(s["contact_normal"], s["contact_normal_force"])["theta_f_deg"] for s in snaps]
+    assert abs(theta[0] - 90) < 15 and abs(np.median(theta[1:]) - 135) < 20, theta
     # the Voronoi cells of the sheared sample fill the stepped box exactly
     end = StepDomain.of(snaps[-1])
     assert cell_volumes(snaps[-1]["position"], snaps[-1]["radius"], end).sum() == pytest.approx(end.volume, rel=1e-9)
