@@ -73,11 +73,11 @@ def _expanded(fields: dict) -> dict:
 class FieldAllocation:
     """Declares the fields of a :class:`tidem.engine.simulation.Simulation` from its scene."""
 
-    def _allocate(self, scene: Scene) -> None:
-        """Every field of the scene's spheres, materials, walls, clumps, contact tables and
-        run-time settings (their initial values kept for _write_initial_values)."""
+    def _allocate(self, scene: Scene, spheres: dict) -> None:
+        """Every field of the scene's spheres (`spheres`: Scene.sphere_arrays), materials,
+        walls, clumps, contact tables and run-time settings (their initial values kept for
+        _write_initial_values)."""
         self._initial_values = []  # see _initially
-        spheres = scene.sphere_arrays()
         # the engine's order of the spheres (Scene.sphere_order): row k holds the scene's
         # sphere sphere_order[k]; the scene's sphere i is row sphere_rank[i]
         self.sphere_order = (cell_order(spheres["position"], spheres["radius"], spheres["clump"])

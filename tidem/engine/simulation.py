@@ -48,7 +48,8 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         else:
             backend.current()
         self.scene = scene
-        radius = scene.sphere_arrays()["radius"]
+        spheres = scene.sphere_arrays()
+        radius = spheres["radius"]
         self.n = len(radius)
         self.dt = scene.resolved_timestep()
         self.time = 0.0
@@ -60,7 +61,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         self.k_walls = int(scene.max_wall_contacts)
         self.density_scale = float(scene.density_scale)  # compile-time constants
         self.facet_radius_factor = float(scene.facet_radius_factor)
-        self._allocate(scene)
+        self._allocate(scene, spheres)
         self._configure_launch(stepping)
         self._write_initial_values()
         if self.n_clumps:
