@@ -40,6 +40,7 @@ from geometry.cloud import random_cloud
 from geometry.compaction import Clump, compact
 from geometry.filling import fill_polyhedron, protrusion
 from geometry.gradation import Gradation, draw_blocks
+from geometry.packing_file import checked_packing, coordination_number, file_digest, hull_blocks, packing_path
 from geometry.placement import place_blocks
 from geometry.polyhedra import BlockShape, block_size, equivalent_diameter, random_polyhedron
 from tidem.case import Case
@@ -183,7 +184,7 @@ def _report(case: Case, sample: Sample, compaction: dict) -> dict:
         "format": SAMPLE_FORMAT, "spheres": len(packing), "soil_spheres": int(free.sum()),
         "rock_spheres": int((~free).sum()), "blocks": len(blocks), "sample_height": height,
         "void_ratio": (sample_volume - soil - rock_below) / (soil + rock_below),
-        "soil_matrix_void_ratio": (sample_volume - soil - rock_below) / soil,
+        "soil_matrix_void_ratio": (sample_volume - soil - rock_below) / soil if soil > 0 else None,
         "void_ratio_target": case.soil.void_ratio,
         "compaction": compaction,
     }
@@ -205,7 +206,13 @@ def _report(case: Case, sample: Sample, compaction: dict) -> dict:
 
 
 def sample_inputs(case: Case) -> dict:
-    """What a sample depends on (its cache key is a hash of this)."""
+    """What a sample depends on (its cache key is a hash of this): a packing file's contents
+    and the keys its checks read, or what a build reads."""
+    if case.sample.file:
+        radii = ("radius_min", "radius_max")
+        return {"format": SAMPLE_FORMAT, "file_sha256": file_digest(case), "translate": case.sample.translate,
+                "box": asdict(case.box), "soil": {k: getattr(case.soil, k) for k in radii},
+                "rock": {k: getattr(case.rock, k) for k in radii}}
     soil = asdict(case.soil)
     geometric = {k: soil[k] for k in ("radius_min", "radius_max", "void_ratio", "density", "young_mpa", "poisson",
                                       "preparation_friction_deg", "preparation_stress_kpa")}
@@ -264,15 +271,41 @@ def block_table(sample: Sample) -> pd.DataFrame:
 def read_sample(directory: Path) -> Sample:
     directory = Path(directory)
     packing = read_packing(directory / "sample.txt")
-    blocks = []
-    if (directory / "blocks.npz").exists():
-        with np.load(directory / "blocks.npz") as data:
-            v_end, f_end = np.cumsum(data["vertex_counts"]), np.cumsum(data["face_counts"])
-            for k in range(len(v_end)):
-                v0, f0 = v_end[k] - data["vertex_counts"][k], f_end[k] - data["face_counts"][k]
-                blocks.append(trimesh.Trimesh(data["vertices"][v0:v_end[k]], data["faces"][f0:f_end[k]],
-                                              process=False))
+    blocks = read_blocks(directory / "blocks.npz") if (directory / "blocks.npz").exists() else []
     return Sample(packing, blocks, json.loads((directory / "sample.json").read_text()))
+
+
+def read_blocks(path: Path) -> list[trimesh.Trimesh]:
+    """The block meshes of a blocks.npz (write_sample), exactly as written."""
+    blocks = []
+    with np.load(path) as data:
+        v_end, f_end = np.cumsum(data["vertex_counts"]), np.cumsum(data["face_counts"])
+        for k in range(len(v_end)):
+            v0, f0 = v_end[k] - data["vertex_counts"][k], f_end[k] - data["face_counts"][k]
+            blocks.append(trimesh.Trimesh(data["vertices"][v0:v_end[k]], data["faces"][f0:f_end[k]],
+                                          process=False))
+    return blocks
+
+
+def sample_from_file(case: Case) -> Sample:
+    """The case's ``[sample] file`` packing (geometry.packing_file checks it) as a sample: its
+    blocks from the blocks.npz beside the file when that holds one block per clump, else the
+    clumps' hulls; the report as for a built sample, its "compaction" naming the file."""
+    started = time.perf_counter()
+    packing = checked_packing(case)
+    path = packing_path(case)
+    count = len(np.unique(packing.clumps[packing.clumps >= 0]))
+    npz = path.with_name("blocks.npz")
+    blocks = read_blocks(npz) if count and npz.is_file() else []
+    from_npz = count > 0 and len(blocks) == count
+    if not from_npz:
+        blocks = hull_blocks(packing)
+    source = {"file": str(path), "blocks": "blocks.npz" if from_npz else ("member hulls" if count else "none"),
+              "coordination_number": coordination_number(packing), "translated": case.sample.translate}
+    report = _report(case, Sample(packing, blocks, {}), source)
+    report.update(void_ratio_target=None, void_ratio_reached=None)  # a given packing has no target
+    report["build_seconds"] = time.perf_counter() - started
+    return Sample(packing, blocks, report)
 
 
 def cache_root() -> Path:
@@ -286,6 +319,6 @@ def cached_sample(case: Case, progress=None) -> tuple[Sample, Path, bool]:
     directory = cache_root() / f"{case.name}-{sample_key(case)}"
     if (directory / "sample.json").exists():
         return read_sample(directory), directory, False
-    sample = build_sample(case, progress)
+    sample = sample_from_file(case) if case.sample.file else build_sample(case, progress)
     write_sample(sample, directory)
     return sample, directory, True

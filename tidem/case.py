@@ -125,6 +125,18 @@ class Test:
 
 
 @dataclass(frozen=True)
+class SampleSource:
+    """Where the sample comes from: file = "" builds it from the case (geometry.sample);
+    file = a packing text file (x y z r [clump], m; tidem.packing) shears that packing, in
+    the box's frame (x in [0, length], y in [0, width], z from 0 at the floor) unless
+    translate = true, which moves the packing's lower corner to the box's (0, 0, 0).
+    A relative path is relative to the case file."""
+
+    file: str = ""
+    translate: bool = False
+
+
+@dataclass(frozen=True)
 class Case:
     name: str
     box: Box
@@ -132,6 +144,7 @@ class Case:
     wall: Wall
     test: Test
     rock: Rock = Rock()
+    sample: SampleSource = SampleSource()
 
 
 # allowed ranges: key -> (low, high); strings: tuple of choices
@@ -155,8 +168,9 @@ RANGES = {
              "servo_gain": (0.001, 1.0), "servo_integral_gain": (0.0, 1.0), "consolidation_tolerance": (1e-6, 0.5),
              "unbalanced_force_max": (1e-5, 1.0), "cohesion_stage": ("consolidated", "prepared", "none"),
              "log_every_strain": (1e-5, 0.1), "snapshot_every_strain": (0.0, 0.5), "seed": (0, 2 ** 31 - 1), "density_scale": (1.0, 1e8)},
+    "sample": {"file": None, "translate": None},  # None: any string (a path)
 }
-SECTIONS = {"box": Box, "soil": Soil, "wall": Wall, "test": Test, "rock": Rock}
+SECTIONS = {"box": Box, "soil": Soil, "wall": Wall, "test": Test, "rock": Rock, "sample": SampleSource}
 
 
 def _checked(section: str, key: str, value, default):
@@ -167,6 +181,10 @@ def _checked(section: str, key: str, value, default):
             raise CaseError(f"{where} must be true or false (got {value!r})")
         return value
     if isinstance(default, str):
+        if allowed is None:
+            if not isinstance(value, str):
+                raise CaseError(f"{where} must be a string (got {value!r})")
+            return value
         if value not in allowed:
             raise CaseError(f"{where} = {value!r} must be one of {', '.join(allowed)}")
         return value
@@ -217,7 +235,7 @@ def _check_consistency(case: Case) -> None:
     if box.gap >= 2 * soil.radius_min:
         raise CaseError(f"[box] gap = {box.gap} m must be below the smallest sphere diameter "
                         f"2 x radius_min = {2 * soil.radius_min} m, or spheres leak out between the boxes")
-    if rock.content > 0:
+    if rock.content > 0 and not case.sample.file:
         _check_rock(rock, box)
     smallest = min(box.length, box.width, box.height / 2)
     if smallest < 4 * soil.radius_max:
@@ -274,6 +292,9 @@ def case_data(path: str | Path | None = None) -> dict:
     except tomllib.TOMLDecodeError as err:
         raise CaseError(f"{path}: not valid TOML: {err}") from None
     data.setdefault("name", name)
+    given = data.get("sample", {})
+    if path is not None and isinstance(given, dict) and isinstance(given.get("file"), str) and given["file"]:
+        given["file"] = str((path.parent / Path(given["file"]).expanduser()).resolve())  # relative to the case file
     return data
 
 

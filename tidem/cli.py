@@ -186,10 +186,11 @@ def _sample(args) -> int:
         for path in folder.iterdir():
             shutil.copyfile(path, out / path.name)
     r = sample.report
+    target = ("from the file" if r["void_ratio_target"] is None else
+              f"target {r['void_ratio_target']:g}{'' if r['void_ratio_reached'] else ', not reached'}")
     print(f"{'built' if built else 'reused cached'} sample {folder.name}: {r['spheres']} spheres "
           f"({r['soil_spheres']} soil, {r['rock_spheres']} in {r['blocks']} blocks), void ratio "
-          f"{r['void_ratio']:.3f} (target {r['void_ratio_target']:g}"
-          f"{'' if r['void_ratio_reached'] else ', not reached'}), coordination "
+          f"{r['void_ratio']:.3f} ({target}), coordination "
           f"{r['compaction']['coordination_number']:.2f}")
     if r["blocks"]:
         print(f"rock content {100 * r['rock_content']:.2f} % (target {100 * r['rock_content_target']:g} %), "

@@ -120,6 +120,7 @@ def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yad
     if done.returncode != 0:
         raise RuntimeError(f"YADE failed (exit {done.returncode}): {done.stderr[-2000:]}")
     timing = {t["sigma_kpa"]: t["seconds"] for t in json.loads((out / "yade" / "timing.json").read_text())}
+    seed_scatter = seed_scatter and not case.sample.file  # a given packing has no other seed
     if seed_scatter:
         other = dataclasses.replace(case, test=dataclasses.replace(case.test, seed=case.test.seed + 1))
         other_sample, _, _ = cached_sample(other)

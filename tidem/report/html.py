@@ -17,7 +17,7 @@ def warnings_of(summary: dict) -> list[str]:
     """What a reader should know before trusting the numbers, from summary.json."""
     found = []
     sample = summary.get("sample", {})
-    if sample and not sample.get("void_ratio_reached", True):
+    if sample and sample.get("void_ratio_reached") is False:
         found.append(f"the sample's void ratio {sample.get('void_ratio', float('nan')):.3f} did not reach the "
                      f"target {sample.get('void_ratio_target')}")
     for test in summary.get("tests", []):
