@@ -25,30 +25,71 @@ def _bench(args) -> int:
 def _run(args) -> int:
     from pathlib import Path
 
-    from tidem.case import load_case
+    from tidem.case import case_data, check_normal_stresses, parse_case
     from tidem.engine import backend
-    from tidem.case import check_normal_stresses
-    case = load_case(args.case)  # all case errors before any computation
+    data = case_data(args.case)
+    case = parse_case(data, data["name"])  # all case errors before any computation
     if args.sigma:
         check_normal_stresses(args.sigma)
-    backend.init(args.arch)
-    from tidem.pipeline import run_and_report
+    observed = _observed_for(case, args.observed) if args.observed else None
     out = Path(args.out or f"runs/{case.name}")
-    summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume, render=not args.no_render)
+    if args.seeds > 1:
+        from tidem.repeated import seed_specs
+        seed_specs(data, args.seeds, args.sigma or ())  # its errors before any computation
+    backend.init(args.arch)
+    if args.seeds > 1:
+        from tidem.repeated import run_seeds
+        progress = None if args.quiet else (lambda done, total, record: print(
+            f"seeds: {done} of {total} runs done" + (f" ({record['status']})" if record else ""), flush=True))
+        summary = run_seeds(data, out, args.seeds, args.sigma or (), jobs=args.jobs, scheduler=args.scheduler,
+                            arch=args.arch, progress=progress, render=not args.no_render, observed=observed)
+    else:
+        from tidem.pipeline import run_and_report
+        summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume,
+                                 render=not args.no_render, observed=observed)
+    _print_results(summary)
+    print(f"results in {out}/" + ("" if args.no_render and args.seeds < 2 else f", report {out}/report.html"))
+    return 0
+
+
+def _observed_for(case, path: str):
+    """The observed curves of --observed, checked against the case's box."""
+    from tidem.observed import check_same_box, read_observed
+    observed = read_observed(path)
+    check_same_box(case, observed)
+    return observed
+
+
+def _print_results(summary: dict) -> None:
+    """The peaks, the envelope and the localization of a run's (or a seeds run's) summary."""
+    def pm(test, key, scale, digits):
+        text = f"{scale * test[key]:.{digits}f}"
+        return text + (f" +- {scale * test[key + '_std']:.{digits}f}" if test.get(key + "_std") is not None else "")
+    seeds = summary.get("seeds")
+    if seeds:
+        print(f"{len(seeds)} packings (seeds {', '.join(str(s) for s in seeds)}): mean +- sample standard deviation")
     for test in summary["tests"]:
-        print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: peak {test['peak_shear_stress'] / 1e3:7.2f} kPa "
-              f"at strain {test['strain_at_peak']:.3f}, residual {test['residual_shear_stress'] / 1e3:6.2f} kPa, "
-              f"max dilation {1e3 * test['max_dilation']:6.2f} mm, servo error max {test['servo_error_max']:.1e}")
+        servo = f", servo error max {test['servo_error_max']:.1e}" if "servo_error_max" in test else ""
+        print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: peak {pm(test, 'peak_shear_stress', 1e-3, 2)} kPa "
+              f"at strain {pm(test, 'strain_at_peak', 1, 3)}, residual {pm(test, 'residual_shear_stress', 1e-3, 2)} "
+              f"kPa, max dilation {pm(test, 'max_dilation', 1e3, 2)} mm{servo}")
     if "envelope" in summary:
         env = summary["envelope"]
-        print(f"Mohr-Coulomb envelope: c = {env['cohesion'] / 1e3:.2f} kPa, phi = {env['friction_deg']:.1f} deg "
-              f"(r2 = {env['r2']:.3f})")
+        interval = (f" (95 % intervals {env['cohesion_ci95'][0] / 1e3:.2f} to {env['cohesion_ci95'][1] / 1e3:.2f} kPa, "
+                    f"{env['friction_deg_ci95'][0]:.1f} to {env['friction_deg_ci95'][1]:.1f} deg)"
+                    if "cohesion_ci95" in env else f" (r2 = {env['r2']:.3f})")
+        print(f"Mohr-Coulomb envelope: c = {env['cohesion'] / 1e3:.2f} kPa, phi = {env['friction_deg']:.1f} deg"
+              + interval)
     for test in summary["tests"]:
         a = test.get("analysis")
-        if a:
+        if a and not seeds:
             print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: {_zones(a)}")
-    print(f"results in {out}/" + ("" if args.no_render else f", report {out}/report.html"))
-    return 0
+    from tidem.gap.features import unit_of
+    for row in summary.get("observed", []):
+        where = "envelope" if row["sigma_kpa"] is None else f"{row['sigma_kpa']:g} kPa"
+        z = "" if row["z"] is None else f" ({row['z']:+.1f} std)"
+        print(f"observed {where} {row['quantity']} ({unit_of(row['quantity'])}): model {row['model']:.4g}, "
+              f"observed {row['observed']:.4g}{z}")
 
 
 def _zones(a: dict) -> str:
@@ -212,6 +253,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.add_argument("--no-render", action="store_true", help="skip the renders, animations and report")
+    run.add_argument("--seeds", type=int, default=1, metavar="N",
+                     help="N packings of the case (seeds seed .. seed+N-1), each in OUT/seed_<s>/; mean and "
+                          "standard deviation per normal stress, the envelope's 95 %% intervals")
+    run.add_argument("--observed", metavar="OBS.toml", help="measured curves (the calibration's format) to overlay "
+                                                           "and compare")
+    add_executor_arguments(run)
     run.set_defaults(func=_run)
     analyze = sub.add_parser("analyze", help="rotation, Voronoi strain, fabric and shear surface of a run's snapshots, and its figures")
     analyze.add_argument("run_dir", help="a run directory (--out of `tidem run`), finished or interrupted")

@@ -17,6 +17,7 @@ the calibration does not.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,3 +102,38 @@ def check_same_box(case, observed: Observed) -> None:
     if not (np.isclose(case.box.length, observed.box_length) and np.isclose(case.box.width, observed.box_width)):
         raise CaseError(f"the observed box is {observed.box_length} x {observed.box_width} m, the case's "
                         f"{case.box.length} x {case.box.width} m: stresses would not compare")
+
+
+COMPARED = ("peak", "residual", "strain_at_peak", "max_dilation", "cohesion", "friction_deg")
+
+
+def run_curves(run_dir: str | Path) -> dict[float, pd.DataFrame]:
+    """A run's curves {normal stress kPa: its shear.csv frame}."""
+    return {float(f.name.removeprefix("sigma_")): pd.read_csv(f / "shear.csv")
+            for f in Path(run_dir).glob("sigma_*") if (f / "shear.csv").exists()}
+
+
+def compared_to_observed(model_runs: list[dict[float, pd.DataFrame]], observed: Observed) -> list[dict]:
+    """Model against observed, on the normal stresses both have: per stress (sigma_kpa None for
+    the envelope) and COMPARED feature (tidem/gap/features.py, read alike from both), the
+    model's mean over its runs (one per seed), their sample standard deviation (None for one
+    run), the observed value, model - observed, and z = (model - observed) / that deviation."""
+    from tidem.gap.features import features_of, split_key
+    from tidem.repeated import mean_std
+    common = sorted(set(observed.curves).intersection(*model_runs))
+    if not common:
+        raise CaseError(f"the observed normal stresses {sorted(observed.curves)} kPa include none the model ran "
+                        f"({sorted(model_runs[0])} kPa)")
+    seen = features_of({s: observed.curves[s] for s in common}, observed.box_length)
+    model = [features_of({s: run[s] for s in common}, observed.box_length) for run in model_runs]
+    rows = []
+    for key, value in seen.items():
+        name, sigma = split_key(key)
+        if name not in COMPARED or not math.isfinite(value):
+            continue
+        stat = mean_std([m[key] for m in model])
+        difference = None if stat["mean"] is None else stat["mean"] - value
+        rows.append({"sigma_kpa": sigma, "quantity": name, "model": stat["mean"], "model_std": stat["std"],
+                     "observed": value, "difference": difference,
+                     "z": difference / stat["std"] if difference is not None and stat["std"] else None})
+    return rows

@@ -9,27 +9,35 @@ from tidem.case import Case
 
 
 def run_and_report(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
-                   render: bool = True) -> dict:
+                   render: bool = True, observed=None) -> dict:
     """run_case, then report_stages; returns the final summary."""
     from tidem.protocol.direct_shear import run_case
     run_case(case, out, normal_stresses_kpa, quiet=quiet, resume=resume)
-    return report_stages(out, render=render)
+    return report_stages(out, render=render, observed=observed)
 
 
-def report_stages(run_dir: Path, render: bool = True) -> dict:
-    """On a finished run: the analyses (when it has snapshots), the figures and (render) the
-    renders and the report; returns the updated summary."""
+def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
+    """On a finished run: the analyses (when it has snapshots), with
+    observed curves (tidem.observed.Observed) the comparison in summary.json's "observed",
+    the figures and (render) the renders and the report; returns the updated summary."""
     import json
 
     from tidem.analysis import snapshot as snapshot_io
     from tidem.analysis.analyze import analyze_run
+    from tidem.io_atomic import atomic_write_text
+    from tidem.observed import compared_to_observed, run_curves
     from tidem.report.plots import all_plots
     run_dir = Path(run_dir)
+    summary_file = run_dir / "summary.json"
     snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))
     if snapshots:
         analyze_run(run_dir)
-    all_plots(run_dir)
+    if observed is not None:
+        summary = json.loads(summary_file.read_text())
+        summary["observed"] = compared_to_observed([run_curves(run_dir)], observed)
+        atomic_write_text(summary_file, json.dumps(summary, indent=2, default=float))
+    all_plots(run_dir, observed=observed)
     if render and snapshots:
         from tidem.render.run_renders import render_run
         render_run(run_dir)
-    return json.loads((run_dir / "summary.json").read_text())
+    return json.loads(summary_file.read_text())

@@ -55,9 +55,70 @@ def _mm(value) -> str:
     return "-" if value is None else f"{1e3 * value:.0f}"
 
 
+STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+         "table{border-collapse:collapse;margin:6px 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
+         "figure{display:inline-block;margin:8px;vertical-align:top}img{max-width:520px}"
+         "figcaption{text-align:center}")
+
+
+def page(title: str, parts: list[str]) -> str:
+    """A whole HTML page of the parts (HTML fragments), styled inline."""
+    return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{STYLE}</style></head><body>\n" + "\n".join(parts) + "\n</body></html>\n")
+
+
+def case_section(summary: dict) -> list[str]:
+    """The case (every key with its value, as run) and the sample's state."""
+    rows = [[section, key, json.dumps(value) if isinstance(value, list) else value]
+            for section, keys in summary.get("settings", {}).items() if isinstance(keys, dict)
+            for key, value in keys.items()]
+    parts = ["<h2>Case and sample</h2>", html_table(rows, ["section", "key", "value"])]
+    sample = summary.get("sample")
+    if sample:
+        compaction = sample.get("compaction") or {}
+        target = sample.get("void_ratio_target")
+        state = [["spheres", sample.get("spheres")], ["soil spheres", sample.get("soil_spheres")],
+                 ["rock spheres", sample.get("rock_spheres")], ["rock blocks", sample.get("blocks")],
+                 ["void ratio reached", f"{sample['void_ratio']:.3f}"],
+                 ["void ratio target", "none (a given packing)" if target is None else target],
+                 ["coordination number", f"{compaction.get('coordination_number', float('nan')):.2f}"]]
+        if sample.get("blocks"):
+            state.append(["rock content", f"{100 * sample['rock_content']:.2f} %"])
+        if compaction.get("file"):
+            state.append(["packing file", compaction["file"]])
+        parts.append(html_table(state, ["sample", "value"]))
+    return parts
+
+
+def observed_section(rows: list[dict]) -> list[str]:
+    """Model minus observed per normal stress, in the feature's unit and in units of the
+    model's scatter over its seeds (z; none for a single run)."""
+    scale = {"peak": (1e-3, "kPa"), "residual": (1e-3, "kPa"), "cohesion": (1e-3, "kPa"),
+             "max_dilation": (1e3, "mm"), "strain_at_peak": (1.0, "-"), "friction_deg": (1.0, "deg")}
+    table = []
+    for r in rows:
+        factor, unit = scale[r["quantity"]]
+        std = "-" if r["model_std"] is None else f"{factor * r['model_std']:.3g}"
+        z = "- (one seed: run --seeds N)" if r["z"] is None else f"{r['z']:+.1f}"
+        table.append(["envelope" if r["sigma_kpa"] is None else f"{r['sigma_kpa']:g}", r["quantity"], unit,
+                      f"{factor * r['model']:.3g}", std, f"{factor * r['observed']:.3g}",
+                      f"{factor * r['difference']:+.3g}", z])
+    return ["<h3>Model against the observed curves</h3>",
+            html_table(table, ["normal stress (kPa)", "quantity", "unit", "model", "model std over seeds",
+                               "observed", "model - observed", "z (in model std)"])]
+
+
+def _figures(paths: list[Path], *fragments: str) -> list[str]:
+    chosen = [p for p in paths if any(f in p.name for f in fragments)]
+    return [inline_image(p, p.stem.replace("_", " ")) for p in chosen]
+
+
 def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = None) -> Path:
     """RUN_DIR/report.html (or path) from summary.json, the figures in RUN_DIR/plots and
-    the given render images and animations (PNG or GIF)."""
+    the given render images and animations (PNG or GIF), in the paper's order: the case and
+    sample, the results (with observed curves, if the run had them), the envelope, the shear
+    surface, rotation and Voronoi volumetric strain, the profiles, the rose diagrams, the
+    animations; then the warnings."""
     run_dir = Path(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
     tests = summary.get("tests", [])
@@ -68,32 +129,37 @@ def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = Non
               f"{1e3 * a['mean_soil_diameter']:.1f}", f"{a['anisotropy_peak_strain']:.3f}",
               f"{1e3 * a['shear_surface']['std_z']:.1f}"]
              for t in tests if (a := t.get("analysis"))]
-    env = summary.get("envelope")
-    parts = [f"<h1>tidem run: {html.escape(str(summary.get('case', run_dir.name)))}</h1>",
+    plots = sorted((run_dir / "plots").glob("*.png"))
+    images = [Path(p) for p in images]
+    parts = [f"<h1>tidem run: {html.escape(str(summary.get('case', run_dir.name)))}</h1>", *case_section(summary),
              "<h2>Results</h2>",
              html_table(results, ["normal stress (kPa)", "peak (kPa)", "strain at peak", "residual (kPa)",
-                              "max dilation (mm)", "servo error max", "inertial number"])]
+                                  "max dilation (mm)", "servo error max", "inertial number"]),
+             *_figures(plots, "shear_curves")]
+    if summary.get("observed"):
+        parts += observed_section(summary["observed"])
+    env = summary.get("envelope")
     if env:
-        parts.append(f"<p>Mohr-Coulomb envelope: c = {env['cohesion'] / 1e3:.2f} kPa, "
-                     f"phi = {env['friction_deg']:.1f} deg (r2 = {env['r2']:.3f}, {env['points']} points)</p>")
+        parts += ["<h2>Mohr-Coulomb envelope</h2>",
+                  f"<p>c = {env['cohesion'] / 1e3:.2f} kPa, phi = {env['friction_deg']:.1f} deg "
+                  f"(r2 = {env['r2']:.3f}, {env['points']} points)</p>", *_figures(plots, "envelope")]
+    parts += ["<h2>Shear surface</h2>", *_figures(plots, "shear_surface")]
     if bands:
         parts += ["<h2>Localization</h2>",
                   html_table(bands, ["normal stress (kPa)", "rotation zone (mm)", "dilation zone (mm)",
-                                 "mean soil diameter (mm)", "force anisotropy peak at strain",
-                                 "shear surface roughness (mm)"])]
+                                     "mean soil diameter (mm)", "force anisotropy peak at strain",
+                                     "shear surface roughness (mm)"])]
+    stills = [p for p in images if p.suffix == ".png"]
+    parts += ["<h2>Particle rotation and Voronoi volumetric strain</h2>",
+              *_figures(stills, "_rotation", "_volumetric_strain", "_displacement"),
+              *_figures(stills, "_material", "_block"),
+              "<h2>Volumetric strain profiles</h2>", *_figures(plots, "volumetric_strain"),
+              "<h2>Contact-force rose diagrams</h2>", *_figures(plots, "rose"),
+              "<h2>Animations</h2>", *_figures([p for p in images if p.suffix == ".gif"], "")]
     warnings = warnings_of(summary)
     parts += ["<h2>Warnings</h2>",
               "<ul>" + "".join(f"<li>{html.escape(w)}</li>" for w in warnings) + "</ul>" if warnings
               else "<p>none</p>"]
-    figures = sorted((run_dir / "plots").glob("*.png")) + [Path(p) for p in images]
-    if figures:
-        parts += ["<h2>Figures</h2>"] + [inline_image(p, p.stem.replace("_", " ")) for p in figures]
-    parts += ["<h2>Case</h2>", f"<pre>{html.escape(json.dumps(summary.get('settings', {}), indent=2))}</pre>"]
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
-             "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
-             "figure{display:inline-block;margin:8px}img{max-width:520px}figcaption{text-align:center}")
-    text = (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>tidem {html.escape(run_dir.name)}</title>"
-            f"<style>{style}</style></head><body>\n" + "\n".join(parts) + "\n</body></html>\n")
     path = Path(path or run_dir / "report.html")
-    atomic_write_text(path, text)
+    atomic_write_text(path, page(f"tidem {run_dir.name}", parts))
     return path

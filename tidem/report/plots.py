@@ -7,6 +7,7 @@ all_plots draws them all and closes them.
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -132,13 +133,14 @@ def shear_surface_map(test_dir: Path, out: Path) -> plt.Figure:
     return save_figure(fig, out)
 
 
-def all_plots(run_dir: Path, out_dir: Path | None = None) -> list[Path]:
-    """Every figure of a run into out_dir (default RUN_DIR/plots); per-stress figures get the
-    stress in their name. Returns the paths written."""
+def all_plots(run_dir: Path, out_dir: Path | None = None, observed=None) -> list[Path]:
+    """Every figure of a run into out_dir (default RUN_DIR/plots), observed curves
+    (tidem.observed.Observed) overlaid on the shear curves when given; per-stress figures get
+    the stress in their name. Returns the paths written."""
     run_dir = Path(run_dir)
     out_dir = Path(out_dir or run_dir / "plots")
     out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = [(shear_curves, run_dir, "shear_curves.png")]
+    jobs = [(partial(shear_curves, observed=observed.curves if observed else None), run_dir, "shear_curves.png")]
     if (run_dir / "summary.json").exists() and len(_tests(run_dir)) >= 2:
         jobs.append((envelope, run_dir, "envelope.png"))
     for sigma, folder in _tests(run_dir):

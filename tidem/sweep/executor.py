@@ -42,12 +42,17 @@ def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None) -> di
 
 
 def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, scheduler: str | None = None,
-              arch: str = "cpu", progress=None) -> list[dict]:
+              arch: str = "cpu", progress=None, run_dirs: dict[str, Path] | None = None) -> list[dict]:
     """Records of all specs in their order: cached ones read back, the others run (jobs local
     processes, default all cores / 1 thread each, or on the Dask scheduler at `scheduler`,
-    e.g. tcp://host:8786). progress(done, total, record) after each run."""
+    e.g. tcp://host:8786). progress(done, total, record) after each run. A run's directory is
+    CACHE/<key>/run unless run_dirs {key: folder} names another; its record stays in CACHE/<key>/."""
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
+    run_dirs = run_dirs or {}
+
+    def run_dir(spec: RunSpec) -> str:
+        return str(run_dirs.get(spec.key(), cache / spec.key() / "run"))
     records, todo = {}, []
     for spec in specs:
         key = spec.key()
@@ -77,7 +82,7 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
     if todo and scheduler:
         from dask.distributed import Client, as_completed as dask_completed
         with Client(scheduler) as client:
-            futures = [client.submit(_safe_run, spec, str(cache / spec.key() / "run"), arch, 1, pure=False)
+            futures = [client.submit(_safe_run, spec, run_dir(spec), arch, 1, pure=False)
                        for spec in todo]
             for future in dask_completed(futures):
                 finished(future.result())
@@ -86,7 +91,7 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
         threads = max(1, (os.cpu_count() or 1) // jobs)
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
-            futures = [pool.submit(_safe_run, spec, str(cache / spec.key() / "run"), arch, threads) for spec in todo]
+            futures = [pool.submit(_safe_run, spec, run_dir(spec), arch, threads) for spec in todo]
             for future in as_completed(futures):
                 finished(future.result())
     return [records[spec.key()] for spec in specs]
