@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+from pathlib import Path
 
 import taichi as ti
 
@@ -43,6 +44,9 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
         fast_compile = os.environ.get(FAST_COMPILE_VARIABLE) == "1"
     kwargs = {"default_fp": ti.f64, "default_ip": ti.i32, "debug": debug, "log_level": ti.WARN,
               "fast_math": False, "advanced_optimization": not fast_compile}
+    folder = kernel_cache_folder()
+    if folder:
+        kwargs["offline_cache_file_path"] = folder
     if threads:
         kwargs["cpu_max_num_threads"] = threads
     with contextlib.redirect_stdout(sys.stderr):  # Taichi announces the arch on stdout
@@ -53,6 +57,31 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
         raise RuntimeError(f"--arch {arch} is not available on this machine (Taichi fell back to "
                            f"{_state['arch']}); use --arch cpu or auto")
     return _state["arch"]
+
+
+def kernel_cache_folder(slots: int = 64) -> str | None:
+    """A Taichi offline kernel cache folder that no other live process uses, so that parallel
+    runs (a sweep's workers, two diagnoses) never contend for one cache's lock: the first
+    slot $TIDEM_CACHE/taichi/<k> (default ~/.cache/tidem) whose lock file this process can
+    hold, held until it exits. None (Taichi's own folder) where file locks are unavailable or
+    every slot is taken."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX
+        return None
+    root = Path(os.environ.get("TIDEM_CACHE", Path.home() / ".cache" / "tidem")) / "taichi"
+    for k in range(slots):
+        folder = root / str(k)
+        folder.mkdir(parents=True, exist_ok=True)
+        handle = open(folder / "slot.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _state.setdefault("slots", []).append(handle)  # the lock lasts as long as the handle
+        return str(folder)
+    return None
 
 
 def current() -> str:

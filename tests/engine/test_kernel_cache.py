@@ -1,0 +1,26 @@
+"""Each process gets a Taichi kernel cache folder of its own (tidem.engine.backend), so that
+parallel runs never contend for one cache's lock."""
+import subprocess
+import sys
+
+from tidem.engine.backend import kernel_cache_folder
+
+HOLD = ("import time; from tidem.engine.backend import kernel_cache_folder; "
+        "print(kernel_cache_folder(), flush=True); time.sleep(3)")
+
+
+def test_live_processes_hold_different_cache_folders():
+    workers = [subprocess.Popen([sys.executable, "-c", HOLD], stdout=subprocess.PIPE, text=True) for _ in range(3)]
+    folders = [w.stdout.readline().strip() for w in workers]
+    mine = kernel_cache_folder()  # while they live; this process holds one more (its init took one before)
+    for w in workers:
+        w.wait()
+    assert len(set(folders + [mine])) == 4 and all(folders)
+
+
+def test_a_slot_is_free_again_once_its_process_has_ended():
+    first = subprocess.run([sys.executable, "-c", HOLD.replace("time.sleep(3)", "pass")], capture_output=True,
+                           text=True).stdout.strip()
+    again = subprocess.run([sys.executable, "-c", HOLD.replace("time.sleep(3)", "pass")], capture_output=True,
+                           text=True).stdout.strip()
+    assert first == again
