@@ -139,8 +139,8 @@ def build_sample(case: Case, progress=None) -> Sample:
         compacted = compact(
             cloud, clumps, box.length, box.width, box.height, *materials,
             interface_friction_deg=rock.interface_friction_deg, stress=preparation_stress(case),
-            progress=lambda step, height, err, ratio: say(f"compaction: step {step}, platen {height:.4f} m, "
-                                                          f"unbalanced force {ratio:.2e}"))
+            progress=lambda step, height, err, ratio: say(f"compaction: step {step}, platen {height:.4f} m, " + (
+                f"unbalanced force {ratio:.2e}" if math.isfinite(ratio) else "spheres falling, no contacts yet")))
         if compacted.report["platen_at_target_height"] or attempt == 2:
             break
         # the target is denser than this preparation can make: as much soil as fills the box

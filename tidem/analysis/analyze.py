@@ -154,7 +154,7 @@ def _shear_surface_of(start: dict, end: dict, d_mean: float) -> pd.DataFrame:
     up, low = box_shifts(start, end)
     x_range = (float(start["lower_x"][0]), float(start["lower_x"][1]))
     return shear_surface(p0.position, p1.position[:, 0] - p0.position[:, 0], up, low, x_range,
-                         (0.0, float(start["width"])), cell=2 * d_mean)
+                         (0.0, float(start["width"])), cell=d_mean)
 
 
 def _strain_first(frame: pd.DataFrame) -> pd.DataFrame:

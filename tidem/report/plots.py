@@ -102,7 +102,8 @@ def rose_diagrams(test_dir: Path, out: Path, panels: int = 4) -> plt.Figure:
     frame = pd.read_csv(test_dir / "analysis" / "rose.csv")
     strains = sorted(frame["shear_strain"].unique())
     chosen = [strains[int(round(k))] for k in np.linspace(0, len(strains) - 1, min(panels, len(strains)))]
-    fig, axes = plt.subplots(1, len(chosen), subplot_kw={"projection": "polar"}, figsize=(3.2 * len(chosen), 3.4))
+    fig, axes = plt.subplots(1, len(chosen), subplot_kw={"projection": "polar"}, figsize=(3.4 * len(chosen), 3.9),
+                             layout="constrained")  # the layout keeps titles and angle labels apart
     for ax, strain in zip(np.atleast_1d(axes), chosen):
         part = frame[frame["shear_strain"] == strain]
         theta = np.radians(part["angle_deg"].to_numpy())
@@ -110,9 +111,10 @@ def rose_diagrams(test_dir: Path, out: Path, panels: int = 4) -> plt.Figure:
         force = part["mean_normal_force"].to_numpy()
         for shift in (0.0, np.pi):  # a contact direction and its opposite
             ax.bar(theta + shift, force, width=width, color="tab:blue", alpha=0.8)
-        ax.set_title(f"shear strain {100 * strain:.1f} %", fontsize="medium")
+        ax.set_title(f"shear strain {100 * strain:.1f} %", fontsize="medium", pad=12)
+        ax.set_thetagrids([0, 45, 90, 135, 180, 225, 270, 315], ["0", "45", "90", "135", "180", "225", "270", "315"])
         ax.set_yticklabels([])
-    fig.suptitle("mean normal contact force (N) by contact direction, x-z plane (0 deg = +x)")
+    fig.suptitle("mean normal contact force (N) by contact direction (deg), x-z plane, 0 = +x")
     return save_figure(fig, out)
 
 
