@@ -7,8 +7,11 @@ protocol (servo law and gains, consolidation criteria, cohesion stage, shear spe
 and steps per normal stress); tidem/crosscheck/yade_direct_shear.py builds the same
 scene in YADE (`yade -jN -n -x`). tidem runs the same tests on the same sample and,
 for scale, on a sample of another packing seed: a difference between the engines
-is judged against that seed scatter. Soil samples only (rock blocks would need
-YADE clumps of the same members; not done).
+is judged against that seed scatter. An S-RM sample's rock blocks go to YADE as clumps
+of the same member spheres (rock material, no bonds, no moments), each given tidem's
+block mass (rock density x polyhedron volume) and its inertia scaled alike, with the
+soil-rock interface friction set through a MatchMaker; YADE writes each clump's mass
+and principal inertia (clumps.json) so that the export can be checked.
 """
 from __future__ import annotations
 
@@ -24,11 +27,12 @@ import numpy as np
 import pandas as pd
 
 from geometry.sample import cached_sample
-from tidem.case import Case, CaseError
-from tidem.case_scene import soil_material, wall_material
+from tidem.case import Case
+from tidem.case_scene import rock_material, soil_material, wall_material
 from tidem.io_atomic import atomic_write_text
-from tidem.packing import write_packing
+from tidem.packing import Packing, write_packing
 from tidem.mohr_coulomb import mohr_coulomb
+from tidem.stamp import measured
 from tidem.protocol.direct_shear import LOWER, UPPER, DirectShearTest, curve_summary
 
 YADE_SCRIPT = Path(__file__).with_name("yade_direct_shear.py")
@@ -42,8 +46,17 @@ def _material(m) -> dict:
             "eta_twist": m.eta_twist, "fragile": m.fragile}
 
 
-def scene_of(case: Case, tests: list[DirectShearTest], sample_file: Path) -> dict:
-    """The YADE scene file's content for the given tidem tests (one per normal stress)."""
+def clumps_of(sample, density: float) -> list[dict]:
+    """Per rock block: its member spheres [x, y, z, r] (m) and its mass (kg)."""
+    packing = sample.packing
+    return [{"members": np.column_stack([packing.centers[packing.clumps == k], packing.radii[packing.clumps == k]]
+                                        ).tolist(), "mass": density * float(volume)}
+            for k, volume in enumerate(sample.block_volumes)]
+
+
+def scene_of(case: Case, tests: list[DirectShearTest], sample_file: Path, clumps: list[dict] = ()) -> dict:
+    """The YADE scene file's content for the given tidem tests (one per normal stress);
+    sample_file holds the free (soil) spheres, clumps the rock blocks (clumps_of)."""
     first = tests[0]
     t = case.test
     walls = {body.name: body.vertices[body.triangles].tolist()
@@ -55,6 +68,8 @@ def scene_of(case: Case, tests: list[DirectShearTest], sample_file: Path) -> dic
                          "shear_steps": int(math.ceil(t.shear_strain_end * test.box.length / (speed * dt))),
                          "log_steps": max(1, int(round(t.log_every_strain * test.box.length / (speed * dt))))})
     return {"sample": str(sample_file), "soil": _material(soil_material(case)), "wall": _material(wall_material(case)),
+            "rock": _material(rock_material(case)), "interface_friction_deg": case.rock.interface_friction_deg,
+            "clumps": list(clumps),
             "walls": walls, "upper": list(UPPER), "lower": list(LOWER), "gravity": [0.0, 0.0, -9.81],
             "box": {"length": case.box.length, "width": case.box.width},
             "test": {"dt": first.sim.dt, "damping": t.damping, "servo_gain": t.servo_gain,
@@ -99,8 +114,6 @@ def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yad
                     seed_scatter: bool = True, say=lambda message: None) -> dict:
     """Run both engines (and, with seed_scatter, tidem on the next packing seed's sample) and
     write OUT/comparison.json and OUT/comparison.csv; returns the comparison."""
-    if case.rock.content > 0:
-        raise CaseError("crosscheck yade: soil cases only (rock blocks are not exported to YADE)")
     executable = shutil.which(yade)
     if executable is None:
         raise FileNotFoundError(INSTALL_HINT)
@@ -108,10 +121,12 @@ def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yad
     out.mkdir(parents=True, exist_ok=True)
     sample, _, _ = cached_sample(case)
     sample_file = out / "sample.txt"
-    write_packing(sample_file, sample.packing)
+    free = sample.packing.clumps < 0
+    write_packing(sample_file, Packing(sample.packing.centers[free], sample.packing.radii[free], None))
     tests, tidem_seconds = _tidem_curves(case, sample, sigmas, out / "tidem", say)
     scene_file = out / "yade_scene.json"
-    atomic_write_text(scene_file, json.dumps(scene_of(case, tests, sample_file.resolve()), indent=1))
+    scene = scene_of(case, tests, sample_file.resolve(), clumps_of(sample, case.rock.density))
+    atomic_write_text(scene_file, json.dumps(scene, indent=1))
     say(f"yade: running {len(sigmas)} normal stresses with {threads} threads")
     started = time.perf_counter()
     done = subprocess.run([executable, f"-j{threads}", "-n", "-x", str(YADE_SCRIPT), str(scene_file),
@@ -138,7 +153,7 @@ def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yad
                      "seed_scatter": np.nan})
     table = pd.DataFrame(rows)
     atomic_write_text(out / "comparison.csv", table.to_csv(index=False))
-    comparison = {"case": case.name, "normal_stresses_kpa": sigmas, "rows": table.to_dict("records"),
+    comparison = {"case": case.name, "measured": measured(), "normal_stresses_kpa": sigmas, "rows": table.to_dict("records"),
                   "yade_process_seconds": yade_seconds, "threads": threads}
     if len(sigmas) >= 2:
         for engine in ("tidem", "yade") + (("tidem_other_seed",) if seed_scatter else ()):

@@ -5,8 +5,11 @@ materials of the case, the split box as named facet walls, gravity, damping, the
 time step and the protocol: the platen servo (the PI law of tidem's _servo_walls,
 run every step by a PyRunner between the contact forces and the integration),
 consolidation to the stress tolerance and the unbalanced-force threshold, bonds
-set at the end of consolidation, the shear at constant speed to the end strain.
-Writes OUT_DIR/sigma_<kPa>/shear.csv (tidem's columns) and OUT_DIR/timing.json.
+set at the end of consolidation, the shear at constant speed to the end strain; rock
+blocks as clumps of their member spheres with tidem's block masses (the inertia scaled
+by the same factor) and the soil-rock friction through a MatchMaker.
+Writes OUT_DIR/sigma_<kPa>/shear.csv (tidem's columns), OUT_DIR/timing.json and
+OUT_DIR/clumps.json (each clump's mass, kg, and principal inertia, kg m2).
 """
 import json
 import math
@@ -18,7 +21,7 @@ from yade import O, pack, utils
 from yade.wrapper import (Bo1_Facet_Aabb, Bo1_Sphere_Aabb, CohFrictMat, ForceResetter, InsertionSortCollider,
                           InteractionLoop, Ig2_Facet_Sphere_ScGeom6D, Ig2_Sphere_Sphere_ScGeom6D,
                           Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, Law2_ScGeom6D_CohFrictPhys_CohesionMoment,
-                          NewtonIntegrator, PyRunner)
+                          MatchMaker, NewtonIntegrator, PyRunner)
 
 scene = json.load(open(sys.argv[1]))
 out_dir = sys.argv[2]
@@ -32,19 +35,29 @@ def material(m):
 
 
 def build():
-    """The scene in O: spheres of the sample, the walls as fixed (kinematic) facets; returns the
-    facet ids by wall name."""
+    """The scene in O: spheres of the sample, the rock clumps, the walls as fixed (kinematic)
+    facets; returns the facet ids by wall name and the clumps' body ids."""
     O.reset()
     soil = O.materials.append(material(scene["soil"]))
     wall = O.materials.append(material(scene["wall"]))
+    rock = O.materials.append(material(scene["rock"]))
     sp = pack.SpherePack()
     sp.load(scene["sample"])
     sp.toSimulation(material=soil)
+    clumps = []
+    for block in scene["clumps"]:
+        members = [utils.sphere(tuple(m[:3]), m[3], material=rock) for m in block["members"]]
+        clump, _ = O.bodies.appendClumped(members, discretization=0)  # mass and inertia summed over members
+        state = O.bodies[clump].state
+        scale = block["mass"] / state.mass
+        state.mass = block["mass"]
+        state.inertia = state.inertia * scale
+        clumps.append(clump)
     walls = {}
     for name, triangles in scene["walls"].items():
         walls[name] = [O.bodies.append(utils.facet([tuple(v) for v in tri], material=wall, fixed=True))
                        for tri in triangles]
-    return walls
+    return walls, clumps, (soil, rock)
 
 
 class Servo:
@@ -80,13 +93,15 @@ def position(walls, name, axis):
 
 
 def run_one(test):
-    walls = build()
+    walls, clumps, (soil, rock) = build()
     t = {**scene["test"], **test}
     sigma_kpa = t["sigma_kpa"]
     area = scene["box"]["length"] * scene["box"]["width"]
     servo = Servo(walls["platen"], sigma_kpa * 1e3 * area, t["servo_max_speed"], t["servo_gain"],
                   t["servo_integral_gain"])
     ip2 = Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=False, setCohesionOnNewContacts=False)
+    if clumps:  # the soil-rock pair's own friction; every other pair the smaller of the two (YADE's default)
+        ip2.frictAngle = MatchMaker(matches=((soil, rock, math.radians(scene["interface_friction_deg"])),), algo="min")
     law = Law2_ScGeom6D_CohFrictPhys_CohesionMoment(useIncrementalForm=True, always_use_moment_law=True)
     O.engines = [ForceResetter(),
                  InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
@@ -138,10 +153,14 @@ def run_one(test):
         fh.write("step,time,shear_disp,shear_strain,shear_stress,normal_stress,normal_disp,shear_stress_lower\n")
         for r in rows:
             fh.write(",".join(repr(float(x)) for x in r) + "\n")
+    if sigma_kpa == scene["tests"][0]["sigma_kpa"]:
+        with open(os.path.join(out_dir, "clumps.json"), "w") as fh:
+            json.dump([{"mass": O.bodies[c].state.mass, "inertia": list(O.bodies[c].state.inertia)} for c in clumps], fh)
     return {"sigma_kpa": sigma_kpa, "seconds": time.time() - start, "consolidation_steps": consolidation_steps,
             "shear_steps": t["shear_steps"], "threads": O.numThreads}
 
 
+os.makedirs(out_dir, exist_ok=True)
 timing = [run_one(test) for test in scene["tests"]]
 with open(os.path.join(out_dir, "timing.json"), "w") as fh:
     json.dump(timing, fh)
