@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tidem.stamp import measured
+
 HERE = Path(__file__).parent
 DEPOSIT_MAX = 10_000
 TILE_SETTLE_STEPS = 20_000
@@ -138,12 +140,6 @@ def shear_step(case: str | None, threads: int, arch: str) -> dict:
     return last_json(out.stdout)
 
 
-def rate(result: dict) -> str:
-    """'median (slowest-fastest window)' particle-steps/s."""
-    windows = result["window_particle_steps_per_s"]
-    return f"{result['particle_steps_per_s']:.3g} ({min(windows):.2g}-{max(windows):.2g})"
-
-
 def scaling_figure(rows: list[dict], path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -196,24 +192,14 @@ def main():
     shear = [shear_step(case, args.threads, args.arch) for case in args.cases]
     headline = [r for r in rows if r["scene"].startswith("compact block, generator")] or rows
     cost = [1.0 / r["tidem"]["particle_steps_per_s"] for r in headline]
-    report = {"packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
+    report = {"measured": measured(), "packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
               "warmup_steps": args.warmup, "windows": args.windows,
               "cost_per_particle_step_max_over_min": max(cost) / min(cost)}
     (out / "suite.json").write_text(json.dumps(report, indent=2))
     scaling_figure(headline, out / "scaling.png")
-    lines = ["| scene | N | tidem particle-steps/s (windows) | YADE particle-steps/s (windows) | ratio | contacts per sphere, "
-             "tidem (YADE), window start / end |", "|---|---|---|---|---|---|"]
     for r in rows:
-        y, t, n = r["yade"], r["tidem"], r["n_particles"]
-        contacts = f"{t['contacts_before'] / n:.2f} / {t['contacts'] / n:.2f}" + (
-            f" ({y['contacts_before'] / n:.2f} / {y['contacts'] / n:.2f})" if y else "")
-        lines.append(f"| {r['scene']} | {n:,} | {rate(t)} | " + (f"{rate(y)} | {r['ratio']:.2f} |" if y else "- | - |")
-                     + f" {contacts} |")
-    for s in shear:
-        lines.append(f"| direct shear step, {s['case']} ({s['clumps']} clumps) | {s['n_particles']:,} | "
-                     f"{s['particle_steps_per_s']:.3g} | - | - | - |")
-    (out / "suite.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+        print(f"{r['scene']}, {r['n_particles']:,}: ratio {r['ratio']:.2f}" if r["ratio"] else r["scene"])
+    print("tables: python docs/tables.py")
     print(f"cost per particle-step of the compact blocks in generator order, largest over smallest: "
           f"{report['cost_per_particle_step_max_over_min']:.2f}")
 

@@ -24,11 +24,15 @@ from scipy import stats
 
 from tidem.io_atomic import atomic_write_text
 from tidem.mohr_coulomb import mohr_coulomb
+from tidem.stamp import measured
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
 RESULT_KEYS = ("peak_shear_stress", "strain_at_peak", "residual_shear_stress", "max_dilation")
-ANALYSIS_KEYS = ("rotation_zone_width", "dilation_zone_width", "force_anisotropy_peak")
+# a seeds run's analysis key -> where a run's analysis (summary.json) holds it
+ANALYSIS_KEYS = {"rotation_zone_width": ("rotation_zone_width",), "dilation_zone_width": ("dilation_zone_width",),
+                 "force_anisotropy_peak": ("force_anisotropy_peak",),
+                 "shear_surface_roughness": ("shear_surface", "std_z"), "mean_soil_diameter": ("mean_soil_diameter",)}
 SEEDS_MAX = 1000
 
 
@@ -96,12 +100,13 @@ def seeds_summary(runs: list[dict]) -> dict:
         analyses = [t["analysis"] for t in per_seed if t.get("analysis")]
         if analyses:
             test["analysis"] = {}
-            for key in ANALYSIS_KEYS:
-                stat = mean_std([a.get(key) for a in analyses])
+            for key, path in ANALYSIS_KEYS.items():
+                stat = mean_std([_at(a, path) for a in analyses])
                 test["analysis"].update({f"{key}_mean": stat["mean"], f"{key}_std": stat["std"],
                                          f"{key}_found": stat["n"], f"{key}_of": len(analyses)})
         tests.append(test)
-    summary = {"case": first["case"], "settings": first["settings"], "seeds": [run["seed"] for run in runs],
+    summary = {"case": first["case"], "measured": measured(), "settings": first["settings"],
+               "seeds": [run["seed"] for run in runs],
                "standard_deviation": "sample (N - 1)", "tests": tests,
                "runs": [{"seed": run["seed"], "run_dir": run["run_dir"], "sample": _sample_state(run["summary"]),
                          "tests": run["summary"]["tests"], "envelope": run["summary"].get("envelope")}
@@ -128,6 +133,12 @@ def seeds_envelope(sigma: np.ndarray, peaks: list[list[float]]) -> dict:
                               float(np.degrees(np.arctan(s_mean + half * slope.std(ddof=1))))],
         "seeds": len(fits)})
     return envelope
+
+
+def _at(analysis: dict, path: tuple):
+    for name in path:
+        analysis = (analysis or {}).get(name)
+    return analysis
 
 
 def _sample_state(summary: dict) -> dict:

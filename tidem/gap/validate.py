@@ -20,6 +20,7 @@ from tidem.gap.diagnose import NO_GAP, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.twin import NOISE, TWIN_SEED, twin_spec, write_twin
 from tidem.io_atomic import atomic_write_text
+from tidem.stamp import measured
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
@@ -80,7 +81,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
-              "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started}
+              "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))

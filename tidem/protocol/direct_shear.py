@@ -27,6 +27,7 @@ from tidem.analysis import snapshot as snapshot_io
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.io_atomic import atomic_write_text
 from tidem.mohr_coulomb import mohr_coulomb
+from tidem.stamp import measured
 from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
@@ -253,8 +254,8 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
             shutil.copyfile(folder / name, out / name)
     results = [_run_one(case, sample, sigma_kpa, out / f"sigma_{sigma_kpa:g}", resume, say)
                for sigma_kpa in (normal_stresses_kpa or case.test.normal_stresses_kpa)]
-    summary = {"case": case.name, "settings": settings, "sample": sample.report, "sample_folder": str(folder),
-               "tests": results}
+    summary = {"case": case.name, "measured": measured(), "settings": settings, "sample": sample.report,
+               "sample_folder": str(folder), "tests": results}
     if len(results) >= 2:
         summary["envelope"] = mohr_coulomb(np.array([r["sigma_n"] for r in results]),
                                            np.array([r["peak_shear_stress"] for r in results]))

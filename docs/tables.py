@@ -1,0 +1,302 @@
+"""The result tables of the README and docs/, written from the result files: rerunning
+``python docs/tables.py`` after a measurement is how the tables are updated (``--check``
+only says which files would change, and fails if any would).
+
+Result files (each carries the "measured" stamp of tidem/stamp.py: version, date, machine):
+- ``docs/results/<case>-seeds.json``: summary.json of ``tidem run CASE --seeds N``;
+- ``docs/results/crosscheck-<case>.json``: comparison.json of ``tidem crosscheck yade``;
+- ``benchmarks/results/suite.json``: ``benchmarks/suite.py``.
+
+A table sits in a Markdown file between ``<!-- table NAME -->`` and ``<!-- end NAME -->``;
+everything between is replaced.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "docs" / "results"
+SUITE = ROOT / "benchmarks" / "results" / "suite.json"
+QUICK_CASES = ("soil-quick", "srm-quick")
+
+
+def load(path: Path) -> dict:
+    """A result file; ValueError when it lacks its "measured" stamp."""
+    data = json.loads(path.read_text())
+    if "measured" not in data:
+        raise ValueError(f"{path}: no 'measured' stamp (version, date): re-measure it with this version")
+    return data
+
+
+def stamp(data: dict) -> str:
+    m = data["measured"]
+    return f"{m['date']}, tidem {m['version']}, {m['cpus']} CPUs"
+
+
+def pm(mean, std, scale: float = 1.0, digits: int = 2) -> str:
+    """'mean +- std' scaled, '-' for a missing mean."""
+    if mean is None:
+        return "-"
+    return f"{scale * mean:.{digits}f}" + ("" if std is None else f" +- {scale * std:.{digits}f}")
+
+
+def joined(values) -> str:
+    return " / ".join(values)
+
+
+def seeds(case: str) -> dict:
+    return load(RESULTS / f"{case}-seeds.json")
+
+
+def _sigmas(summary: dict) -> str:
+    return joined(f"{t['sigma_n'] / 1e3:g}" for t in summary["tests"])
+
+
+def _envelope(env: dict) -> str:
+    c_lo, c_hi = env["cohesion_ci95"]
+    p_lo, p_hi = env["friction_deg_ci95"]
+    return (f"c = {env['cohesion'] / 1e3:.1f} kPa [{c_lo / 1e3:.1f}, {c_hi / 1e3:.1f}], phi = "
+            f"{env['friction_deg']:.1f} deg [{p_lo:.1f}, {p_hi:.1f}]")
+
+
+def _sample(summary: dict) -> str:
+    spheres = [r["sample"]["spheres"] for r in summary["runs"]]
+    voids = [r["sample"]["void_ratio"] for r in summary["runs"]]
+    blocks = [r["sample"]["blocks"] for r in summary["runs"]]
+    text = f"{min(spheres):,}-{max(spheres):,} spheres, e = {min(voids):.2f}-{max(voids):.2f}"
+    return text + (f", {min(blocks)}-{max(blocks)} blocks" if max(blocks) else "")
+
+
+def results_table() -> str:
+    """The README's results: the quick cases over their packings, the speed headline, the
+    whole test in both engines."""
+    rows = ["| what | measured | result |", "|---|---|---|"]
+    for case in QUICK_CASES:
+        s = seeds(case)
+        peaks = joined(pm(t["peak_shear_stress_mean"], t["peak_shear_stress_std"], 1e-3, 1) for t in s["tests"])
+        rows.append(f"| {case}, {len(s['seeds'])} packings ({_sample(s)}) | {stamp(s)} | peaks {peaks} kPa at "
+                    f"{_sigmas(s)} kPa (mean +- std); {_envelope(s['envelope'])} (95 % intervals) |")
+    suite = load(SUITE)
+    for scene in ("compact block, generator order", "compact block, shuffled"):
+        chosen = [r for r in suite["packings"] if r["scene"] == scene and r["ratio"]]
+        if chosen:
+            sizes = joined(f"{r['n_particles']:,}" for r in chosen)
+            ratios = joined(f"{r['ratio']:.1f}x" for r in chosen)
+            rows.append(f"| speed, {scene}, {sizes} spheres (`benchmarks/suite.py`, {suite['threads']} threads "
+                        f"both) | {stamp(suite)} | {ratios} YADE's particle-steps/s |")
+    for path in sorted(RESULTS.glob("crosscheck-*.json")):
+        c = load(path)
+        seconds = {r["sigma_kpa"]: r for r in c["rows"] if r["quantity"] == "seconds"}
+        peaks = [r for r in c["rows"] if r["quantity"] == "peak_shear_stress"]
+        ratio = joined(f"{seconds[s]['yade'] / seconds[s]['tidem']:.1f}x" for s in seconds)
+        sigmas = joined(f"{s:g}" for s in seconds)
+        tidem_s, yade_s = (joined(f"{seconds[s][engine]:.1f}" for s in seconds) for engine in ("tidem", "yade"))
+        within = max(abs(100 * r["yade_vs_tidem"]) for r in peaks)
+        rows.append(f"| speed, the whole direct shear test in both engines (`crosscheck yade`, {c['case']}, "
+                    f"{sigmas} kPa, same sample) | {stamp(c)} | tidem {tidem_s} s, YADE {yade_s} s: {ratio}; "
+                    f"peaks within {within:.1f} % |")
+    return "\n".join(rows)
+
+
+def quick_cases_table() -> str:
+    """docs/running.md: per quick case and normal stress, the results over the packings."""
+    rows = ["| case | measured | normal stress (kPa) | peak (kPa) | strain at peak | residual (kPa) | "
+            "max dilation (mm) | envelope (95 % intervals) |", "|---|---|---|---|---|---|---|---|"]
+    for case in QUICK_CASES:
+        s = seeds(case)
+        for k, t in enumerate(s["tests"]):
+            head = (f"{case}, {len(s['seeds'])} packings ({_sample(s)})", stamp(s)) if k == 0 else ("", "")
+            env = _envelope(s["envelope"]) if k == 0 else ""
+            rows.append(f"| {head[0]} | {head[1]} | {t['sigma_n'] / 1e3:g} | "
+                        f"{pm(t['peak_shear_stress_mean'], t['peak_shear_stress_std'], 1e-3)} | "
+                        f"{pm(t['strain_at_peak_mean'], t['strain_at_peak_std'], 1, 3)} | "
+                        f"{pm(t['residual_shear_stress_mean'], t['residual_shear_stress_std'], 1e-3)} | "
+                        f"{pm(t['max_dilation_mean'], t['max_dilation_std'], 1e3)} | {env} |")
+    return "\n".join(rows)
+
+
+def localization_table() -> str:
+    """docs/analyses.md: band widths (mm and mean soil diameters), force anisotropy peak and
+    shear surface roughness per quick case and normal stress, over the packings."""
+    rows = ["| case | measured | normal stress (kPa) | rotation zone (mm) | dilation zone (mm) | "
+            "force anisotropy a_f peak | shear surface roughness, std (mm) |", "|---|---|---|---|---|---|---|"]
+    for case in QUICK_CASES:
+        s = seeds(case)
+        for k, t in enumerate(s["tests"]):
+            a = t["analysis"]
+            d = a["mean_soil_diameter_mean"]
+            head = (case, stamp(s)) if k == 0 else ("", "")
+
+            def zone(key):
+                found = f" (in {a[key + '_found']} of {a[key + '_of']})" if a[key + "_found"] < a[key + "_of"] else ""
+                mean = a[key + "_mean"]
+                return "-" if mean is None else (f"{pm(mean, a[key + '_std'], 1e3, 0)} ({mean / d:.1f} d)" + found)
+            rows.append(f"| {head[0]} | {head[1]} | {t['sigma_n'] / 1e3:g} | {zone('rotation_zone_width')} | "
+                        f"{zone('dilation_zone_width')} | "
+                        f"{pm(a['force_anisotropy_peak_mean'], a['force_anisotropy_peak_std'])} | "
+                        f"{pm(a['shear_surface_roughness_mean'], a['shear_surface_roughness_std'], 1e3, 1)} |")
+    return "\n".join(rows)
+
+
+FINDINGS = (  # the paper's findings, soil against S-RM: (label, unit, scale, per-seed value)
+    ("friction angle phi (S-RM larger)", "deg", 1.0, lambda run: run["envelope"]["friction_deg"]),
+    ("cohesion c", "kPa", 1e-3, lambda run: run["envelope"]["cohesion"]),
+    ("rotation zone width, mean over the normal stresses (S-RM wider)", "d", 1.0,
+     lambda run: _mean_over_tests(run, lambda a: a["rotation_zone_width"] / a["mean_soil_diameter"])),
+    ("shear surface roughness, std (S-RM undulating)", "mm", 1e3,
+     lambda run: _mean_over_tests(run, lambda a: a["shear_surface"]["std_z"])),
+)
+
+
+def _mean_over_tests(run: dict, value) -> float:
+    values = [value(t["analysis"]) for t in run["tests"] if t.get("analysis") and _found(t["analysis"])]
+    return sum(values) / len(values) if values else math.nan
+
+
+def _found(analysis: dict) -> bool:
+    return analysis.get("rotation_zone_width") is not None
+
+
+def welch(a: list[float], b: list[float]) -> tuple[float, float, float]:
+    """mean(b) - mean(a) and its 95 % Welch interval (unequal variances)."""
+    from scipy import stats
+    n, m = len(a), len(b)
+    va, vb = stats.tvar(a) / n, stats.tvar(b) / m
+    dof = (va + vb) ** 2 / (va ** 2 / (n - 1) + vb ** 2 / (m - 1))
+    diff = sum(b) / m - sum(a) / n
+    half = stats.t.ppf(0.975, dof) * math.sqrt(va + vb)
+    return diff, diff - half, diff + half
+
+
+def findings_table() -> str:
+    """docs/running.md: the paper's soil against S-RM findings, over the quick cases' packings."""
+    soil, srm = seeds("soil-quick"), seeds("srm-quick")
+    rows = [f"soil-quick ({len(soil['seeds'])} packings, {stamp(soil)}) against srm-quick ({len(srm['seeds'])} "
+            f"packings, {stamp(srm)}):", "",
+            "| finding | unit | soil-quick | srm-quick | S-RM - soil (95 % Welch interval) | at this scatter |",
+            "|---|---|---|---|---|---|"]
+    for label, unit, scale, value in FINDINGS:
+        a = [scale * value(run) for run in soil["runs"]]
+        b = [scale * value(run) for run in srm["runs"]]
+        if not all(math.isfinite(v) for v in a + b):
+            rows.append(f"| {label} | {unit} | - | - | - | a zone not found in every packing |")
+            continue
+        diff, low, high = welch(a, b)
+        verdict = ("S-RM larger" if low > 0 else "S-RM smaller" if high < 0 else "not distinguished")
+        rows.append(f"| {label} | {unit} | {_mean_sd(a)} | {_mean_sd(b)} | {diff:+.2f} [{low:+.2f}, {high:+.2f}] | "
+                    f"{verdict} |")
+    return "\n".join(rows)
+
+
+def _mean_sd(values: list[float]) -> str:
+    mean = sum(values) / len(values)
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+    return f"{mean:.2f} +- {sd:.2f}"
+
+
+def _rate(result: dict) -> str:
+    windows = result["window_particle_steps_per_s"]
+    return f"{result['particle_steps_per_s']:.3g} ({min(windows):.2g}-{max(windows):.2g})"
+
+
+def suite_table() -> str:
+    """docs/speed.md: every row of the speed suite."""
+    suite = load(SUITE)
+    rows = [f"Measured {stamp(suite)}, {suite['threads']} threads in both engines, median of "
+            f"{suite['windows']} windows after {suite['warmup_steps']:,} warm-up steps:", "",
+            "| scene | N | tidem particle-steps/s (windows) | YADE particle-steps/s (windows) | tidem / YADE | "
+            "contacts per sphere, start / end (tidem; YADE) |", "|---|---|---|---|---|---|"]
+    for r in suite["packings"]:
+        t, y, n = r["tidem"], r["yade"], r["n_particles"]
+        contacts = f"{t['contacts_before'] / n:.2f} / {t['contacts'] / n:.2f}" + (
+            f"; {y['contacts_before'] / n:.2f} / {y['contacts'] / n:.2f}" if y else "")
+        rows.append(f"| {r['scene']} | {n:,} | {_rate(t)} | " + (f"{_rate(y)} | {r['ratio']:.1f} |" if y else "- | - |")
+                    + f" {contacts} |")
+    for s in suite["shear_steps"]:
+        rows.append(f"| direct shear step, {s['case']} ({s['clumps']} clumps) | {s['n_particles']:,} | "
+                    f"{s['particle_steps_per_s']:.2g} | - | - | |")
+    rows += ["", f"Cost per particle-step of the compact blocks in generator order, largest over smallest: "
+                 f"{suite['cost_per_particle_step_max_over_min']:.2f}."]
+    return "\n".join(rows)
+
+
+def crosscheck_table() -> str:
+    """docs/engine.md: the whole direct shear test in tidem and YADE on the same sample."""
+    parts = []
+    for path in sorted(RESULTS.glob("crosscheck-*.json")):
+        c = load(path)
+        sigmas = c["normal_stresses_kpa"]
+        by = {(r["sigma_kpa"], r["quantity"]): r for r in c["rows"]}
+        other = any(math.isfinite(r.get("tidem_other_seed", math.nan)) for r in c["rows"])
+        head = "| | " + " | ".join(f"{s:g} kPa tidem / YADE (difference)" + (" | other seed" if other else "")
+                                   for s in sigmas) + " |"
+        rows = [f"{c['case']}, measured {stamp(c)}:", "", head, "|---|" + "---|" * (len(sigmas) * (1 + other))]
+        for quantity, label, scale, digits in (("peak_shear_stress", "peak (kPa)", 1e-3, 2),
+                                               ("residual_shear_stress", "residual (kPa)", 1e-3, 2),
+                                               ("max_dilation", "max dilation (mm)", 1e3, 2)):
+            cells = []
+            for s in sigmas:
+                r = by[(s, quantity)]
+                cells.append(f"{scale * r['tidem']:.{digits}f} / {scale * r['yade']:.{digits}f} "
+                             f"({100 * r['yade_vs_tidem']:+.1f} %)")
+                if other:
+                    cells.append(f"{scale * r['tidem_other_seed']:.{digits}f} ({100 * r['seed_scatter']:+.0f} %)")
+            rows.append(f"| {label} | " + " | ".join(cells) + " |")
+        times = []
+        for s in sigmas:
+            r = by[(s, "seconds")]
+            times += [f"{r['tidem']:.1f} / {r['yade']:.1f}"] + ([""] if other else [])
+        rows.append("| wall time (s) | " + " | ".join(times) + " |")
+        parts.append("\n".join(rows))
+    return "\n\n".join(parts)
+
+
+TABLES = {  # file -> {table name: its maker}
+    "README.md": {"results": results_table},
+    "docs/running.md": {"quick-cases": quick_cases_table, "findings": findings_table},
+    "docs/analyses.md": {"localization": localization_table},
+    "docs/speed.md": {"suite": suite_table},
+    "docs/engine.md": {"crosscheck": crosscheck_table},
+}
+
+
+def rewritten(text: str, name: str, table: str, where: str) -> str:
+    """text with the block of table `name` replaced; ValueError when it has no such block."""
+    pattern = re.compile(rf"(<!-- table {re.escape(name)} -->\n)(?:.*?\n)?(<!-- end {re.escape(name)} -->)", re.S)
+    if not pattern.search(text):
+        raise ValueError(f"{where}: no '<!-- table {name} -->' ... '<!-- end {name} -->' block")
+    return pattern.sub(lambda m: m.group(1) + table + "\n" + m.group(2), text)
+
+
+def update(check: bool = False) -> list[str]:
+    """Rewrite every table (check: only compare); returns the files that changed (or would)."""
+    changed = []
+    for name, makers in TABLES.items():
+        path = ROOT / name
+        text = path.read_text()
+        new = text
+        for table, make in makers.items():
+            new = rewritten(new, table, make(), name)
+        if new != text:
+            changed.append(name)
+            if not check:
+                path.write_text(new)
+    return changed
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 if a table is out of date")
+    args = parser.parse_args()
+    changed = update(check=args.check)
+    print(("out of date: " if args.check else "rewritten: ") + (", ".join(changed) or "none"))
+    return 1 if args.check and changed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
