@@ -79,3 +79,7 @@ def test_a_crushing_blocks_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_
     top = d["ranking"][0]
     assert top["confirmed"] and top["explained_fraction"] >= 0.5
     assert d["shrinkage"] > 0.0
+    # by part: the parts with a gap, each with both effects' shares; the sentence names the effect
+    whole = [r for r in d["by_part"] if r["sigma_kpa"] is None]
+    assert whole and all(set(r["explained"]) == {"breakable_blocks", "interface_friction"} for r in whole)
+    assert d["verdict_text"].startswith("breakable_blocks explains the "), d["verdict_text"]

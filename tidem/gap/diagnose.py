@@ -12,6 +12,9 @@
    (REFINE times); the run with the smaller calibration gap counts.
 3. How far: the gap index on the held-out normal stress(es) before and after adding the
    confirmed effect.
+4. By part: each effect's share of the gap in each part of the curve and normal stress at
+   its strength (tidem/gap/parts.py), and the verdict's sentence read from it for the
+   leading effect ("<effect> explains the peak gap (0.8); the pre-peak gap stays unexplained").
 
 Verdict: "no significant gap" when the calibration gap index is below the significance
 threshold: SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
@@ -31,6 +34,7 @@ from tidem.case import CaseError
 from tidem.gap.effects import effects_for
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
+from tidem.gap.parts import by_part, verdict_sentence
 from tidem.gap.scatter import mean_and_scale, seed_null_gaps
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_strength, signature_of
@@ -173,11 +177,14 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         verdict = best["effect"]
     else:
         verdict = UNEXPLAINED
+    parts = by_part(gap_cal, cal["scale"], obs["calibration"], signatures, {r["effect"]: r["strength"] for r in ranking})
+    lead = None if not significant or not ranking else ranking[0]["effect"]
+    sentence = verdict_sentence(lead, parts, MIN_EXPLAINED) if significant else "no significant gap"
     gap_before = gap_index(before_hold)
     after_z = ranking[0]["holdout_z_after"] if verdict not in (NO_GAP, UNEXPLAINED) else before_hold
     gap_after = gap_index(after_z)
     diagnosis = {
-        "verdict": verdict,
+        "verdict": verdict, "verdict_text": sentence, "by_part": parts,
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
         "gap_before": gap_before, "gap_after": gap_after,
         "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,

@@ -93,7 +93,12 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
     where_rows = [[r["feature"], "-" if pd.isna(r["sigma_kpa"]) else f"{r['sigma_kpa']:g}", r["part"],
                    f"{r['observed']:.4g}", f"{r['model']:.4g}", r["unit"], f"{r['z']:+.2f}"]
                   for r in table.head(15).to_dict("records")]
-    body = (f"<h1>Sim-to-real gap diagnosis</h1><p><b>Verdict: {html.escape(diagnosis['verdict'])}</b>. "
+    effects = [r["effect"] for r in diagnosis["ranking"]]
+    part_rows = [[r["part"], "all" if r["sigma_kpa"] is None else f"{r['sigma_kpa']:g}", f"{r['gap_index']:.2f}"]
+                 + ["-" if r["explained"][e] is None else f"{r['explained'][e]:.2f}" for e in effects]
+                 for r in diagnosis.get("by_part", [])]
+    body = (f"<h1>Sim-to-real gap diagnosis</h1><p><b>Verdict: {html.escape(diagnosis['verdict'])}</b>: "
+            f"{html.escape(diagnosis.get('verdict_text', ''))}. "
             f"Gap index on the calibration normal stresses {diagnosis['gap_calibration']:.2f} (significant from "
             f"{diagnosis['significance_threshold']:.2f}: {diagnosis['significant_gap']:g} or the largest gap a "
             f"model seed makes against the others, {', '.join(f'{g:.2f}' for g in diagnosis['seed_null_gaps'])}); "
@@ -103,6 +108,8 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
             f"<p>{html.escape(diagnosis['definition'])}.</p>"
             "<h2>Where</h2>" + html_table(where_rows, ["feature", "kPa", "part", "observed", "model", "unit", "z"])
             + "<h2>Which</h2>" + html_table(rank_rows, ["effect", "fitted strength", "predicted share", "confirmed share"])
+            + "<h2>Which part (share of each part's gap at each effect's strength; - : no gap there)</h2>"
+            + html_table(part_rows, ["part", "kPa", "gap index", *effects])
             + "<h2>How far (held out)</h2>" + html_table(hold_rows, ["feature", "z before", "z after"])
             + "".join(inline_image(p, p.stem) for p in images))
     page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>gap diagnosis</title></head><body>{body}</body></html>"
