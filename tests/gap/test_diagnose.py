@@ -83,3 +83,18 @@ def test_a_crushing_blocks_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_
     whole = [r for r in d["by_part"] if r["sigma_kpa"] is None]
     assert whole and all(set(r["explained"]) == {"breakable_blocks", "interface_friction"} for r in whole)
     assert d["verdict_text"].startswith("breakable_blocks explains the "), d["verdict_text"]
+
+
+@pytest.mark.slow  # about 3 min here (some 25 tiny runs)
+def test_a_friction_mismatch_is_fitted_as_a_nuisance_not_named_as_an_effect(cache, tmp_path):
+    """A twin whose soil friction is 26 deg against the model's 18: an ordinary parameter the
+    user is unsure of, not an unmodelled effect. With the friction a nuisance parameter, the
+    fit moves it up and no registered effect is named; the power table covers both effects."""
+    index = make_twin(BASE, {"soil.friction_deg": 26.0}, tmp_path / "twin", {"effect": "overrides"},
+                      noise=0.02, cache=cache, jobs=2)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02, cache=cache,
+                 jobs=2, confirm=1, nuisance=["soil.friction_deg=12:30"], nuisance_evaluations=2)
+    fitted = d["nuisance"]["parameters"]["soil.friction_deg"]
+    assert fitted["value"] > 21.0, d["nuisance"]  # more than half way from 18 towards 26
+    assert d["verdict"] in (NO_GAP, "unexplained"), (d["verdict"], d["ranking"])
+    assert set(d["power"]) == set(EFFECTS)

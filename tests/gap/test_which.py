@@ -53,3 +53,19 @@ def test_a_confirmation_run_joins_the_signature_in_strength_order():
     assert refined.strengths == [0.0, 0.5, 1.0]
     assert refined.at(0.25, ["peak@10"])[0] == pytest.approx(5e3)      # half of the 10 kPa found at 0.5
     assert signature.at(0.25, ["peak@10"])[0] == pytest.approx(2.5e3)  # the original is unchanged
+
+
+def test_a_gap_made_by_two_effects_is_explained_by_their_joint_fit():
+    from tidem.gap.which import fit_pair
+    peak_effect = lambda s: {"peak@10": BASE["peak@10"] + 10e3 * s, "peak@20": BASE["peak@20"] + 10e3 * s,
+                             "max_dilation@10": BASE["max_dilation@10"]}
+    dilation_effect = lambda s: {**BASE, "max_dilation@10": BASE["max_dilation@10"] + 1e-3 * s}
+    first = signature_of([0.0, 1.0], [BASE, peak_effect(1.0)])
+    second = signature_of([0.0, 1.0], [BASE, dilation_effect(1.0)])
+    # 0.5 of the first and 0.25 of the second (both on the 81-point grid): neither alone explains it
+    gap = {k: peak_effect(0.5)[k] + dilation_effect(0.25)[k] - 2 * BASE[k] for k in BASE}
+    assert fit_strength(first, gap, SCALE)["explained_fraction"] < 0.9
+    assert fit_strength(second, gap, SCALE)["explained_fraction"] < 0.9
+    pair = fit_pair(first, second, gap, SCALE)
+    assert pair["strengths"] == pytest.approx([0.5, 0.25])
+    assert pair["explained_fraction"] == pytest.approx(1.0)

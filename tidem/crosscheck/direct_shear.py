@@ -110,31 +110,43 @@ def _relative(value: float, reference: float) -> float:
     return value / reference - 1.0 if reference != 0 else float("nan")
 
 
+def run_yade(case: Case, sample, tests: list[DirectShearTest], out: Path, yade: str = "yade",
+             threads: int = 2) -> tuple[dict, float]:
+    """The tests' direct shear in YADE on the sample: OUT/sample.txt (the free spheres),
+    OUT/yade_scene.json (scene_of: the tests' time step, box, platen and speeds; the rock
+    blocks as clumps), YADE's curves in OUT/yade/sigma_<kPa>/shear.csv. Returns YADE's
+    seconds per normal stress (kPa) and the YADE process's seconds."""
+    executable = shutil.which(yade)
+    if executable is None:
+        raise FileNotFoundError(INSTALL_HINT)
+    sample_file = out / "sample.txt"
+    free = sample.packing.clumps < 0
+    write_packing(sample_file, Packing(sample.packing.centers[free], sample.packing.radii[free], None))
+    scene_file = out / "yade_scene.json"
+    scene = scene_of(case, tests, sample_file.resolve(), clumps_of(sample, case.rock.density))
+    atomic_write_text(scene_file, json.dumps(scene, indent=1))
+    started = time.perf_counter()
+    done = subprocess.run([executable, f"-j{threads}", "-n", "-x", str(YADE_SCRIPT), str(scene_file),
+                           str(out / "yade")], capture_output=True, text=True)
+    seconds = time.perf_counter() - started
+    if done.returncode != 0:
+        raise RuntimeError(f"YADE failed (exit {done.returncode}): {done.stderr[-2000:]}")
+    timing = {t["sigma_kpa"]: t["seconds"] for t in json.loads((out / "yade" / "timing.json").read_text())}
+    return timing, seconds
+
+
 def crosscheck_yade(case: Case, out: Path, sigmas: list[float], yade: str = "yade", threads: int = 2,
                     seed_scatter: bool = True, say=lambda message: None) -> dict:
     """Run both engines (and, with seed_scatter, tidem on the next packing seed's sample) and
     write OUT/comparison.json and OUT/comparison.csv; returns the comparison."""
-    executable = shutil.which(yade)
-    if executable is None:
+    if shutil.which(yade) is None:
         raise FileNotFoundError(INSTALL_HINT)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     sample, _, _ = cached_sample(case)
-    sample_file = out / "sample.txt"
-    free = sample.packing.clumps < 0
-    write_packing(sample_file, Packing(sample.packing.centers[free], sample.packing.radii[free], None))
     tests, tidem_seconds = _tidem_curves(case, sample, sigmas, out / "tidem", say)
-    scene_file = out / "yade_scene.json"
-    scene = scene_of(case, tests, sample_file.resolve(), clumps_of(sample, case.rock.density))
-    atomic_write_text(scene_file, json.dumps(scene, indent=1))
     say(f"yade: running {len(sigmas)} normal stresses with {threads} threads")
-    started = time.perf_counter()
-    done = subprocess.run([executable, f"-j{threads}", "-n", "-x", str(YADE_SCRIPT), str(scene_file),
-                           str(out / "yade")], capture_output=True, text=True)
-    yade_seconds = time.perf_counter() - started
-    if done.returncode != 0:
-        raise RuntimeError(f"YADE failed (exit {done.returncode}): {done.stderr[-2000:]}")
-    timing = {t["sigma_kpa"]: t["seconds"] for t in json.loads((out / "yade" / "timing.json").read_text())}
+    timing, yade_seconds = run_yade(case, sample, tests, out, yade, threads)
     seed_scatter = seed_scatter and not case.sample.file  # a given packing has no other seed
     if seed_scatter:
         other = dataclasses.replace(case, test=dataclasses.replace(case.test, seed=case.test.seed + 1))

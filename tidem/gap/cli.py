@@ -33,7 +33,7 @@ def _twin(args) -> int:
             overrides[key.strip()] = parse_value(value.strip())
         truth = {"effect": "overrides", "overrides": overrides}
     index = make_twin(data, overrides, args.out, truth, seed=args.seed, noise=args.noise, sigmas=args.sigma or (),
-                      jobs=args.jobs, scheduler=args.scheduler, fields=args.fields)
+                      jobs=args.jobs, scheduler=args.scheduler, fields=args.fields, engine=args.engine)
     print(f"twin data in {index} (the truth in {Path(args.out) / 'truth.json'}; do not give it to the diagnosis)")
     return 0
 
@@ -50,17 +50,37 @@ def _diagnose(args) -> int:
     from tidem.gap.diagnose import diagnose
     from tidem.case import case_data
     d = diagnose(case_data(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
-                 args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet))
+                 args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet),
+                 nuisance=args.nuisance, nuisance_evaluations=args.nuisance_evaluations)
+    if d["nuisance"]:
+        fitted = ", ".join(f"{n} = {p['value']:.4g} +- {p['std']:.2g} (range {p['bounds'][0]:g} to {p['bounds'][1]:g})"
+                           for n, p in d["nuisance"]["parameters"].items())
+        print(f"nuisance fitted first ({d['nuisance']['runs']} runs): {fitted}")
     print(f"verdict: {d['verdict']} (calibration gap index {d['gap_calibration']:.2f}, significant from "
-          f"{d['significance_threshold']:.2f}: {d['significant_gap']:g} or the largest seed null gap)")
+          f"{d['significance_threshold']:.2f}: {d['significant_gap']:g} or the largest seed null gap): "
+          f"{d['verdict_text']}")
     for r in d["ranking"]:
         share = f"{r['explained_fraction']:.2f} confirmed" if r["confirmed"] else \
             f"{r['predicted_explained_fraction']:.2f} predicted"
         print(f"  {r['effect']:>20}: strength {r['strength']:.4g} {r['unit']}, explains {share}")
+    if d["pair"]:
+        p = d["pair"]
+        print(f"  pair {' + '.join(p['effects'])} at {p['strengths'][0]:.4g} {p['units'][0]} and "
+              f"{p['strengths'][1]:.4g} {p['units'][1]}: explains {p['explained_fraction']:.2f} confirmed")
+    _print_power(d["power"])
     print(f"held out {d['holdout_sigmas_kpa']} kPa: gap {d['gap_before']:.2f} before, {d['gap_after']:.2f} after "
           f"(shrinkage {100 * d['shrinkage']:.0f} %); {d['simulations']} simulations")
     print(f"diagnosis in {args.out}/diagnosis.json, report {args.out}/report.html")
     return 0
+
+
+def _print_power(power: dict) -> None:
+    """The power table: per effect, the smallest strength told from the packing scatter."""
+    for name, p in power.items():
+        seen = "not within its range" if p["detectable_strength"] is None else \
+            f"from {p['detectable_strength']:.4g} ({100 * p['fraction_of_range']:.0f} % of its range)"
+        print(f"  power: {name} is told from the packing scatter {seen} (gap index at the range's top "
+              f"{p['gap_index_at_top']:.2f}, threshold {p['threshold']:.2f})")
 
 
 def _validate(args) -> int:
@@ -68,12 +88,14 @@ def _validate(args) -> int:
     from tidem.case import case_data
     report = validate(case_data(args.case), args.out, args.effects, args.seeds, args.noise, args.twin_seed,
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
-                      progress=_progress(args.quiet), fields=args.fields)
+                      progress=_progress(args.quiet), fields=args.fields, nuisance=args.nuisance,
+                      nuisance_evaluations=args.nuisance_evaluations, engine=args.engine)
     for row in report["twins"]:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
         print(f"{row['twin']:>34}: {row['verdict']:<20} {'ok' if row['correct'] else 'WRONG'}{strength}, "
               f"held-out gap {row['gap_before']:.2f} -> {row['gap_after']:.2f}")
+    _print_power(report["power"])
     print(f"accuracy {100 * report['accuracy']:.0f} %, median held-out shrinkage "
           f"{report['median_holdout_shrinkage']:.2f}, {report['wall_seconds']:.0f} s; "
           f"confusion matrix in {args.out}/confusion.csv")
@@ -96,6 +118,8 @@ def add_gap_parser(sub) -> None:
     twin.add_argument("--out", required=True, help="folder for observed.toml, its CSVs and truth.json")
     twin.add_argument("--fields", action="store_true", help="also write each normal stress's end-of-shear "
                       "height profile (displacement ratio, rotation per layer)")
+    twin.add_argument("--engine", choices=("tidem", "yade"), default="tidem",
+                      help="the engine that makes the twin's curves (yade: YADE 2023.02a on the same sample)")
     add_executor_arguments(twin)
     twin.set_defaults(func=_twin)
     diag = actions.add_parser("diagnose", help="where the gap lies, which effect explains it, how far it shrinks")
@@ -110,6 +134,8 @@ def add_gap_parser(sub) -> None:
     val.add_argument("--out", required=True, help="folder for validation.json, confusion.csv and the twins")
     val.add_argument("--twin-seed", type=int, default=1000, help="the twins' packing seed (default 1000)")
     val.add_argument("--fields", action="store_true", help="twins with observed end-of-shear height profiles")
+    val.add_argument("--engine", choices=("tidem", "yade"), default="tidem",
+                     help="the engine that makes the twins (yade: YADE 2023.02a on the same samples)")
     _common(val)
     val.set_defaults(func=_validate, noise=0.02)
 
@@ -123,5 +149,10 @@ def _common(parser) -> None:
                         help=f"packing seeds of the model's scatter, 3 to 20 (default {SEEDS})")
     parser.add_argument("--noise", type=float, default=0.0,
                         help="measurement noise of the shear stress, x the peak (default 0; validate: 0.02)")
+    parser.add_argument("--nuisance", nargs="+", metavar="SECTION.KEY=LO:HI",
+                        help="ordinary parameters fitted first on the calibration stresses: 'default' (soil friction "
+                             "and Young's modulus) or section.key=lo:hi ... (default: none)")
+    parser.add_argument("--nuisance-evaluations", type=int, default=3, metavar="N",
+                        help="the nuisance fit's evaluations (each 1 + 2 x parameters runs; default 3)")
     add_quiet_argument(parser)
     add_executor_arguments(parser)

@@ -15,6 +15,13 @@
 4. By part: each effect's share of the gap in each part of the curve and normal stress at
    its strength (tidem/gap/parts.py), and the verdict's sentence read from it for the
    leading effect ("<effect> explains the peak gap (0.8); the pre-peak gap stays unexplained").
+5. Pairs: when no single effect explains MIN_EXPLAINED, the two with the largest predicted
+   shares are fitted jointly and confirmed by one run with both on; the verdict names the
+   pair ("a + b") when it explains MIN_EXPLAINED.
+6. Power: per effect, the smallest strength this case and seed count tells from the packing
+   scatter, from its signature (tidem/gap/power.py).
+Before all of it, optionally, nuisance parameters (tidem/gap/nuisance.py) are fitted on the
+calibration normal stresses and every model run uses them.
 
 Verdict: "no significant gap" when the calibration gap index is below the significance
 threshold: SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
@@ -34,10 +41,12 @@ from tidem.case import CaseError
 from tidem.gap.effects import effects_for
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
+from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import by_part, verdict_sentence
+from tidem.gap.power import power_table
 from tidem.gap.scatter import mean_and_scale, seed_null_gaps
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
-from tidem.gap.which import fit_strength, signature_of
+from tidem.gap.which import fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import check_same_box, read_observed
 
@@ -84,21 +93,44 @@ def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict,
     return results
 
 
+def _pair(model: ModelRuns, effects: dict, signatures: dict, ranking: list, gap: dict, cal: dict, base_cal: dict,
+          before: float, calibration: list, seed: int) -> dict | None:
+    """The two effects with the largest predicted shares fitted jointly (tidem/gap/which.py:
+    fit_pair) and confirmed by one run with both switched on; None with fewer than two
+    candidates or when both set the same case key."""
+    names = [r["effect"] for r in ranking if r["predicted_explained_fraction"] > 0][:2]
+    if len(names) < 2:
+        return None
+    first, second = (effects[n] for n in names)
+    fit = fit_pair(signatures[names[0]], signatures[names[1]], gap, cal["scale"])
+    overrides = [first.overrides(fit["strengths"][0]), second.overrides(fit["strengths"][1])]
+    if set(overrides[0]) & set(overrides[1]):
+        return None
+    curves = model.curves([({**overrides[0], **overrides[1]}, seed)])[0]
+    after = gap_index(z_scores(gap, _difference(model.features(curves, calibration), base_cal), cal["scale"]))
+    return {"effects": names, "strengths": fit["strengths"], "units": [first.unit, second.unit],
+            "predicted_explained_fraction": fit["explained_fraction"], "gap_after_calibration": after,
+            "explained_fraction": 1.0 - after ** 2 / before ** 2 if before else 0.0, "curves": curves}
+
+
 def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdout_kpa=None,
              effect_names: list[str] | None = None, seeds: int = SEEDS, noise: float = 0.0,
              jobs: int | None = None, scheduler: str | None = None, cache: str | Path | None = None,
-             confirm: int = CONFIRM, progress=None) -> dict:
+             confirm: int = CONFIRM, progress=None, nuisance: list[str] | None = None,
+             nuisance_evaluations: int = EVALUATIONS) -> dict:
     """Diagnose the observed curves (observed index, tidem/sweep/calibrate.py) against the
     case; writes OUT/diagnosis.json, OUT/where.csv, OUT/ranking.csv and the report
     (tidem/gap/report.py); returns the diagnosis. Runs are cached in `cache` (default
     OUT/runs). noise: the measurement noise the user states, a fraction of each curve's
-    peak shear stress. holdout_kpa: default the largest observed normal stress."""
+    peak shear stress. holdout_kpa: default the largest observed normal stress. nuisance:
+    ordinary parameters fitted first on the calibration normal stresses ("default" or
+    section.key=lo:hi ...; tidem/gap/nuisance.py), the diagnosis then run on the fitted model."""
     out = Path(out)
     observed = read_observed(observed_path)
     fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
-    model = ModelRuns(case_data, sorted(observed.curves), Path(cache or out / "runs"), jobs, scheduler,
-                      progress=progress, fields=fields)
-    check_same_box(model.case, observed)
+    cache = Path(cache or out / "runs")
+    plain = ModelRuns(case_data, sorted(observed.curves), cache, jobs, scheduler, progress=progress, fields=fields)
+    check_same_box(plain.case, observed)
     sigmas = sorted(observed.curves)
     if len(sigmas) < 2:
         raise CaseError("the diagnosis needs observed curves at two or more normal stresses (one is held out)")
@@ -113,7 +145,15 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         raise CaseError(f"--seeds {seeds}: the scatter and its null gaps need 3 to 20 packing seeds")
     if not 0.0 <= noise < 1.0:
         raise CaseError(f"--noise {noise}: a fraction of the peak in [0, 1)")
-    effects = effects_for(model.case, effect_names)
+    effects = effects_for(plain.case, effect_names)
+    bounds = nuisance_bounds(plain.case, nuisance)
+    clash = [e.key for e in effects.values() if e.key in bounds]
+    if clash:
+        raise CaseError(f"--nuisance {clash}: an effect's own key cannot also be a nuisance parameter")
+    fitted = (fit_nuisance(case_data, observed, bounds, calibration, cache, jobs, scheduler, progress,
+                           nuisance_evaluations) if bounds else None)
+    model = plain if fitted is None else ModelRuns(case_data, sigmas, cache, jobs, scheduler, progress=progress,
+                                                   fields=fields, base_overrides=fitted["values"])
     spans = {n: e.span(model.case) for n, e in effects.items()}
     roomless = [n for n, (off, high) in spans.items() if not high > off]
     if roomless:
@@ -177,14 +217,24 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         verdict = best["effect"]
     else:
         verdict = UNEXPLAINED
+    pair = (_pair(model, effects, signatures, ranking, gap_cal, cal, base_cal, before_cal, calibration, seed0)
+            if verdict == UNEXPLAINED else None)
+    if pair is not None:
+        pair["holdout_z_after"] = z_scores(obs["holdout"], _shifted(hold["mean"], _difference(
+            model.features(pair["curves"], holdout), base_hold)), hold["scale"])
+        if pair["explained_fraction"] >= MIN_EXPLAINED:
+            verdict = " + ".join(pair["effects"])
     parts = by_part(gap_cal, cal["scale"], obs["calibration"], signatures, {r["effect"]: r["strength"] for r in ranking})
     lead = None if not significant or not ranking else ranking[0]["effect"]
     sentence = verdict_sentence(lead, parts, MIN_EXPLAINED) if significant else "no significant gap"
     gap_before = gap_index(before_hold)
-    after_z = ranking[0]["holdout_z_after"] if verdict not in (NO_GAP, UNEXPLAINED) else before_hold
+    after_z = (pair["holdout_z_after"] if pair is not None and verdict == " + ".join(pair["effects"])
+               else ranking[0]["holdout_z_after"] if verdict not in (NO_GAP, UNEXPLAINED) else before_hold)
     gap_after = gap_index(after_z)
     diagnosis = {
-        "verdict": verdict, "verdict_text": sentence, "by_part": parts,
+        "verdict": verdict, "verdict_text": sentence, "by_part": parts, "nuisance": fitted,
+        "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
+        "power": power_table(signatures, cal["scale"], threshold),
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
         "gap_before": gap_before, "gap_after": gap_after,
         "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,
@@ -194,7 +244,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "noise": noise, "observed_fields": fields, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
                                              for f in before_hold],
         "where": {**where_summary(table), "top": table.head(10).to_dict("records")},
-        "simulations": model.simulations, "runs_cache": str(model.cache),
+        "simulations": model.simulations + (fitted["runs"] if fitted else 0), "runs_cache": str(model.cache),
         "definition": "gaps in units of the model's seed scatter (and stated noise); gap index = root mean "
                       "Huber loss of z over the features; gap_before/gap_after on the held-out normal "
                       "stresses, after = seed mean plus the effect's change on the base seed at its fitted strength",

@@ -97,6 +97,21 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
     part_rows = [[r["part"], "all" if r["sigma_kpa"] is None else f"{r['sigma_kpa']:g}", f"{r['gap_index']:.2f}"]
                  + ["-" if r["explained"][e] is None else f"{r['explained'][e]:.2f}" for e in effects]
                  for r in diagnosis.get("by_part", [])]
+    power_rows = [[name, "-" if p["detectable_strength"] is None else f"{p['detectable_strength']:.4g}",
+                   "not within the range" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %",
+                   f"{p['gap_index_at_top']:.2f}"] for name, p in diagnosis.get("power", {}).items()]
+    extra = ""
+    if diagnosis.get("nuisance"):
+        n = diagnosis["nuisance"]
+        extra += ("<h2>Nuisance parameters, fitted first</h2>" + html_table(
+            [[k, f"{p['value']:.4g}", f"{p['std']:.2g}", f"{p['bounds'][0]:g} to {p['bounds'][1]:g}"]
+             for k, p in n["parameters"].items()], ["parameter", "fitted", "std", "range"])
+            + f"<p>{n['runs']} runs, on {n['calibration_sigmas_kpa']} kPa; every model run below uses them.</p>")
+    if diagnosis.get("pair"):
+        p = diagnosis["pair"]
+        extra += (f"<h2>Pair</h2><p>{html.escape(' + '.join(p['effects']))} at {p['strengths'][0]:.4g} "
+                  f"{html.escape(p['units'][0])} and {p['strengths'][1]:.4g} {html.escape(p['units'][1])}: "
+                  f"predicted share {p['predicted_explained_fraction']:.2f}, confirmed {p['explained_fraction']:.2f}</p>")
     body = (f"<h1>Sim-to-real gap diagnosis</h1><p><b>Verdict: {html.escape(diagnosis['verdict'])}</b>: "
             f"{html.escape(diagnosis.get('verdict_text', ''))}. "
             f"Gap index on the calibration normal stresses {diagnosis['gap_calibration']:.2f} (significant from "
@@ -110,7 +125,10 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
             + "<h2>Which</h2>" + html_table(rank_rows, ["effect", "fitted strength", "predicted share", "confirmed share"])
             + "<h2>Which part (share of each part's gap at each effect's strength; - : no gap there)</h2>"
             + html_table(part_rows, ["part", "kPa", "gap index", *effects])
+            + extra
             + "<h2>How far (held out)</h2>" + html_table(hold_rows, ["feature", "z before", "z after"])
+            + "<h2>Power: the smallest strength told from the packing scatter at this size and seed count</h2>"
+            + html_table(power_rows, ["effect", "strength", "of its range", "gap index at the range's top"])
             + "".join(inline_image(p, p.stem) for p in images))
     page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>gap diagnosis</title></head><body>{body}</body></html>"
     atomic_write_text(out / "report.html", page)

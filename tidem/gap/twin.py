@@ -3,7 +3,15 @@ the diagnosis is not told, from another packing seed, with measurement noise on 
 stress (Gaussian, a stated fraction of each curve's peak). The truth is written beside
 the data (truth.json), for the validation to score against; the diagnosis never reads it.
 With `fields`, the twin also writes each normal stress's end-of-shear height profile
-(tidem/gap/regions.py), as observed fields."""
+(tidem/gap/regions.py), as observed fields.
+
+A twin made by YADE (`engine="yade"`) is a model the diagnosis did not make: the same case
+with the effect's overrides and packing seed, its sample built by tidem and sheared by
+YADE 2023.02a through the cross-check's scene (tidem/crosscheck/direct_shear.py), the
+effect switched on in YADE's own terms (the moment law and etaRoll for rolling
+resistance, CohFrictMat's cohesion, the facets' friction, the split box's gap, the shear
+speed), its curves differing from tidem's in many small ways at once (the facet stiffness,
+the contact detection, the integration order)."""
 from __future__ import annotations
 
 import json
@@ -33,14 +41,43 @@ def write_twin(spec: RunSpec, run_dir: Path, out: Path, truth: dict, noise: floa
     return index
 
 
+ENGINES = ("tidem", "yade")
+
+
+def make_yade_twin(spec: RunSpec, out: Path, truth: dict, noise: float = NOISE, noise_seed: int = 0,
+                   yade: str = "yade", threads: int = 2) -> Path:
+    """The twin's curves made by YADE (module docstring) in OUT/yade/, its observed data in OUT."""
+    import dataclasses
+
+    from geometry.sample import cached_sample
+    from tidem.crosscheck.direct_shear import run_yade
+    from tidem.engine import backend
+    from tidem.protocol.direct_shear import DirectShearTest
+    case = spec.case()
+    backend.init("cpu")
+    sample, _, _ = cached_sample(case)
+    tests = [DirectShearTest(case, sample, sigma * 1e3) for sigma in spec.sigmas()]  # their dt, box and speed
+    out.mkdir(parents=True, exist_ok=True)
+    run_yade(case, sample, tests, out, yade, threads)
+    atomic_write_text(out / "yade" / "case.json", json.dumps(dataclasses.asdict(case), default=list))
+    return write_twin(spec, out / "yade", out, {**truth, "engine": "yade"}, noise, noise_seed)
+
+
 def make_twin(case_data: dict, overrides: dict, out: str | Path, truth: dict, seed: int = TWIN_SEED,
               noise: float = NOISE, sigmas=(), cache: str | Path | None = None, jobs: int | None = None,
-              scheduler: str | None = None, fields: bool = False) -> Path:
-    """Run the twin (sweep executor, cached) and write its observed data; returns the index."""
+              scheduler: str | None = None, fields: bool = False, engine: str = "tidem") -> Path:
+    """Run the twin (tidem: the sweep executor, cached; yade: make_yade_twin) and write its
+    observed data; returns the index."""
     out = Path(out)
     cache = Path(cache or out / "runs")
+    if engine not in ENGINES:
+        raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
+    if engine == "yade" and fields:
+        raise ValueError("--fields: a YADE twin has no particle snapshots to take profiles from")
     spec = twin_spec(case_data, overrides, seed, sigmas, fields)
     spec.case()  # a bad override fails before the run
+    if engine == "yade":
+        return make_yade_twin(spec, out, truth, noise)
     record = run_sweep([spec], cache, jobs, scheduler)[0]
     if record["status"] != "done":
         raise RuntimeError(f"the twin run failed: {record['error']}")

@@ -6,7 +6,8 @@ confusion matrix (true effect x verdict; the null twin is right with "no signifi
 the withheld one with any verdict but a registered effect's name: "unexplained" or, if
 its gap is inside the scatter, "no significant gap"), the strength errors (a fraction of
 the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
-done once for all twins."""
+done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
+one after another, so that the diagnosis is validated on curves the model did not make."""
 from __future__ import annotations
 
 import json
@@ -18,7 +19,8 @@ import pandas as pd
 
 from tidem.gap.diagnose import NO_GAP, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
-from tidem.gap.twin import NOISE, TWIN_SEED, twin_spec, write_twin
+from tidem.gap.nuisance import EVALUATIONS
+from tidem.gap.twin import ENGINES, NOISE, TWIN_SEED, make_yade_twin, twin_spec, write_twin
 from tidem.io_atomic import atomic_write_text
 from tidem.stamp import measured
 from tidem.sweep.executor import run_sweep
@@ -35,7 +37,9 @@ def withheld_overrides(case) -> dict:
 
 def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = SEEDS,
              noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
-             jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False) -> dict:
+             jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False,
+             nuisance: list[str] | None = None, nuisance_evaluations: int = EVALUATIONS,
+             engine: str = "tidem") -> dict:
     """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
     diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
@@ -53,19 +57,25 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         twins[name] = ({"effect": name, "strength": strength, "range": [off, high]}, effect.overrides(strength))
     twins[NULL] = ({"effect": NULL}, {})
     twins[WITHHELD] = ({"effect": WITHHELD}, withheld_overrides(case))
+    if engine not in ENGINES or (engine == "yade" and fields):
+        raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)} (yade twins have no --fields)")
     specs = {label: twin_spec(case_data, overrides, twin_seed, fields=fields) for label, (_, overrides) in twins.items()}
-    run_sweep(list(specs.values()), cache, jobs, scheduler, progress=progress)  # every twin, in parallel
-    rows = []
+    if engine == "tidem":
+        run_sweep(list(specs.values()), cache, jobs, scheduler, progress=progress)  # every twin, in parallel
+    rows, power = [], None
     for k, (label, (truth, _)) in enumerate(twins.items()):
         folder = out / f"twin_{k}_{label.split()[0]}"
-        index = write_twin(specs[label], cache / specs[label].key() / "run", folder, truth, noise, noise_seed=k)
+        index = (make_yade_twin(specs[label], folder, truth, noise, noise_seed=k) if engine == "yade" else
+                 write_twin(specs[label], cache / specs[label].key() / "run", folder, truth, noise, noise_seed=k))
         d = diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
-                     progress=progress)
+                     progress=progress, nuisance=nuisance, nuisance_evaluations=nuisance_evaluations)
+        power = power or d["power"]  # the same signatures and threshold for every twin
         fitted = next((r for r in d["ranking"] if r["effect"] == truth["effect"]), None)
         expected = {NULL: NO_GAP, WITHHELD: UNEXPLAINED}.get(label, label)
         error = (abs(fitted["strength"] - truth["strength"]) / (truth["range"][1] - truth["range"][0])
                  if fitted is not None and "strength" in truth else None)
-        correct = d["verdict"] not in effects if label == WITHHELD else d["verdict"] == expected
+        named_effects = set(d["verdict"].split(" + ")) & set(effects)  # a pair names two
+        correct = not named_effects if label == WITHHELD else d["verdict"] == expected
         rows.append({"twin": label, "expected": expected, "verdict": d["verdict"], "correct": correct,
                      "true_strength": truth.get("strength"),
                      "fitted_strength": fitted["strength"] if fitted is not None else None,
@@ -77,7 +87,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     confusion = pd.crosstab(pd.Categorical(table["twin"], labels_true), pd.Categorical(table["verdict"], labels_verdict),
                             dropna=False, rownames=["twin"], colnames=["verdict"])
     named = table[table["twin"].isin(list(effects))]
-    report = {"case": case.name, "twins": rows, "accuracy": float(table["correct"].mean()),
+    report = {"case": case.name, "engine": engine, "twins": rows, "accuracy": float(table["correct"].mean()), "power": power,
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},

@@ -70,3 +70,24 @@ def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
     best = grid[int(np.argmin(misfit))]
     return {"strength": float(best), "explained_fraction": explained_fraction(g, signature.at(best, keys) / s),
             "features_used": len(keys)}
+
+
+PAIR_GRID_POINTS = 81
+
+
+def fit_pair(first: Signature, second: Signature, gap: dict, scale: dict) -> dict:
+    """Two effects at once, their changes taken as additive: the strengths (s1, s2) on a
+    PAIR_GRID_POINTS^2 grid of their ranges that minimise |g - d1(s1)/scale - d2(s2)/scale|^2
+    (Huber), and the share of the gap the pair explains; features finite in the gap and both
+    signatures count."""
+    keys = [k for k in gap if np.isfinite(gap[k]) and all(np.isfinite(c.get(k, np.nan))
+                                                         for sig in (first, second) for c in sig.changes)]
+    g = np.array([gap[k] / scale[k] for k in keys])
+    s = np.array([scale[k] for k in keys])
+    grids = [np.linspace(sig.strengths[0], sig.strengths[-1], PAIR_GRID_POINTS) for sig in (first, second)]
+    d1 = np.array([first.at(x, keys) / s for x in grids[0]])    # (grid, features)
+    d2 = np.array([second.at(x, keys) / s for x in grids[1]])
+    misfit = np.array([[_loss(g - a - b) for b in d2] for a in d1])
+    i, j = np.unravel_index(int(np.argmin(misfit)), misfit.shape)
+    return {"strengths": [float(grids[0][i]), float(grids[1][j])],
+            "explained_fraction": explained_fraction(g, d1[i] + d2[j]), "features_used": len(keys)}
