@@ -86,15 +86,16 @@ def test_a_crushing_blocks_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_
 
 
 @pytest.mark.slow  # about 3 min here (some 25 tiny runs)
-def test_a_friction_mismatch_is_fitted_as_a_nuisance_not_named_as_an_effect(cache, tmp_path):
-    """A twin whose soil friction is 26 deg against the model's 18: an ordinary parameter the
-    user is unsure of, not an unmodelled effect. With the friction a nuisance parameter, the
-    fit moves it up and no registered effect is named; the power table covers both effects."""
-    index = make_twin(BASE, {"soil.friction_deg": 26.0}, tmp_path / "twin", {"effect": "overrides"},
+def test_a_stiffness_mismatch_is_fitted_as_a_nuisance_not_named_as_an_effect(cache, tmp_path):
+    """A twin whose grains are 3 x stiffer than the model's (Young's modulus 120 MPa against 40):
+    an ordinary parameter the user is unsure of, not an unmodelled effect. With the modulus a
+    nuisance parameter, the fit moves it up and no registered effect is named; the power table
+    covers both effects."""
+    index = make_twin(BASE, {"soil.young_mpa": 120.0}, tmp_path / "twin", {"effect": "overrides"},
                       noise=0.02, cache=cache, jobs=2)
     d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=EFFECTS, seeds=3, noise=0.02, cache=cache,
-                 jobs=2, confirm=1, nuisance=["soil.friction_deg=12:30"], nuisance_evaluations=2)
-    fitted = d["nuisance"]["parameters"]["soil.friction_deg"]
-    assert fitted["value"] > 21.0, d["nuisance"]  # more than half way from 18 towards 26
+                 jobs=2, confirm=1, nuisance=["soil.young_mpa=20:200"], nuisance_evaluations=2)
+    fitted = d["nuisance"]["parameters"]["soil.young_mpa"]
+    assert fitted["value"] > 80.0, d["nuisance"]  # more than half way from 40 towards 120
     assert d["verdict"] in (NO_GAP, "unexplained"), (d["verdict"], d["ranking"])
     assert set(d["power"]) == set(EFFECTS)

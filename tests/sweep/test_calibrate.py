@@ -25,6 +25,16 @@ def test_identical_curves_have_zero_residuals_and_a_shift_shows_in_them():
     assert np.all(r[21:] == 0)
 
 
+def test_a_run_that_stops_short_gives_as_many_residuals_at_a_fixed_reach():
+    strain = np.linspace(0, 0.1, 21)
+    observed = pd.DataFrame({"shear_strain": strain, "shear_stress": 1e4 * np.tanh(strain / 0.02)})
+    short = observed.iloc[:-1]  # half a log step short of the end strain
+    assert len(curve_residuals(short, observed)) == 20  # as far as the model goes
+    r = curve_residuals(short, observed, reach=0.1)
+    assert len(r) == 21 and r[-1] == pytest.approx((short["shear_stress"].iloc[-1] - observed["shear_stress"].iloc[-1])
+                                                   / observed["shear_stress"].max() / np.sqrt(21))
+
+
 def test_bounds_are_parsed_and_checked():
     assert parse_bounds(["soil.friction_deg=10:30", "soil.cohesion_kpa=0:5"]) == {
         "soil.friction_deg": (10.0, 30.0), "soil.cohesion_kpa": (0.0, 5.0)}

@@ -48,17 +48,20 @@ def parse_bounds(texts: list[str]) -> dict[str, tuple[float, float]]:
     return bounds
 
 
-def _shear_stress_at_observed(model: pd.DataFrame, observed: pd.DataFrame):
-    """The observed strains the model reached, the model's and the observed shear stress there (Pa)."""
+def _shear_stress_at_observed(model: pd.DataFrame, observed: pd.DataFrame, reach: float | None = None):
+    """The observed strains up to `reach` (default: as far as the model's curve goes), the
+    model's shear stress there (its last value beyond its end) and the observed (Pa)."""
     strain = observed["shear_strain"].to_numpy()
-    strain = strain[strain <= model["shear_strain"].iloc[-1]]
+    strain = strain[strain <= (model["shear_strain"].iloc[-1] if reach is None else reach)]
     tau = np.interp(strain, model["shear_strain"], model["shear_stress"])
     return strain, tau, observed["shear_stress"].to_numpy()[: len(strain)]
 
 
-def curve_residuals(model: pd.DataFrame, observed: pd.DataFrame) -> np.ndarray:
-    """The loss's residuals of one normal stress (module docstring)."""
-    strain, tau, observed_tau = _shear_stress_at_observed(model, observed)
+def curve_residuals(model: pd.DataFrame, observed: pd.DataFrame, reach: float | None = None) -> np.ndarray:
+    """The loss's residuals of one normal stress (module docstring) at the observed strains up
+    to `reach` (a fixed strain, so that every run of a fit gives as many residuals; default:
+    as far as the model's curve goes)."""
+    strain, tau, observed_tau = _shear_stress_at_observed(model, observed, reach)
     weight = 1.0 / np.sqrt(max(len(strain), 1))
     parts = [(tau - observed_tau) / np.max(np.abs(observed["shear_stress"])) * weight]
     if "normal_disp" in observed:
@@ -82,7 +85,8 @@ class Calibration:
         self.low = np.array([bounds[n][0] for n in self.names])
         self.span = np.array([bounds[n][1] - bounds[n][0] for n in self.names])
         self.runs = 0
-        self._spec(np.full(len(self.names), 0.5), self.sigmas)  # bad names or ranges fail before any run
+        centre = self._spec(np.full(len(self.names), 0.5), self.sigmas)  # bad names or ranges fail before any run
+        self.reach = centre.case().test.shear_strain_end
 
     def values(self, u: np.ndarray) -> dict:
         return {n: float(v) for n, v in zip(self.names, self.low + np.clip(u, 0, 1) * self.span)}
@@ -104,7 +108,9 @@ class Calibration:
                 for spec in specs]
 
     def residuals_of(self, curves: dict) -> np.ndarray:
-        return np.concatenate([curve_residuals(curves[s], self.observed.curves[s]) for s in self.sigmas])
+        """Every calibration stress's residuals at the observed strains up to the case's end strain
+        (a run may stop half a log step short of it: its last value counts there)."""
+        return np.concatenate([curve_residuals(curves[s], self.observed.curves[s], self.reach) for s in self.sigmas])
 
     def _fun(self, u):
         return self.residuals_of(self.curves([u], self.sigmas)[0])
