@@ -40,6 +40,7 @@ TINY_SRM = {"name": "tiny-srm-yade", "box": {"length": 0.1, "width": 0.1, "heigh
                      "log_every_strain": 0.005, "snapshot_every_strain": 0.0}}
 
 
+@pytest.mark.slow  # 75 s here (a tiny S-RM sample in both engines); python -m pytest -m slow
 def test_rock_blocks_go_to_yade_as_clumps_of_the_same_mass_and_inertia(tmp_path):
     case = parse_case(TINY_SRM)
     comparison = crosscheck_yade(case, tmp_path, [20.0], seed_scatter=False)
