@@ -62,3 +62,42 @@ def test_a_stopped_sweep_resumes_without_redoing_finished_runs(pool_runs):
     assert again[0]["wall_seconds"] == first["wall_seconds"]  # read back, not rerun
     assert again[2]["status"] == "failed" and "normal stress -5.0 kPa is outside the allowed range" in again[2]["error"]
     assert (cache / failing.key() / "error.txt").exists() and not (cache / failing.key() / "record.json").exists()
+
+
+def _in_thread(function, *args, **kwargs):
+    import threading
+    result = {}
+    thread = threading.Thread(target=lambda: result.update(value=function(*args, **kwargs)))
+    thread.start()
+    return thread, result
+
+
+def test_a_worker_killed_mid_run_does_not_stop_the_sweep(tmp_path):
+    import multiprocessing
+    import os
+    import signal
+    import time
+    specs = grid(TINY, ["soil.friction_deg=12,24"])
+    thread, result = _in_thread(run_sweep, specs, tmp_path, jobs=2)
+    started = time.monotonic()
+    while not multiprocessing.active_children() and time.monotonic() - started < 60:
+        time.sleep(0.2)
+    time.sleep(4.0)  # the workers have started their runs
+    os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)
+    thread.join()
+    records = result["value"]
+    assert [r["status"] for r in records] == ["done", "done"]
+    for spec in specs:  # every run whole: its curve reaches the end strain
+        assert json.loads((tmp_path / spec.key() / "record.json").read_text())["tests"][0]["final_shear_strain"] >= 0.02
+
+
+def test_two_sweeps_sharing_one_cache_run_each_spec_once(tmp_path):
+    specs = grid(TINY, ["soil.friction_deg=14,22"])
+    first, a = _in_thread(run_sweep, specs, tmp_path, jobs=2)
+    second, b = _in_thread(run_sweep, specs, tmp_path, jobs=2)
+    first.join()
+    second.join()
+    for ra, rb in zip(a["value"], b["value"]):
+        assert ra["status"] == rb["status"] == "done"
+        assert sorted([ra["cached"], rb["cached"]]) == [False, True]  # one ran it, the other read its record
+        assert ra["tests"] == rb["tests"]

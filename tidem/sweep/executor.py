@@ -6,6 +6,13 @@ record.json once it finished), so a finished run is never redone: a sweep killed
 half way continues where it stopped when started again. A failed run is reported
 with its error (CACHE/<key>/error.txt) and does not stop the others; it is tried
 again next time.
+
+Under load: the worker holds a lock on CACHE/<key>/run.lock while it runs a spec and
+writes the record itself, so two sweeps sharing one cache at the same time never run
+the same spec twice (the second waits, then reads the first's record); a local worker
+process that dies (killed, out of memory) breaks only its pool: the runs not finished are
+submitted again to a fresh pool, up to POOL_RESTARTS times, and a run cut short starts
+again from its beginning.
 """
 from __future__ import annotations
 
@@ -15,10 +22,16 @@ import os
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from tidem.io_atomic import atomic_write_text
 from tidem.sweep.spec import RunSpec
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: runs are not locked against a second sweep on the same cache
+    fcntl = None
 
 
 def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None = None) -> dict:
@@ -33,12 +46,29 @@ def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None
             "envelope": summary.get("envelope"), "wall_seconds": time.perf_counter() - started}
 
 
-def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None) -> dict:
-    try:
-        return run_spec(spec, run_dir, arch, threads)
-    except Exception as err:  # reported in the sweep's table, never hidden
-        return {"key": spec.key(), "overrides": spec.overrides, "status": "failed",
-                "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
+POOL_RESTARTS = 3
+
+
+def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None, folder: str) -> dict:
+    """Run the spec under its lock (folder: CACHE/<key>) and write its record or error there;
+    a record another sweep wrote meanwhile is returned as cached."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "run.lock", "w") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes, or when this process dies
+        if (folder / "record.json").exists():
+            return {**json.loads((folder / "record.json").read_text()), "cached": True}
+        try:
+            record = run_spec(spec, run_dir, arch, threads)
+        except Exception as err:  # reported in the sweep's table, never hidden
+            record = {"key": spec.key(), "overrides": spec.overrides, "status": "failed",
+                      "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
+            atomic_write_text(folder / "error.txt", record["traceback"])
+            return {**record, "cached": False}
+        atomic_write_text(folder / "record.json", json.dumps(record, indent=2, default=float))
+        (folder / "error.txt").unlink(missing_ok=True)
+        return {**record, "cached": False}
 
 
 def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, scheduler: str | None = None,
@@ -67,33 +97,36 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
 
     def finished(record):
         nonlocal done
-        folder = cache / record["key"]
-        folder.mkdir(exist_ok=True)
-        if record["status"] == "done":
-            atomic_write_text(folder / "record.json", json.dumps(record, indent=2, default=float))
-            (folder / "error.txt").unlink(missing_ok=True)
-        else:
-            atomic_write_text(folder / "error.txt", record["traceback"])
-        records[record["key"]] = {**record, "cached": False}
+        records[record["key"]] = record
         done += 1
         if progress:
             progress(done, len(specs), record)
 
+    def arguments(spec, threads):
+        return spec, run_dir(spec), arch, threads, str(cache / spec.key())
+
     if todo and scheduler:
         from dask.distributed import Client, as_completed as dask_completed
         with Client(scheduler) as client:
-            futures = [client.submit(_safe_run, spec, run_dir(spec), arch, 1, pure=False)
-                       for spec in todo]
+            futures = [client.submit(_safe_run, *arguments(spec, 1), pure=False) for spec in todo]
             for future in dask_completed(futures):
                 finished(future.result())
-    elif todo:
+    for attempt in range(POOL_RESTARTS + 1):
+        todo = [spec for spec in todo if spec.key() not in records]
+        if not todo or scheduler:
+            break
         jobs = jobs or os.cpu_count() or 1
         threads = max(1, (os.cpu_count() or 1) // jobs)
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
-            futures = [pool.submit(_safe_run, spec, run_dir(spec), arch, threads) for spec in todo]
-            for future in as_completed(futures):
-                finished(future.result())
+        try:
+            with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
+                futures = [pool.submit(_safe_run, *arguments(spec, threads)) for spec in todo]
+                for future in as_completed(futures):
+                    finished(future.result())
+        except BrokenProcessPool:  # a worker died: the unfinished runs go to a fresh pool
+            if attempt == POOL_RESTARTS:
+                raise RuntimeError(f"the sweep's worker processes died {POOL_RESTARTS + 1} times; the finished "
+                                   f"runs are kept in {cache}, the same command continues") from None
     return [records[spec.key()] for spec in specs]
 
 
