@@ -5,6 +5,7 @@ only says which files would change, and fails if any would).
 Result files (each carries the "measured" stamp of tidem/stamp.py: version, date, machine):
 - ``docs/results/<case>-seeds.json``: summary.json of ``tidem run CASE --seeds N``;
 - ``docs/results/crosscheck-<case>.json``: comparison.json of ``tidem crosscheck yade``;
+- ``docs/results/validate-<engine>-<case>.json``: validation.json of ``tidem gap validate``;
 - ``benchmarks/results/suite.json``: ``benchmarks/suite.py``.
 
 A table sits in a Markdown file between ``<!-- table NAME -->`` and ``<!-- end NAME -->``;
@@ -256,12 +257,45 @@ def crosscheck_table() -> str:
     return "\n\n".join(parts)
 
 
+def validation_table() -> str:
+    """docs/gap-diagnosis.md: each withheld-effect validation's twins, verdicts and confusion."""
+    parts = []
+    for path in sorted(RESULTS.glob("validate-*.json")):
+        v = load(path)
+        right = sum(t["correct"] for t in v["twins"])
+        rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {v['seeds']} seeds, noise "
+                f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min: **{right} of "
+                f"{len(v['twins'])} right**, median held-out shrinkage {_number(v['median_holdout_shrinkage'])}, "
+                f"median strength error {_number(v['median_strength_error_of_range'])} of the range.", "",
+                "| twin | hidden strength | verdict | right | calibration gap index | strength fitted | "
+                "held-out gap before / after |", "|---|---|---|---|---|---|---|"]
+        for t in v["twins"]:
+            rows.append(f"| {t['twin']} | {_number(t['true_strength'])} | {t['verdict']} | "
+                        f"{'yes' if t['correct'] else 'no'} | {t['gap_calibration']:.2f} | "
+                        f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
+        power = v.get("power") or {}
+        if power:
+            rows += ["", "| effect | told from the packing scatter from | of its range | gap index at the "
+                         "range's top (threshold) |", "|---|---|---|---|"]
+            for name, p in power.items():
+                share = "not within it" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %"
+                rows.append(f"| {name} | {_number(p['detectable_strength'])} | {share} | "
+                            f"{p['gap_index_at_top']:.2f} ({p['threshold']:.2f}) |")
+        parts.append("\n".join(rows))
+    return "\n\n".join(parts)
+
+
+def _number(value) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
 TABLES = {  # file -> {table name: its maker}
     "README.md": {"results": results_table},
     "docs/running.md": {"quick-cases": quick_cases_table, "findings": findings_table},
     "docs/analyses.md": {"localization": localization_table},
     "docs/speed.md": {"suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
+    "docs/gap-diagnosis.md": {"validation": validation_table},
 }
 
 

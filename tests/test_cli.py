@@ -114,6 +114,17 @@ def test_run_rejects_a_bad_case_before_computing(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_run_rejects_bad_seeds_and_observed_files_before_computing(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY_CASE)
+    out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "run"), "--seeds", "0")
+    assert out.returncode == 2 and "--seeds 0: must be in [2, 1000]" in out.stderr
+    (tmp_path / "obs.toml").write_text("box_length = 0.3\nbox_width = 0.3\ncurve = []\n")
+    out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "run"), "--observed",
+                str(tmp_path / "obs.toml"))
+    assert out.returncode == 2 and "the observed box is 0.3 x 0.3 m" in out.stderr
+    assert not (tmp_path / "run").exists()
+
+
 def test_resume_without_a_run_says_so(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY_CASE)
     out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "empty"), "--resume")

@@ -33,9 +33,9 @@ def _run(args) -> int:
         check_normal_stresses(args.sigma)
     observed = _observed_for(case, args.observed) if args.observed else None
     out = Path(args.out or f"runs/{case.name}")
-    if args.seeds > 1:
+    if args.seeds != 1:
         from tidem.repeated import seed_specs
-        seed_specs(data, args.seeds, args.sigma or ())  # its errors before any computation
+        seed_specs(data, args.seeds, args.sigma or ())  # its errors (0, negative, too many) before any computation
     backend.init(args.arch)
     if args.seeds > 1:
         from tidem.repeated import run_seeds
