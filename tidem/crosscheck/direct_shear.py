@@ -115,7 +115,8 @@ def run_yade(case: Case, sample, tests: list[DirectShearTest], out: Path, yade: 
     """The tests' direct shear in YADE on the sample: OUT/sample.txt (the free spheres),
     OUT/yade_scene.json (scene_of: the tests' time step, box, platen and speeds; the rock
     blocks as clumps), YADE's curves in OUT/yade/sigma_<kPa>/shear.csv. Returns YADE's
-    seconds per normal stress (kPa) and the YADE process's seconds."""
+    seconds per normal stress (kPa) and the YADE process's seconds (0 when OUT already
+    holds YADE's finished run of the same scene, which is kept: a stopped validation resumes)."""
     executable = shutil.which(yade)
     if executable is None:
         raise FileNotFoundError(INSTALL_HINT)
@@ -123,8 +124,12 @@ def run_yade(case: Case, sample, tests: list[DirectShearTest], out: Path, yade: 
     free = sample.packing.clumps < 0
     write_packing(sample_file, Packing(sample.packing.centers[free], sample.packing.radii[free], None))
     scene_file = out / "yade_scene.json"
-    scene = scene_of(case, tests, sample_file.resolve(), clumps_of(sample, case.rock.density))
-    atomic_write_text(scene_file, json.dumps(scene, indent=1))
+    text = json.dumps(scene_of(case, tests, sample_file.resolve(), clumps_of(sample, case.rock.density)), indent=1)
+    timing_file = out / "yade" / "timing.json"
+    if timing_file.exists() and scene_file.exists() and scene_file.read_text() == text:  # done before: kept
+        return {t["sigma_kpa"]: t["seconds"] for t in json.loads(timing_file.read_text())}, 0.0
+    timing_file.unlink(missing_ok=True)
+    atomic_write_text(scene_file, text)
     started = time.perf_counter()
     done = subprocess.run([executable, f"-j{threads}", "-n", "-x", str(YADE_SCRIPT), str(scene_file),
                            str(out / "yade")], capture_output=True, text=True)
