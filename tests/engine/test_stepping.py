@@ -88,6 +88,7 @@ def bed(order: str) -> Packing:
     return cloud
 
 
+@pytest.mark.slow  # 90 s here; the lanes' bitwise state on a bed is also asserted by test_reference_state.py
 def test_lanes_share_a_bed_bitwise_and_are_chosen_only_for_an_ordered_one():
     if backend.cpu_threads() != 2:
         pytest.skip("the bed is sized for two lanes (six chunks); the lanes' bitwise state is tested above")

@@ -31,6 +31,7 @@ def sheared(srm, strength_kpa, tmp_path):
     return test, test.shear(tmp_path / f"shear_{strength_kpa:g}.csv")
 
 
+@pytest.mark.slow  # 47 s here (a tiny S-RM sample sheared twice); python -m pytest -m slow
 def test_strong_blocks_never_crush_and_weak_ones_crush_and_lower_the_peak(srm, tmp_path):
     whole, curve = sheared(srm, 0.0, tmp_path)
     strong, strong_curve = sheared(srm, 1e6, tmp_path)
