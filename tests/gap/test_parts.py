@@ -49,7 +49,7 @@ def test_a_part_within_the_scatter_has_no_share_and_the_sentence_names_what_is_l
     rows = by_part(gap, SCALE, OBSERVED, SIGNATURES, {"stronger": 1.0, "peak_only": 1.0})
     pre = next(r for r in rows if r["part"] == "pre-peak" and r["sigma_kpa"] is None)
     assert pre["explained"] == {"stronger": None, "peak_only": None}
-    assert verdict_sentence("stronger", rows, 0.5) == "stronger explains the peak (1.00), post-peak (1.00) gap"
+    assert verdict_sentence("stronger", rows, 0.5) == "stronger explains the peak (1.00), post-peak (1.00) gaps"
     rows = by_part(GAP, SCALE, OBSERVED, SIGNATURES, {"stronger": 1.0, "peak_only": 1.0})
-    assert verdict_sentence("stronger", rows, 0.5) == ("stronger explains the peak (1.00), post-peak (1.00) gap; "
+    assert verdict_sentence("stronger", rows, 0.5) == ("stronger explains the peak (1.00), post-peak (1.00) gaps; "
                                                        "the pre-peak (D 10.2) gap stays unexplained")

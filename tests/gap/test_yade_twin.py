@@ -9,12 +9,11 @@ import pytest
 from tidem.gap.twin import make_twin
 from tidem.observed import read_observed
 
+from tests.crosscheck.test_yade_direct_shear import TINY as YADE_TINY
+
 pytestmark = pytest.mark.skipif(shutil.which("yade") is None, reason="YADE is not installed (apt-get install yade)")
 
-TINY = {"name": "tiny-yade-twin", "box": {"length": 0.1, "width": 0.1, "height": 0.1},
-        "soil": {"radius_min": 0.007, "radius_max": 0.011, "cohesion_kpa": 0.0, "rolling": False},
-        "test": {"normal_stresses_kpa": [20.0], "shear_strain_end": 0.02, "inertial_number": 2e-3,
-                 "log_every_strain": 0.005, "snapshot_every_strain": 0.0}}
+TINY = {**YADE_TINY, "name": "tiny-yade-twin"}
 
 
 def test_a_yade_twin_carries_yades_curves_and_its_truth(tmp_path):

@@ -15,24 +15,11 @@ from tidem.cli import main
 from tidem.packing import Packing, write_packing
 from tidem.protocol.direct_shear import run_case
 
-TINY = """
-name = "tiny-file"
-[box]
-length = 0.1
-width = 0.1
-height = 0.1
-[soil]
-radius_min = 0.007
-radius_max = 0.011
-cohesion_kpa = 0.0
-rolling = false
-[test]
-normal_stresses_kpa = [20.0]
-inertial_number = 2e-3
-shear_strain_end = 0.02
-log_every_strain = 0.0025
-snapshot_every_strain = 0.0
-"""
+from tests.test_cli import TINY_CASE
+
+# the CLI tests' tiny case, sheared to 2 % without snapshots
+TINY = TINY_CASE.replace('name = "tiny"', 'name = "tiny-file"').replace(
+    "shear_strain_end = 0.04", "shear_strain_end = 0.02\nlog_every_strain = 0.0025\nsnapshot_every_strain = 0.0")
 
 
 def test_a_packing_exported_by_tidem_sample_shears_to_the_generated_runs_curve_bitwise(tmp_path):

@@ -56,7 +56,7 @@ def by_part(gap: dict, scale: dict, observed: dict, signatures: dict[str, Signat
 
 
 def verdict_sentence(effect: str | None, rows: list[dict], min_explained: float) -> str:
-    """"<effect> explains the peak (0.82) and post-peak (0.75) gap; the pre-peak gap (D 14.2)
+    """"<effect> explains the peak (0.82), post-peak (0.75) gaps; the pre-peak (D 14.2) gap
     stays unexplained" from the parts over all normal stresses."""
     whole = [r for r in rows if r["sigma_kpa"] is None and r["gap_index"] >= PART_GAP]
     if not whole:
@@ -66,9 +66,9 @@ def verdict_sentence(effect: str | None, rows: list[dict], min_explained: float)
     parts = []
     if explained:
         listed = ", ".join(f"{r['part']} ({r['explained'][effect]:.2f})" for r in explained)
-        parts.append(f"{effect} explains the {listed} gap")
+        parts.append(f"{effect} explains the {listed} gap{'s' if len(explained) > 1 else ''}")
     if left:
         listed = ", ".join(f"{r['part']} (D {r['gap_index']:.1f})" for r in left)
-        parts.append(f"the {listed} gap stays unexplained" if explained or not effect else
-                     f"{effect} explains no part's gap: {listed}")
+        parts.append((f"the {listed} gaps stay unexplained" if len(left) > 1 else f"the {listed} gap stays unexplained")
+                     if explained or not effect else f"{effect} explains no part's gap: {listed}")
     return "; ".join(parts)

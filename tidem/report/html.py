@@ -51,6 +51,9 @@ def html_table(rows: list[list], header: list[str]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+RESULT_COLUMNS = ["normal stress (kPa)", "peak (kPa)", "strain at peak", "residual (kPa)", "max dilation (mm)"]
+
+
 def _mm(value) -> str:
     return "-" if value is None else f"{1e3 * value:.0f}"
 
@@ -133,8 +136,7 @@ def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = Non
     images = [Path(p) for p in images]
     parts = [f"<h1>tidem run: {html.escape(str(summary.get('case', run_dir.name)))}</h1>", *case_section(summary),
              "<h2>Results</h2>",
-             html_table(results, ["normal stress (kPa)", "peak (kPa)", "strain at peak", "residual (kPa)",
-                                  "max dilation (mm)", "servo error max", "inertial number"]),
+             html_table(results, [*RESULT_COLUMNS, "servo error max", "inertial number"]),
              *_figures(plots, "shear_curves")]
     if summary.get("observed"):
         parts += observed_section(summary["observed"])

@@ -19,7 +19,8 @@ from scipy import stats  # noqa: E402
 
 from tidem.io_atomic import atomic_write_text  # noqa: E402
 from tidem.observed import compared_to_observed, run_curves  # noqa: E402
-from tidem.report.html import case_section, html_table, inline_image, observed_section, page  # noqa: E402
+from tidem.report.html import (RESULT_COLUMNS, case_section, html_table, inline_image, observed_section,  # noqa: E402
+                               page)
 from tidem.report.plots import save_figure  # noqa: E402
 
 GRID_POINTS = 200
@@ -125,8 +126,7 @@ def seeds_report(out: Path, observed=None) -> Path:
              *case_section({"settings": summary["settings"]}),
              html_table(samples, ["seed", "spheres", "rock blocks", "void ratio", "run directory"]),
              "<h2>Results: mean +- sample standard deviation over the packings</h2>",
-             html_table(results, ["normal stress (kPa)", "peak (kPa)", "strain at peak", "residual (kPa)",
-                                  "max dilation (mm)"]),
+             html_table(results, RESULT_COLUMNS),
              inline_image(figures[0], "shear curves: mean and band of +- 1 standard deviation")]
     if summary.get("observed"):
         parts += observed_section(summary["observed"])
