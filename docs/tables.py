@@ -101,6 +101,15 @@ def results_table() -> str:
         rows.append(f"| speed, the whole direct shear test in both engines (`crosscheck yade`, {c['case']}, "
                     f"{sigmas} kPa, same sample) | {stamp(c)} | tidem {tidem_s} s, YADE {yade_s} s: {ratio}; "
                     f"peaks within {within:.1f} % |")
+    for path in sorted(RESULTS.glob("validate-*.json")):
+        v = load(path)
+        right = sum(t["correct"] for t in v["twins"])
+        named = [t["twin"] for t in v["twins"] if t["correct"] and t["twin"] == t["verdict"]]
+        wrong = sum(not t["correct"] and t["verdict"] not in ("no significant gap", "unexplained") for t in v["twins"])
+        rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
+                    f"({v['case']}, {v['seeds']} seeds) | {stamp(v)} | {right} of {len(v['twins'])} right "
+                    f"(named: {', '.join(named) or 'none'}; given a wrong name: {wrong}); which effects this sample "
+                    f"size can show at all: the power table in docs/gap-diagnosis.md |")
     return "\n".join(rows)
 
 

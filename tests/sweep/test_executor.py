@@ -77,18 +77,25 @@ def test_a_worker_killed_mid_run_does_not_stop_the_sweep(tmp_path):
     import os
     import signal
     import time
-    specs = grid(TINY, ["soil.friction_deg=12,24"])
+    long = {**TINY, "test": {**TINY["test"], "shear_strain_end": 0.08}}  # runs of some 10 s
+    specs = grid(long, ["soil.friction_deg=12,24"])
+    before = {p.pid for p in multiprocessing.active_children()}  # e.g. a Dask cluster's processes winding down
     thread, result = _in_thread(run_sweep, specs, tmp_path, jobs=2)
+
+    def shearing():  # a run has begun its shear log and not finished
+        return any((tmp_path / s.key() / "run" / "sigma_20" / "shear.csv").exists()
+                   and not (tmp_path / s.key() / "record.json").exists() for s in specs)
     started = time.monotonic()
-    while not multiprocessing.active_children() and time.monotonic() - started < 60:
-        time.sleep(0.2)
-    time.sleep(4.0)  # the workers have started their runs
-    os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)
+    while not shearing() and time.monotonic() - started < 120:
+        time.sleep(0.05)
+    workers = [p for p in multiprocessing.active_children() if p.pid not in before]
+    assert shearing() and workers, "no run was caught in its shear"
+    os.kill(workers[0].pid, signal.SIGKILL)
     thread.join()
     records = result["value"]
     assert [r["status"] for r in records] == ["done", "done"]
     for spec in specs:  # every run whole: its curve reaches the end strain
-        assert json.loads((tmp_path / spec.key() / "record.json").read_text())["tests"][0]["final_shear_strain"] >= 0.02
+        assert json.loads((tmp_path / spec.key() / "record.json").read_text())["tests"][0]["final_shear_strain"] >= 0.08
 
 
 def test_two_sweeps_sharing_one_cache_run_each_spec_once(tmp_path):
