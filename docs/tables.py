@@ -204,9 +204,9 @@ def findings_table() -> str:
 
 
 def _mean_sd(values: list[float]) -> str:
-    mean = sum(values) / len(values)
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
-    return f"{mean:.2f} +- {sd:.2f}"
+    from tidem.repeated import mean_std
+    stat = mean_std(values)
+    return f"{stat['mean']:.2f} +- {stat['std']:.2f}"
 
 
 def _rate(result: dict) -> str:

@@ -7,7 +7,9 @@ directory ``OUT/seed_<s>/``, and their statistics in ``OUT/summary.json`` and
 Per normal stress, each result key (peak_shear_stress, strain_at_peak,
 residual_shear_stress, max_dilation, Pa, -, Pa, m) gets ``<key>_mean`` and ``<key>_std``
 (the sample standard deviation, N - 1 in the denominator), and ``<key>`` itself is the
-mean, so scripts that read a single run's summary read a seeds run's alike. The envelope
+mean, so scripts that read a single run's summary read a seeds run's alike; each seed's
+analyses (ANALYSIS_KEYS: band widths, force-anisotropy peak, shear-surface roughness, mean
+soil diameter) get ``_mean``, ``_std`` and how many seeds found them. The envelope
 is the Mohr-Coulomb fit to the mean peaks; its 95 % intervals are Student's t over the
 seeds' own envelopes (cohesion and tan(phi) are linear in the peaks, so their mean over
 the seeds is the fit to the mean peaks): mean +- t(0.975, N - 1) s / sqrt(N).
