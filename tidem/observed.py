@@ -10,16 +10,19 @@ size:
     sigma_kpa = 13.9
     file = "obs_13.9.csv"   # relative to the TOML file
     profile = "profile_13.9.csv"   # optional: the end-of-shear height profile (tidem/gap/regions.py)
+    void_ratio = 0.78       # optional: the specimen's state (tidem/specimen.py): its void ratio
+    height = 0.2            # (voids / all solids) or dry_density (kg/m3), and its height (m)
 
 A curve's profile is read into its frame's ``attrs["profile"]``; the gap diagnosis uses it,
-the calibration does not.
+the calibration does not. A specimen's stated state goes into ``Observed.specimens``; the
+diagnosis and the calibration build the model's samples to it.
 """
 from __future__ import annotations
 
 import json
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -36,11 +39,30 @@ else:  # Python 3.10
 
 @dataclass(frozen=True)
 class Observed:
-    """Measured curves by normal stress (kPa) and the box they were measured in (m)."""
+    """Measured curves by normal stress (kPa), the box they were measured in (m) and the
+    specimens' stated states {normal stress kPa: {"void_ratio" | "dry_density", "height"}}
+    (only what the index states)."""
 
     curves: dict
     box_length: float
     box_width: float
+    specimens: dict = field(default_factory=dict)
+
+
+STATE_KEYS = ("void_ratio", "dry_density", "height")
+
+
+def _stated_state(entry: dict, path: Path) -> dict:
+    """A curve entry's stated specimen state, each value a positive number; CaseError naming
+    the curve and the key otherwise, or when both void_ratio and dry_density are given."""
+    state = {k: entry[k] for k in STATE_KEYS if k in entry}
+    where = f"{path}: [[curve]] sigma_kpa = {entry['sigma_kpa']}"
+    for key, value in state.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise CaseError(f"{where}: {key} = {value!r} must be a number > 0")
+    if "void_ratio" in state and "dry_density" in state:
+        raise CaseError(f"{where}: give void_ratio or dry_density, not both")
+    return {k: float(v) for k, v in state.items()}
 
 
 def read_observed(path: str | Path) -> Observed:
@@ -51,7 +73,7 @@ def read_observed(path: str | Path) -> Observed:
     for key in ("box_length", "box_width", "curve"):
         if key not in data:
             raise CaseError(f"{path}: the observed data needs '{key}'")
-    curves = {}
+    curves, specimens = {}, {}
     for entry in data["curve"]:
         frame = pd.read_csv(path.parent / entry["file"])
         missing = {"shear_strain", "shear_stress"} - set(frame.columns)
@@ -63,7 +85,10 @@ def read_observed(path: str | Path) -> Observed:
             except ValueError as err:
                 raise CaseError(str(err)) from None
         curves[float(entry["sigma_kpa"])] = frame
-    return Observed(curves, float(data["box_length"]), float(data["box_width"]))
+        state = _stated_state(entry, path)
+        if state:
+            specimens[float(entry["sigma_kpa"])] = state
+    return Observed(curves, float(data["box_length"]), float(data["box_width"]), specimens)
 
 
 def with_noise(curve: pd.DataFrame, noise: float, rng: np.random.Generator) -> pd.DataFrame:
@@ -73,11 +98,14 @@ def with_noise(curve: pd.DataFrame, noise: float, rng: np.random.Generator) -> p
     return curve.assign(shear_stress=stress + noise * stress.max() * rng.standard_normal(len(curve)))
 
 
-def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0, seed: int = 0) -> Path:
+def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0, seed: int = 0,
+                      sample_report: dict | None = None) -> Path:
     """Observed data made from a tidem run (twin data): each normal stress's shear_strain,
     shear_stress and normal_disp, with Gaussian noise of `noise` x the curve's peak added to
     the stress, and, when the run wrote snapshots, its end-of-shear profile as one marker
-    per layer (noise-free); written beside the TOML index `index`."""
+    per layer (noise-free); written beside the TOML index `index`. With the run's
+    `sample_report` (geometry/sample.py), each specimen's state too: the void ratio the
+    sample reached and its height."""
     run_dir, index = Path(run_dir), Path(index)
     index.parent.mkdir(parents=True, exist_ok=True)
     case = json.loads((run_dir / "case.json").read_text())
@@ -89,6 +117,8 @@ def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0
         name = f"observed_{folder.name}.csv"
         frame.to_csv(index.parent / name, index=False)
         lines += ["[[curve]]", f"sigma_kpa = {folder.name.removeprefix('sigma_')}", f'file = "{name}"']
+        if sample_report is not None:
+            lines += [f"void_ratio = {sample_report['void_ratio']!r}", f"height = {sample_report['sample_height']!r}"]
         profile = run_profile(folder)
         if profile is not None:
             layer_profile(profile).to_csv(index.parent / f"profile_{folder.name}.csv", index=False)

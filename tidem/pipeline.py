@@ -27,6 +27,7 @@ def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
     from tidem.io_atomic import atomic_write_text
     from tidem.observed import compared_to_observed, run_curves
     from tidem.report.plots import all_plots
+    from tidem.specimen import runs_state
     run_dir = Path(run_dir)
     summary_file = run_dir / "summary.json"
     snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))
@@ -35,6 +36,7 @@ def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
     if observed is not None:
         summary = json.loads(summary_file.read_text())
         summary["observed"] = compared_to_observed([run_curves(run_dir)], observed)
+        summary["observed_specimens"] = runs_state(observed, [summary["sample"]])
         atomic_write_text(summary_file, json.dumps(summary, indent=2, default=float))
     all_plots(run_dir, observed=observed)
     if render and snapshots:

@@ -146,7 +146,7 @@ def _at(analysis: dict, path: tuple):
 def _sample_state(summary: dict) -> dict:
     sample = summary.get("sample", {})
     return {k: sample.get(k) for k in ("spheres", "soil_spheres", "rock_spheres", "blocks", "void_ratio",
-                                       "rock_content")}
+                                       "void_ratio_target", "sample_height", "rock_content")}
 
 
 def seeds_table(summary: dict) -> pd.DataFrame:

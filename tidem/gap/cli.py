@@ -33,7 +33,8 @@ def _twin(args) -> int:
             overrides[key.strip()] = parse_value(value.strip())
         truth = {"effect": "overrides", "overrides": overrides}
     index = make_twin(data, overrides, args.out, truth, seed=args.seed, noise=args.noise, sigmas=args.sigma or (),
-                      jobs=args.jobs, scheduler=args.scheduler, fields=args.fields, engine=args.engine)
+                      jobs=args.jobs, scheduler=args.scheduler, fields=args.fields, engine=args.engine,
+                      state=args.state)
     print(f"twin data in {index} (the truth in {Path(args.out) / 'truth.json'}; do not give it to the diagnosis)")
     return 0
 
@@ -120,6 +121,8 @@ def add_gap_parser(sub) -> None:
                       "height profile (displacement ratio, rotation per layer)")
     twin.add_argument("--engine", choices=("tidem", "yade"), default="tidem",
                       help="the engine that makes the twin's curves (yade: YADE 2023.02a on the same sample)")
+    twin.add_argument("--state", action="store_true", help="also state each specimen's void ratio and height "
+                      "in the index (the diagnosis then builds the model's samples to them)")
     add_executor_arguments(twin)
     twin.set_defaults(func=_twin)
     diag = actions.add_parser("diagnose", help="where the gap lies, which effect explains it, how far it shrinks")

@@ -21,7 +21,10 @@
 6. Power: per effect, the smallest strength this case and seed count tells from the packing
    scatter, from its signature (tidem/gap/power.py).
 Before all of it, optionally, nuisance parameters (tidem/gap/nuisance.py) are fitted on the
-calibration normal stresses and every model run uses them.
+calibration normal stresses and every model run uses them; where the observed index states a
+specimen's void ratio (or dry density) and height, every model run of that normal stress
+builds its sample to them (tidem/specimen.py), and `specimens` sets the stated state beside
+the one the model's samples reached.
 
 Verdict: "no significant gap" when the calibration gap index is below the significance
 threshold: SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
@@ -49,6 +52,7 @@ from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary
 from tidem.gap.which import fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import check_same_box, read_observed
+from tidem.specimen import specimen_overrides, state_rows
 
 SEEDS = 5
 PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range above its off strength
@@ -131,6 +135,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     cache = Path(cache or out / "runs")
     plain = ModelRuns(case_data, sorted(observed.curves), cache, jobs, scheduler, progress=progress, fields=fields)
     check_same_box(plain.case, observed)
+    plain.specimens = specimens = specimen_overrides(plain.case, observed)
     sigmas = sorted(observed.curves)
     if len(sigmas) < 2:
         raise CaseError("the diagnosis needs observed curves at two or more normal stresses (one is held out)")
@@ -153,7 +158,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     fitted = (fit_nuisance(case_data, observed, bounds, calibration, cache, jobs, scheduler, progress,
                            nuisance_evaluations) if bounds else None)
     model = plain if fitted is None else ModelRuns(case_data, sigmas, cache, jobs, scheduler, progress=progress,
-                                                   fields=fields, base_overrides=fitted["values"])
+                                                   fields=fields, base_overrides=fitted["values"], specimens=specimens)
     spans = {n: e.span(model.case) for n, e in effects.items()}
     roomless = [n for n, (off, high) in spans.items() if not high > off]
     if roomless:
@@ -166,6 +171,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     variants = [({}, s) for s in seed_list] + [(effects[n].overrides(x), seed0) for n in effects for x in probes[n]]
     curves = model.curves(variants)
     per_seed, probe_curves = curves[:seeds], curves[seeds:]
+    states = state_rows(observed, {s: [run[s].attrs["sample"] for run in per_seed] for s in sigmas})
     sets = {"calibration": calibration, "holdout": holdout}
     length = model.case.box.length
     obs = {part: features_of({s: observed.curves[s] for s in ss}, length) for part, ss in sets.items()}
@@ -232,7 +238,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                else ranking[0]["holdout_z_after"] if verdict not in (NO_GAP, UNEXPLAINED) else before_hold)
     gap_after = gap_index(after_z)
     diagnosis = {
-        "verdict": verdict, "verdict_text": sentence, "by_part": parts, "nuisance": fitted,
+        "verdict": verdict, "verdict_text": sentence, "by_part": parts, "nuisance": fitted, "specimens": states,
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
         "power": power_table(signatures, cal["scale"], threshold),
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],

@@ -3,13 +3,14 @@ effect switched on, all through the sweep executor (local processes or Dask, cac
 the run's key, so a diagnosis stopped half way resumes and validations share runs)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
 
 from tidem.gap.features import features_of
 from tidem.gap.regions import layer_profile, run_profile
-from tidem.sweep.executor import run_sweep
+from tidem.specimen import read_curve, sweep_curves
 from tidem.sweep.spec import RunSpec
 
 # diagnosis runs need curves only: no particle snapshots; or, when profiles are observed,
@@ -24,42 +25,39 @@ def output_overrides(fields: bool) -> dict:
 
 
 class ModelRuns:
-    """Runs of `case_data` (+ `base_overrides`) at `sigmas` (kPa), cached under `cache`; with
-    `fields`, each curve carries its run's end-of-shear profile (frame.attrs["profile"])."""
+    """Runs of `case_data` (+ `base_overrides`) at `sigmas` (kPa), cached under `cache`, each
+    observed specimen's sample built to its stated state (`specimens`, the overrides of
+    tidem/specimen.py); with `fields`, each curve carries its run's end-of-shear profile
+    (frame.attrs["profile"]); every curve carries its sample's report (attrs["sample"])."""
 
     def __init__(self, case_data: dict, sigmas: list[float], cache: Path, jobs: int | None = None,
                  scheduler: str | None = None, base_overrides: dict | None = None, progress=None,
-                 fields: bool = False):
+                 fields: bool = False, specimens: dict | None = None):
         self.case_data, self.sigmas, self.cache = case_data, sorted(sigmas), Path(cache)
         self.jobs, self.scheduler, self.progress = jobs, scheduler, progress
         self.base_overrides = {**output_overrides(fields), **(base_overrides or {})}
-        self.case = self.spec({}, None).case()
+        self.specimens = specimens or {}
+        self.case = RunSpec(case_data, self.base_overrides, tuple(self.sigmas)).case()
         self.simulations = 0  # runs done by this object (not found in the cache)
-
-    def spec(self, overrides: dict, seed: int | None) -> RunSpec:
-        extra = {} if seed is None else {"test.seed": int(seed)}
-        return RunSpec(self.case_data, {**self.base_overrides, **overrides, **extra}, tuple(self.sigmas))
 
     def curves(self, variants: list[tuple[dict, int]]) -> list[dict[float, pd.DataFrame]]:
         """Curves {sigma_kpa: shear.csv frame} of each (overrides, seed), run in one batch."""
-        specs = [self.spec(overrides, seed) for overrides, seed in variants]
-        for spec in specs:
-            spec.case()  # a bad override fails here, before any run
-        records = run_sweep(specs, self.cache, self.jobs, self.scheduler, progress=self.progress)
-        failed = [r for r in records if r["status"] != "done"]
-        if failed:
-            raise RuntimeError(f"model run {failed[0]['overrides']} failed: {failed[0]['error']}")
-        self.simulations += sum(not r["cached"] for r in records)
-        return [{s: self._curve(self.cache / spec.key() / "run" / f"sigma_{s:g}") for s in self.sigmas}
-                for spec in specs]
+        runs = [({**self.base_overrides, **overrides, **({} if seed is None else {"test.seed": int(seed)})},
+                 tuple(self.sigmas)) for overrides, seed in variants]
+        curves, new = sweep_curves(self.case_data, runs, self.specimens, self.cache, self.jobs, self.scheduler,
+                                   self.progress, read=self._curve)
+        self.simulations += new
+        return curves
 
     @staticmethod
     def _curve(sigma_dir: Path) -> pd.DataFrame:
         """A run's shear.csv, with its profile as one marker per layer (the same region
-        features as every particle's, and small: frames copy their attrs)."""
-        frame = pd.read_csv(sigma_dir / "shear.csv")
+        features as every particle's, and small: frames copy their attrs) and its sample's
+        report."""
+        frame = read_curve(sigma_dir)
         profile = run_profile(sigma_dir)
         frame.attrs["profile"] = layer_profile(profile) if profile is not None else None
+        frame.attrs["sample"] = json.loads((sigma_dir.parent / "summary.json").read_text())["sample"]
         return frame
 
     def features(self, curves: dict[float, pd.DataFrame], sigmas: list[float]) -> dict[str, float]:

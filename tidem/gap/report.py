@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from tidem.io_atomic import atomic_write_text  # noqa: E402
-from tidem.report.html import html_table, inline_image  # noqa: E402
+from tidem.report.html import html_table, inline_image, specimen_section  # noqa: E402
 from tidem.report.plots import save_figure  # noqa: E402
 
 
@@ -126,6 +126,7 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
             + "<h2>Which part (share of each part's gap at each effect's strength; - : no gap there)</h2>"
             + html_table(part_rows, ["part", "kPa", "gap index", *effects])
             + extra
+            + "".join(specimen_section(diagnosis["specimens"]))
             + "<h2>How far (held out)</h2>" + html_table(hold_rows, ["feature", "z before", "z after"])
             + "<h2>Power: the smallest strength told from the packing scatter at this size and seed count</h2>"
             + html_table(power_rows, ["effect", "strength", "of its range", "gap index at the range's top"])

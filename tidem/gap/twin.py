@@ -33,9 +33,11 @@ def twin_spec(case_data: dict, overrides: dict, seed: int = TWIN_SEED, sigmas=()
 
 
 def write_twin(spec: RunSpec, run_dir: Path, out: Path, truth: dict, noise: float = NOISE,
-               noise_seed: int = 0) -> Path:
-    """The observed data of a finished twin run: OUT/observed.toml (+ CSVs) and OUT/truth.json."""
-    index = observed_from_run(run_dir, Path(out) / "observed.toml", noise=noise, seed=noise_seed)
+               noise_seed: int = 0, sample_report: dict | None = None) -> Path:
+    """The observed data of a finished twin run: OUT/observed.toml (+ CSVs) and OUT/truth.json;
+    with its `sample_report`, each specimen's void ratio and height stated in the index."""
+    index = observed_from_run(run_dir, Path(out) / "observed.toml", noise=noise, seed=noise_seed,
+                              sample_report=sample_report)
     atomic_write_text(Path(out) / "truth.json", json.dumps(
         {**truth, "overrides": spec.overrides, "noise": noise, "noise_seed": noise_seed}, indent=2))
     return index
@@ -45,8 +47,9 @@ ENGINES = ("tidem", "yade")
 
 
 def make_yade_twin(spec: RunSpec, out: Path, truth: dict, noise: float = NOISE, noise_seed: int = 0,
-                   yade: str = "yade", threads: int = 2) -> Path:
-    """The twin's curves made by YADE (module docstring) in OUT/yade/, its observed data in OUT."""
+                   yade: str = "yade", threads: int = 2, state: bool = False) -> Path:
+    """The twin's curves made by YADE (module docstring) in OUT/yade/, its observed data in OUT
+    (with `state`, each specimen's void ratio and height stated)."""
     import dataclasses
 
     from geometry.sample import cached_sample
@@ -60,14 +63,15 @@ def make_yade_twin(spec: RunSpec, out: Path, truth: dict, noise: float = NOISE, 
     out.mkdir(parents=True, exist_ok=True)
     run_yade(case, sample, tests, out, yade, threads)
     atomic_write_text(out / "yade" / "case.json", json.dumps(dataclasses.asdict(case), default=list))
-    return write_twin(spec, out / "yade", out, {**truth, "engine": "yade"}, noise, noise_seed)
+    return write_twin(spec, out / "yade", out, {**truth, "engine": "yade"}, noise, noise_seed,
+                      sample.report if state else None)
 
 
 def make_twin(case_data: dict, overrides: dict, out: str | Path, truth: dict, seed: int = TWIN_SEED,
               noise: float = NOISE, sigmas=(), cache: str | Path | None = None, jobs: int | None = None,
-              scheduler: str | None = None, fields: bool = False, engine: str = "tidem") -> Path:
+              scheduler: str | None = None, fields: bool = False, engine: str = "tidem", state: bool = False) -> Path:
     """Run the twin (tidem: the sweep executor, cached; yade: make_yade_twin) and write its
-    observed data; returns the index."""
+    observed data (with `state`, each specimen's void ratio and height); returns the index."""
     out = Path(out)
     cache = Path(cache or out / "runs")
     if engine not in ENGINES:
@@ -77,8 +81,10 @@ def make_twin(case_data: dict, overrides: dict, out: str | Path, truth: dict, se
     spec = twin_spec(case_data, overrides, seed, sigmas, fields)
     spec.case()  # a bad override fails before the run
     if engine == "yade":
-        return make_yade_twin(spec, out, truth, noise)
+        return make_yade_twin(spec, out, truth, noise, state=state)
     record = run_sweep([spec], cache, jobs, scheduler)[0]
     if record["status"] != "done":
         raise RuntimeError(f"the twin run failed: {record['error']}")
-    return write_twin(spec, cache / spec.key() / "run", out, truth, noise)
+    run_dir = cache / spec.key() / "run"
+    report = json.loads((run_dir / "summary.json").read_text())["sample"] if state else None
+    return write_twin(spec, run_dir, out, truth, noise, sample_report=report)

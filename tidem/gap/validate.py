@@ -1,10 +1,11 @@
 """Withheld-effect validation of the diagnosis: twins of the case for every registered
 effect (at a hidden strength drawn in HIDDEN_FRACTIONS of its range), a null twin (no
-effect) and a twin whose effect is not in the registry (WITHHELD: grains ten times softer),
-each from another packing seed with measurement noise, diagnosed blind. Scores: the
-confusion matrix (true effect x verdict; the null twin is right with "no significant gap",
-the withheld one with any verdict but a registered effect's name: "unexplained" or, if
-its gap is inside the scatter, "no significant gap"), the strength errors (a fraction of
+effect) and twins whose difference is not in the registry (unregistered_twins: softer
+grains, a coarser grading, a looser sample), each from another packing seed with
+measurement noise, diagnosed blind. Scores: the confusion matrix (true effect x verdict;
+the null twin is right with "no significant gap", an unregistered one with any verdict but
+a registered effect's name: "unexplained" or, if its gap is inside the scatter, "no
+significant gap"), the strength errors (a fraction of
 the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make."""
@@ -27,12 +28,41 @@ from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
 HIDDEN_FRACTIONS = (0.4, 0.9)
-NULL, WITHHELD = "none", "grain_stiffness (not registered)"
+NULL = "none"
+UNREGISTERED = "(not registered)"
+COARSER = 1.25       # the coarser grading's radius factor
+LOOSER = 0.5         # added to the looser sample's void ratio target
 
 
-def withheld_overrides(case) -> dict:
-    """The unregistered effect: grains ten times softer than the case's."""
-    return {"soil.young_mpa": case.soil.young_mpa / 10}
+def unregistered_twins(case) -> dict[str, dict]:
+    """Differences a real sample may have that no registered effect models, by label: grains
+    ten times softer; a grading COARSER x coarser (both radius bounds scaled); a looser sample
+    (the void ratio target raised by LOOSER: the quick cases reach 0.76-0.78 for their 0.4,
+    so the twin asks 0.9 and reaches about that)."""
+    soil = case.soil
+    return {f"grain_stiffness {UNREGISTERED}": {"soil.young_mpa": soil.young_mpa / 10},
+            f"grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * COARSER,
+                                        "soil.radius_max": soil.radius_max * COARSER},
+            f"void_ratio {UNREGISTERED}": {"soil.void_ratio": soil.void_ratio + LOOSER}}
+
+
+def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unregistered: bool) -> dict:
+    """One twin's row: its expected verdict (the null twin: no significant gap; an
+    unregistered one: unexplained, though any verdict naming no registered effect is right;
+    else the effect), the verdict, whether it is right, the strength error as a fraction of
+    the effect's range, and the gaps."""
+    verdict = diagnosis["verdict"]
+    expected = NO_GAP if label == NULL else UNEXPLAINED if unregistered else label
+    named = set(verdict.split(" + ")) & set(registered)  # a pair names two
+    fitted = next((r for r in diagnosis["ranking"] if r["effect"] == truth["effect"]), None)
+    error = (abs(fitted["strength"] - truth["strength"]) / (truth["range"][1] - truth["range"][0])
+             if fitted is not None and "strength" in truth else None)
+    return {"twin": label, "expected": expected, "verdict": verdict,
+            "correct": not named if unregistered else verdict == expected,
+            "true_strength": truth.get("strength"), "fitted_strength": fitted["strength"] if fitted is not None else None,
+            "strength_error_of_range": error, "gap_calibration": diagnosis["gap_calibration"],
+            "gap_before": diagnosis["gap_before"], "gap_after": diagnosis["gap_after"],
+            "shrinkage": diagnosis["shrinkage"]}
 
 
 def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = SEEDS,
@@ -56,7 +86,8 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         strength = off + rng.uniform(*HIDDEN_FRACTIONS) * (high - off)
         twins[name] = ({"effect": name, "strength": strength, "range": [off, high]}, effect.overrides(strength))
     twins[NULL] = ({"effect": NULL}, {})
-    twins[WITHHELD] = ({"effect": WITHHELD}, withheld_overrides(case))
+    unregistered = unregistered_twins(case)
+    twins.update({label: ({"effect": label}, overrides) for label, overrides in unregistered.items()})
     if engine not in ENGINES or (engine == "yade" and fields):
         raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)} (yade twins have no --fields)")
     specs = {label: twin_spec(case_data, overrides, twin_seed, fields=fields) for label, (_, overrides) in twins.items()}
@@ -70,17 +101,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         d = diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
                      progress=progress, nuisance=nuisance, nuisance_evaluations=nuisance_evaluations)
         power = power or d["power"]  # the same signatures and threshold for every twin
-        fitted = next((r for r in d["ranking"] if r["effect"] == truth["effect"]), None)
-        expected = {NULL: NO_GAP, WITHHELD: UNEXPLAINED}.get(label, label)
-        error = (abs(fitted["strength"] - truth["strength"]) / (truth["range"][1] - truth["range"][0])
-                 if fitted is not None and "strength" in truth else None)
-        named_effects = set(d["verdict"].split(" + ")) & set(effects)  # a pair names two
-        correct = not named_effects if label == WITHHELD else d["verdict"] == expected
-        rows.append({"twin": label, "expected": expected, "verdict": d["verdict"], "correct": correct,
-                     "true_strength": truth.get("strength"),
-                     "fitted_strength": fitted["strength"] if fitted is not None else None,
-                     "strength_error_of_range": error, "gap_calibration": d["gap_calibration"],
-                     "gap_before": d["gap_before"], "gap_after": d["gap_after"], "shrinkage": d["shrinkage"]})
+        rows.append(scored(label, truth, d, list(effects), label in unregistered))
     table = pd.DataFrame(rows)
     labels_true = list(twins)
     labels_verdict = list(effects) + [NO_GAP, UNEXPLAINED]

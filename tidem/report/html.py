@@ -111,6 +111,37 @@ def observed_section(rows: list[dict]) -> list[str]:
                                "observed", "model - observed", "z (in model std)"])]
 
 
+STATE_TOLERANCE = {"void_ratio": 0.02, "height": 0.01}  # absolute; relative (1 %)
+
+
+def specimen_section(rows: list[dict]) -> list[str]:
+    """The observed specimens' stated state (tidem/specimen.py) beside the model's samples:
+    the void ratio they were built to and reached (mean and range over the seeds) and their
+    height; a sentence names the stresses where the two differ by more than STATE_TOLERANCE."""
+    def text(value, form):
+        return "-" if value is None else format(value, form)
+    table, apart = [], []
+    for r in rows:
+        spread = ("" if r["model_void_ratio_min"] == r["model_void_ratio_max"] or r["model_void_ratio_min"] is None
+                  else f" ({r['model_void_ratio_min']:.3f} to {r['model_void_ratio_max']:.3f})")
+        table.append([f"{r['sigma_kpa']:g}", text(r["stated_void_ratio"], ".3f"), text(r["stated_dry_density"], ".0f"),
+                      text(r["stated_height"], ".4f"), text(r["model_void_ratio_target"], ".3f"),
+                      text(r["model_void_ratio"], ".3f") + spread, text(r["model_height"], ".4f")])
+        void_off = (r["stated_void_ratio"] is not None and r["model_void_ratio"] is not None
+                    and abs(r["stated_void_ratio"] - r["model_void_ratio"]) > STATE_TOLERANCE["void_ratio"])
+        height_off = (r["stated_height"] is not None and r["model_height"] is not None
+                      and abs(r["stated_height"] - r["model_height"]) > STATE_TOLERANCE["height"] * r["stated_height"])
+        if void_off or height_off:
+            apart.append(f"{r['sigma_kpa']:g}")
+    note = (f"<p>The model's specimens differ from the stated state at {', '.join(apart)} kPa (void ratio by more "
+            f"than {STATE_TOLERANCE['void_ratio']}, height by more than {100 * STATE_TOLERANCE['height']:g} %): a void "
+            "ratio below the densest the preparation reaches cannot be built.</p>" if apart else "")
+    return ["<h3>Specimen state: stated and modelled</h3>",
+            html_table(table, ["normal stress (kPa)", "stated void ratio", "stated dry density (kg/m3)",
+                               "stated height (m)", "model built to (soil void ratio)", "model void ratio reached",
+                               "model height (m)"]), note]
+
+
 def _figures(paths: list[Path], *fragments: str) -> list[str]:
     chosen = [p for p in paths if any(f in p.name for f in fragments)]
     return [inline_image(p, p.stem.replace("_", " ")) for p in chosen]
@@ -140,6 +171,8 @@ def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = Non
              *_figures(plots, "shear_curves")]
     if summary.get("observed"):
         parts += observed_section(summary["observed"])
+    if summary.get("observed_specimens"):
+        parts += specimen_section(summary["observed_specimens"])
     env = summary.get("envelope")
     if env:
         parts += ["<h2>Mohr-Coulomb envelope</h2>",

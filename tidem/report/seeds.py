@@ -20,7 +20,8 @@ from scipy import stats  # noqa: E402
 from tidem.io_atomic import atomic_write_text  # noqa: E402
 from tidem.observed import compared_to_observed, run_curves  # noqa: E402
 from tidem.report.html import (RESULT_COLUMNS, case_section, html_table, inline_image, observed_section,  # noqa: E402
-                               page)
+                               page, specimen_section)
+from tidem.specimen import runs_state  # noqa: E402
 from tidem.report.plots import save_figure  # noqa: E402
 
 GRID_POINTS = 200
@@ -109,6 +110,7 @@ def seeds_report(out: Path, observed=None) -> Path:
     seed_dirs = [out / run["run_dir"] for run in summary["runs"]]
     if observed is not None:
         summary["observed"] = compared_to_observed([run_curves(d) for d in seed_dirs], observed)
+        summary["observed_specimens"] = runs_state(observed, [run["sample"] for run in summary["runs"]])
         atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
     (out / "plots").mkdir(exist_ok=True)
     figures = [out / "plots" / "shear_band.png"]
@@ -130,6 +132,8 @@ def seeds_report(out: Path, observed=None) -> Path:
              inline_image(figures[0], "shear curves: mean and band of +- 1 standard deviation")]
     if summary.get("observed"):
         parts += observed_section(summary["observed"])
+    if summary.get("observed_specimens"):
+        parts += specimen_section(summary["observed_specimens"])
     env = summary.get("envelope")
     if env:
         parts += ["<h2>Mohr-Coulomb envelope</h2>",

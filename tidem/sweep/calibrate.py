@@ -28,7 +28,7 @@ from scipy.optimize import least_squares
 from tidem.case import CaseError
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import Observed, check_same_box, read_observed
-from tidem.sweep.executor import run_sweep
+from tidem.specimen import specimen_overrides, sweep_curves
 from tidem.sweep.spec import RunSpec
 
 
@@ -87,6 +87,10 @@ class Calibration:
         self.runs = 0
         centre = self._spec(np.full(len(self.names), 0.5), self.sigmas)  # bad names or ranges fail before any run
         self.reach = centre.case().test.shear_strain_end
+        self.specimens = specimen_overrides(centre.case(), observed)
+        stated = sorted({k for state in self.specimens.values() for k in state} & set(bounds))
+        if stated:
+            raise CaseError(f"{stated}: the observed specimens state it; it cannot also be fitted")
 
     def values(self, u: np.ndarray) -> dict:
         return {n: float(v) for n, v in zip(self.names, self.low + np.clip(u, 0, 1) * self.span)}
@@ -97,15 +101,12 @@ class Calibration:
         return spec
 
     def curves(self, points: list[np.ndarray], sigmas) -> list[dict]:
-        """The model's curves {sigma_kpa: frame} at each point (runs in parallel, cached)."""
-        specs = [self._spec(u, sigmas) for u in points]
-        records = run_sweep(specs, self.cache, self.jobs, self.scheduler, progress=self.progress)
-        failed = [r for r in records if r["status"] != "done"]
-        if failed:
-            raise RuntimeError(f"calibration run {failed[0]['overrides']} failed: {failed[0]['error']}")
-        self.runs += sum(not r["cached"] for r in records)
-        return [{s: pd.read_csv(self.cache / spec.key() / "run" / f"sigma_{s:g}" / "shear.csv") for s in sigmas}
-                for spec in specs]
+        """The model's curves {sigma_kpa: frame} at each point (runs in parallel, cached), each
+        observed specimen's sample built to its stated state (tidem/specimen.py)."""
+        curves, new = sweep_curves(self.case_data, [(self.values(u), tuple(sigmas)) for u in points], self.specimens,
+                                   self.cache, self.jobs, self.scheduler, self.progress, what="calibration run")
+        self.runs += new
+        return curves
 
     def residuals_of(self, curves: dict) -> np.ndarray:
         """Every calibration stress's residuals at the observed strains up to the case's end strain

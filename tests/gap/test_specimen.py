@@ -1,0 +1,86 @@
+"""The observed specimens' state (tidem/observed.py, tidem/specimen.py): read from the index
+and checked, converted to the case's void ratio (analytic, with and without rock), the runs
+grouped by state, and a twin's stated state built by the model's runs on a tiny sample."""
+import json
+
+import pytest
+
+from tidem.case import CaseError
+from tidem.gap.model import ModelRuns
+from tidem.gap.twin import make_twin
+from tidem.observed import Observed, read_observed
+from tidem.specimen import case_void_ratio, specimen_overrides, specimen_specs, state_rows
+from tidem.sweep.spec import RunSpec
+
+from tests.geometry.test_sample import TINY_SRM
+from tests.sweep.test_executor import TINY
+
+
+def _index(tmp_path, extra: str):
+    (tmp_path / "obs.csv").write_text("shear_strain,shear_stress\n0.0,0.0\n0.01,1000.0\n")
+    (tmp_path / "obs.toml").write_text(f'box_length = 0.1\nbox_width = 0.1\n[[curve]]\nsigma_kpa = 20\n'
+                                       f'file = "obs.csv"\n{extra}\n')
+    return tmp_path / "obs.toml"
+
+
+def test_the_index_states_a_specimen_and_bad_states_are_refused(tmp_path):
+    observed = read_observed(_index(tmp_path, "void_ratio = 0.8\nheight = 0.12"))
+    assert observed.specimens == {20.0: {"void_ratio": 0.8, "height": 0.12}}
+    assert read_observed(_index(tmp_path, "")).specimens == {}
+    with pytest.raises(CaseError, match=r"sigma_kpa = 20: give void_ratio or dry_density, not both"):
+        read_observed(_index(tmp_path, "void_ratio = 0.8\ndry_density = 1500"))
+    with pytest.raises(CaseError, match=r"sigma_kpa = 20: height = -0.1 must be a number > 0"):
+        read_observed(_index(tmp_path, "height = -0.1"))
+
+
+def test_a_stated_state_becomes_the_cases_void_ratio_exactly():
+    soil = RunSpec(TINY).case()
+    rho = soil.soil.density
+    assert case_void_ratio(soil, {"void_ratio": 0.83}) == pytest.approx(0.83, rel=1e-14)
+    assert case_void_ratio(soil, {"dry_density": rho / 1.83}) == pytest.approx(0.83, rel=1e-14)
+    # S-RM: a soil matrix at e_m = 0.5 around 30 % rock, stated as the whole specimen's void
+    # ratio and as its dry density, comes back as the case's (matrix) void ratio 0.5
+    srm = RunSpec(TINY_SRM, {"rock.content": 0.3}).case()
+    soil_fraction = 0.7 / 1.5
+    whole = 1.0 / (soil_fraction + 0.3) - 1.0
+    dry = srm.soil.density * soil_fraction + srm.rock.density * 0.3
+    assert case_void_ratio(srm, {"void_ratio": whole}) == pytest.approx(0.5, rel=1e-12)
+    assert case_void_ratio(srm, {"dry_density": dry}) == pytest.approx(0.5, rel=1e-12)
+    with pytest.raises(CaseError, match=r"the soil solids would fill"):
+        case_void_ratio(srm, {"void_ratio": 3.0})  # the blocks alone are denser than that
+
+
+def test_a_state_outside_the_cases_range_names_the_curve_and_the_range():
+    observed = Observed({20.0: None}, 0.1, 0.1, {20.0: {"height": 20.0}})
+    with pytest.raises(CaseError, match=r"specimen at 20 kPa: .* box.height = 20, outside the allowed range \[0.01, 10.0\]"):
+        specimen_overrides(RunSpec(TINY).case(), observed)
+
+
+def test_runs_are_grouped_by_specimen_state():
+    plain = specimen_specs(TINY, {"soil.friction_deg": 20.0}, (40.0, 20.0), {})
+    assert len(plain) == 1 and plain[0].key() == RunSpec(TINY, {"soil.friction_deg": 20.0}, (20.0, 40.0)).key()
+    same = specimen_specs(TINY, {}, (20.0, 40.0), {20.0: {"box.height": 0.12}, 40.0: {"box.height": 0.12}})
+    assert [(s.overrides, s.normal_stresses_kpa) for s in same] == [({"box.height": 0.12}, (20.0, 40.0))]
+    apart = specimen_specs(TINY, {}, (20.0, 40.0, 60.0), {20.0: {"soil.void_ratio": 0.9}})
+    assert [(s.overrides, s.normal_stresses_kpa) for s in apart] == [({"soil.void_ratio": 0.9}, (20.0,)),
+                                                                     ({}, (40.0, 60.0))]
+
+
+def test_a_looser_twins_stated_state_is_what_the_models_sample_reaches(tmp_path):
+    """The twin is built looser than the case (e 0.9 asked, above the densest state this
+    preparation reaches on the tiny sample) and states its void ratio and height; the model's
+    run of another seed, built to that state, reaches it within the sample build's own
+    tolerance (0.02), and the state rows set the two side by side."""
+    index = make_twin(TINY, {"soil.void_ratio": 0.9}, tmp_path / "twin", {"effect": "looser"}, noise=0.0,
+                      cache=tmp_path / "runs", jobs=1, state=True)
+    observed = read_observed(index)
+    stated = observed.specimens[20.0]
+    assert abs(stated["void_ratio"] - 0.9) <= 0.02 and stated["height"] == pytest.approx(0.1, rel=0.02)
+    model = ModelRuns(TINY, [20.0], tmp_path / "runs", jobs=1)
+    model.specimens = specimen_overrides(model.case, observed)
+    curves = model.curves([({}, 7)])[0]
+    reached = curves[20.0].attrs["sample"]
+    assert abs(reached["void_ratio"] - stated["void_ratio"]) <= 0.02
+    rows = state_rows(observed, {20.0: [reached]})
+    assert rows[0]["stated_void_ratio"] == stated["void_ratio"] and rows[0]["model_void_ratio"] == reached["void_ratio"]
+    assert json.loads(json.dumps(rows))  # diagnosis.json keeps them

@@ -1,0 +1,45 @@
+"""The validation's twins and its scoring (tidem/gap/validate.py): the unregistered twins are
+valid changes of the case outside the registry's keys, and a twin is scored right or wrong
+as the module states."""
+from tidem.case import case_data
+from tidem.gap.diagnose import NO_GAP, UNEXPLAINED
+from tidem.gap.effects import effects_for
+from tidem.gap.validate import COARSER, LOOSER, NULL, scored, unregistered_twins
+from tidem.sweep.spec import RunSpec
+
+
+def test_the_unregistered_twins_change_the_case_outside_the_registry():
+    data = case_data(None)
+    case = RunSpec(data).case()
+    twins = unregistered_twins(case)
+    assert len(twins) == 3
+    registered_keys = {key for effect in effects_for(case, None).values()
+                       for key in effect.overrides(effect.span(case)[1])}
+    for label, overrides in twins.items():
+        changed = RunSpec(data, overrides).case()  # valid within the case's ranges
+        assert not set(overrides) & registered_keys, label
+        assert changed != case
+    grading = next(o for label, o in twins.items() if label.startswith("grading"))
+    assert grading["soil.radius_max"] == case.soil.radius_max * COARSER
+    looser = next(o for label, o in twins.items() if label.startswith("void_ratio"))
+    assert looser["soil.void_ratio"] == case.soil.void_ratio + LOOSER
+
+
+def _diagnosis(verdict):
+    return {"verdict": verdict, "ranking": [{"effect": "cohesion", "strength": 30.0}],
+            "gap_calibration": 3.0, "gap_before": 2.0, "gap_after": 1.0, "shrinkage": 0.5}
+
+
+def test_a_twin_is_scored_by_its_verdict():
+    registered = ["cohesion", "wall_friction"]
+    effect = {"effect": "cohesion", "strength": 20.0, "range": [0.0, 60.0]}
+    row = scored("cohesion", effect, _diagnosis("cohesion"), registered, False)
+    assert row["correct"] and row["strength_error_of_range"] == 10.0 / 60.0
+    assert not scored("cohesion", effect, _diagnosis(NO_GAP), registered, False)["correct"]
+    assert scored(NULL, {"effect": NULL}, _diagnosis(NO_GAP), registered, False)["correct"]
+    assert not scored(NULL, {"effect": NULL}, _diagnosis("cohesion"), registered, False)["correct"]
+    other = {"effect": "grading (not registered)"}
+    for verdict, right in ((UNEXPLAINED, True), (NO_GAP, True), ("cohesion", False),
+                           ("wall_friction + cohesion", False)):
+        row = scored("grading (not registered)", other, _diagnosis(verdict), registered, True)
+        assert row["correct"] is right and row["expected"] == UNEXPLAINED and row["strength_error_of_range"] is None
