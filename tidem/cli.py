@@ -52,6 +52,34 @@ def _run(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from pathlib import Path
+
+    from tidem.box_size import box_size_study, sized_case
+    from tidem.case import case_data, check_normal_stresses
+    from tidem.sweep.spec import RunSpec, parse_settings
+    data = case_data(args.case)
+    overrides = parse_settings(args.set)
+    for dotted, value in overrides.items():
+        section, _, key = dotted.partition(".")
+        data.setdefault(section, {})[key] = value
+    name = RunSpec(data).case().name  # all case errors before any computation
+    for n in args.diameters:
+        sized_case(data, n)
+    if args.sigma:
+        check_normal_stresses(args.sigma)
+    out = Path(args.out or f"runs/box-size-{name}")
+    progress = None if args.quiet else (lambda done, total, record: print(
+        f"box-size study: {done} of {total} runs done" + (f" ({record['status']})" if record else ""), flush=True))
+    study = box_size_study(data, out, args.diameters, args.seeds, args.sigma or (), jobs=args.jobs,
+                           scheduler=args.scheduler, progress=progress)
+    for r in study["rows"]:
+        print(f"{r['diameters']:g} d ({r['box']:.3f} m, {r['spheres']:.0f} spheres, {r['seeds']} seeds): "
+              f"c = {r['cohesion'] / 1e3:.2f} kPa, phi = {r['friction_deg']:.1f} deg")
+    print(f"study in {out}/box_size.json, box_size.csv, box_size.png")
+    return 0
+
+
 def _observed_for(case, path: str):
     """The observed curves of --observed, checked against the case's box."""
     from tidem.observed import check_same_box, read_observed
@@ -312,6 +340,19 @@ def build_parser() -> argparse.ArgumentParser:
     add_quiet_argument(sample)
     sample.set_defaults(func=_sample)
     add_gap_parser(sub)
+    study = sub.add_parser("study", help="studies of a case: box-size (its results against the box in mean diameters)")
+    study.add_argument("kind", choices=["box-size"], help="which study")
+    study.add_argument("case", nargs="?", help="a soil case TOML file (no CASE: the embedded quick soil case)")
+    study.add_argument("--diameters", type=float, nargs="+", default=[8, 12, 16, 24], metavar="N",
+                       help="box sizes in mean soil diameters (default 8 12 16 24)")
+    study.add_argument("--seeds", type=int, nargs="+", default=[3], metavar="N",
+                       help="packings per size: one count or one per size (default 3)")
+    study.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="a case change for every run")
+    study.add_argument("--sigma", type=float, nargs="+", metavar="KPA", help="normal stresses (kPa), overriding the case")
+    study.add_argument("--out", help="folder (default runs/box-size-<case>)")
+    add_executor_arguments(study)
+    add_quiet_argument(study)
+    study.set_defaults(func=_study)
     bench = sub.add_parser("bench", help="time the engine on a sphere packing (x y z r file)")
     bench.add_argument("--packing", required=True, help="sphere packing text file (x y z r [clump])")
     bench.add_argument("--steps", type=int, default=200, help="timed steps (default 200)")

@@ -38,11 +38,11 @@ ANALYSIS_KEYS = {"rotation_zone_width": ("rotation_zone_width",), "dilation_zone
 SEEDS_MAX = 1000
 
 
-def seed_specs(case_data: dict, seeds: int, sigmas=()) -> list[RunSpec]:
+def seed_specs(case_data: dict, seeds: int, sigmas=(), least: int = 2) -> list[RunSpec]:
     """One run per packing seed, from the case's seed on; ValueError for a seed count
-    outside [2, SEEDS_MAX] or a case whose sample is a given packing (it has no seeds)."""
-    if not 2 <= seeds <= SEEDS_MAX:
-        raise ValueError(f"--seeds {seeds}: must be in [2, {SEEDS_MAX}] (1 is a plain run)")
+    outside [least, SEEDS_MAX] or a case whose sample is a given packing (it has no seeds)."""
+    if not least <= seeds <= SEEDS_MAX:
+        raise ValueError(f"--seeds {seeds}: must be in [{least}, {SEEDS_MAX}]" + (" (1 is a plain run)" if least > 1 else ""))
     first = RunSpec(case_data, {}, tuple(sigmas)).case()
     if first.sample.file:
         raise ValueError(f"--seeds: the case shears the given packing [sample] file = {first.sample.file!r}, "
@@ -56,13 +56,28 @@ def run_seeds(case_data: dict, out: Path, seeds: int, sigmas=(), jobs: int | Non
     """Run the seeds (seed_specs), then each seed's analyses and figures (renders for the
     first seed only) and the seeds' summary, figures and report; returns the summary.
     RuntimeError naming the failed seeds when any failed (the finished ones are kept)."""
+    out = Path(out)
+    specs = seed_specs(case_data, seeds, sigmas)
+    folders = seed_folders(specs, out)
+    records = run_sweep(specs, out / "seed_records", jobs=jobs, scheduler=scheduler, arch=arch, progress=progress,
+                        run_dirs=folders)
+    return seeds_of_runs(specs, records, out, render, observed)
+
+
+def seed_folders(specs: list[RunSpec], out: Path) -> dict[str, Path]:
+    """Each seed's run directory, OUT/seed_<s>/, by its spec's key."""
+    return {spec.key(): Path(out) / f"seed_{spec.case().test.seed}" for spec in specs}
+
+
+def seeds_of_runs(specs: list[RunSpec], records: list[dict], out: Path, render: bool = True, observed=None) -> dict:
+    """The second half of run_seeds, on the seeds' finished runs (their sweep records) in
+    seed_folders(specs, out): each seed's analyses and figures, the seeds' summary and table,
+    and for two or more seeds their report; returns the summary (for one seed: its envelope
+    without intervals)."""
     from tidem.pipeline import report_stages
     from tidem.report.seeds import seeds_report
     out = Path(out)
-    specs = seed_specs(case_data, seeds, sigmas)
-    folders = {spec.key(): out / f"seed_{spec.case().test.seed}" for spec in specs}
-    records = run_sweep(specs, out / "seed_records", jobs=jobs, scheduler=scheduler, arch=arch, progress=progress,
-                        run_dirs=folders)
+    folders = seed_folders(specs, out)
     failed = [(spec.case().test.seed, record["error"]) for spec, record in zip(specs, records)
               if record["status"] != "done"]
     if failed:
@@ -75,7 +90,8 @@ def run_seeds(case_data: dict, out: Path, seeds: int, sigmas=(), jobs: int | Non
     summary = seeds_summary(runs)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
     seeds_table(summary).to_csv(out / "seeds.csv", index=False)
-    seeds_report(out, observed)
+    if len(runs) > 1:  # one seed's report is its run directory's own
+        seeds_report(out, observed)
     return json.loads((out / "summary.json").read_text())
 
 
@@ -114,8 +130,9 @@ def seeds_summary(runs: list[dict]) -> dict:
                          "tests": run["summary"]["tests"], "envelope": run["summary"].get("envelope")}
                         for run in runs]}
     if len(sigmas) >= 2:
-        summary["envelope"] = seeds_envelope(np.array(sigmas), [[t["peak_shear_stress"] for t in run["summary"]["tests"]]
-                                                                for run in runs])
+        peaks = [[t["peak_shear_stress"] for t in run["summary"]["tests"]] for run in runs]
+        summary["envelope"] = (seeds_envelope(np.array(sigmas), peaks) if len(runs) > 1
+                               else mohr_coulomb(np.array(sigmas), np.array(peaks[0])))
     return summary
 
 

@@ -12,7 +12,7 @@ def _twin(args) -> int:
     from tidem.gap.effects import effects_for
     from tidem.gap.twin import make_twin
     from tidem.case import case_data
-    from tidem.sweep.spec import RunSpec, parse_value
+    from tidem.sweep.spec import RunSpec, parse_settings
     data = case_data(args.case)
     case = RunSpec(data).case()
     if bool(args.effect) == bool(args.set):
@@ -25,12 +25,7 @@ def _twin(args) -> int:
         overrides, truth = effect.overrides(args.strength), {"effect": args.effect, "strength": args.strength,
                                                               "range": [off, high]}
     else:
-        overrides = {}
-        for text in args.set:
-            key, sep, value = text.partition("=")
-            if not sep:
-                raise CaseError(f"--set {text!r}: write it as section.key=value")
-            overrides[key.strip()] = parse_value(value.strip())
+        overrides = parse_settings(args.set)
         truth = {"effect": "overrides", "overrides": overrides}
     index = make_twin(data, overrides, args.out, truth, seed=args.seed, noise=args.noise, sigmas=args.sigma or (),
                       jobs=args.jobs, scheduler=args.scheduler, fields=args.fields, engine=args.engine,

@@ -55,6 +55,18 @@ def parse_value(text: str):
         return text
 
 
+def parse_settings(texts: list[str] | None) -> dict:
+    """--set SECTION.KEY=VALUE ... as overrides {"section.key": value}; CaseError for a text
+    without "="."""
+    overrides = {}
+    for text in texts or []:
+        key, sep, value = text.partition("=")
+        if not sep:
+            raise CaseError(f"--set {text!r}: write it as section.key=value")
+        overrides[key.strip()] = parse_value(value.strip())
+    return overrides
+
+
 def grid(case_data: dict, settings: list[str], normal_stresses_kpa=()) -> list[RunSpec]:
     """The runs of every combination of `settings` ("section.key=v1,v2,..." each); each is
     checked before anything runs."""
