@@ -6,6 +6,7 @@ Result files (each carries the "measured" stamp of tidem/stamp.py: version, date
 - ``docs/results/<case>-seeds.json``: summary.json of ``tidem run CASE --seeds N``;
 - ``docs/results/crosscheck-<case>.json``: comparison.json of ``tidem crosscheck yade``;
 - ``docs/results/validate-<engine>-<case>.json``: validation.json of ``tidem gap validate``;
+- ``docs/results/box-size-<case>.json``: box_size.json of ``tidem study box-size``;
 - ``benchmarks/results/suite.json``: ``benchmarks/suite.py``.
 
 A table sits in a Markdown file between ``<!-- table NAME -->`` and ``<!-- end NAME -->``;
@@ -294,13 +295,43 @@ def validation_table() -> str:
     return "\n\n".join(parts)
 
 
+def _interval(value, ci, scale: float, digits: int) -> str:
+    """'value [low, high]' scaled, or the value alone without an interval."""
+    if value is None:
+        return "-"
+    text = f"{scale * value:.{digits}f}"
+    return text + (f" [{scale * ci[0]:.{digits}f}, {scale * ci[1]:.{digits}f}]" if ci else "")
+
+
+def box_size_table() -> str:
+    """docs/running.md: each box-size study, a row per box size."""
+    parts = []
+    for path in sorted(RESULTS.glob("box-size-*.json")):
+        b = load(path)
+        sigmas = b["sigmas_kpa"]
+        rows = [f"{b['case']}, measured {stamp(b)}, peaks at {joined(f'{x:g}' for x in sigmas)} kPa:", "",
+                "| box L / d | box (m) | seeds | spheres | void ratio | peaks (kPa, mean +- std) | c (kPa, 95 %) | "
+                "phi (deg, 95 %) | rotation zone (d) | dilation zone (d) | run time (min, summed) |",
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in b["rows"]:
+            peaks = joined(pm(r[f"peak_{x:g}_kpa"], r[f"peak_{x:g}_kpa_std"], 1e-3, 1) for x in sigmas)
+            rows.append(f"| {r['diameters']:g} | {r['box']:.3f} | {r['seeds']} | {r['spheres']:,.0f} | "
+                        f"{r['void_ratio']:.3f} | {peaks} | {_interval(r['cohesion'], r['cohesion_ci95'], 1e-3, 1)} | "
+                        f"{_interval(r['friction_deg'], r['friction_deg_ci95'], 1.0, 1)} | "
+                        f"{pm(r['rotation_zone_width_in_d'], r['rotation_zone_width_in_d_std'], 1.0, 1)} | "
+                        f"{pm(r['dilation_zone_width_in_d'], r['dilation_zone_width_in_d_std'], 1.0, 1)} | "
+                        f"{r['wall_seconds'] / 60:.1f} |")
+        parts.append("\n".join(rows))
+    return "\n\n".join(parts) or "(no box-size study measured yet)"
+
+
 def _number(value) -> str:
     return "-" if value is None else f"{value:.3g}"
 
 
 TABLES = {  # file -> {table name: its maker}
     "README.md": {"results": results_table},
-    "docs/running.md": {"quick-cases": quick_cases_table, "findings": findings_table},
+    "docs/running.md": {"quick-cases": quick_cases_table, "findings": findings_table, "box-size": box_size_table},
     "docs/analyses.md": {"localization": localization_table},
     "docs/speed.md": {"suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},

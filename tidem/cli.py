@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     calib.set_defaults(func=_calibrate)
     cross = sub.add_parser("crosscheck", help="the same direct shear test in tidem and in another engine")
     cross.add_argument("engine", choices=["yade"], help="the engine to compare with")
-    cross.add_argument("--case", help="case TOML file, soil only (default: the embedded quick soil case)")
+    cross.add_argument("--case", help="case TOML file, soil or S-RM (default: the embedded quick soil case)")
     cross.add_argument("--quick", action="store_true", help="only the lowest and highest normal stresses")
     cross.add_argument("--out", help="folder (default runs/crosscheck-<case>)")
     cross.add_argument("--threads", type=int, default=2, help="YADE threads (-j, default 2)")
