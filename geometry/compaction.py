@@ -43,7 +43,7 @@ class Compacted:
     report: dict
 
 
-def _open_box(length: float, width: float, height: float, material: int) -> list:
+def open_box(length: float, width: float, height: float, material: int) -> list:
     rect = walls.rectangle
     return [rect("floor", (0, 0, 0), (length, 0, 0), (0, width, 0), material),
             rect("side_x0", (0, 0, 0), (0, width, 0), (0, 0, height), material),
@@ -74,7 +74,7 @@ def compact(soil: Packing, clumps: list[Clump], length: float, width: float, tar
     scene.materials.set_pair(soil_id, rock_id, friction_deg=min(interface_friction_deg, soil_material.friction_deg),
                              is_cohesive=False)
     platen_start = top + 0.01 * top
-    for body in _open_box(length, width, platen_start * 1.05, wall_id):
+    for body in open_box(length, width, platen_start * 1.05, wall_id):
         scene.add_wall(body)
     scene.add_wall(walls.rectangle("platen", (0, 0, platen_start), (length, 0, 0), (0, width, 0), wall_id))
     if len(soil):

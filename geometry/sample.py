@@ -6,13 +6,18 @@ Steps (all from the case's seed, so a build is deterministic):
    footprint, each filled with non-overlapping member spheres;
 3. a loose cloud of soil spheres around them (radii uniform), as many as fill the
    box (L x W x H) at the target void ratio once the blocks' volume is taken out;
-4. compaction under gravity and a servo platen with the preparation friction,
+4. compaction (`[soil] preparation = "deposition"`) under gravity and a servo
+   platen with the preparation friction,
    stopping at the box height (the target void ratio) or, when the target is
    denser than the material can go, at rest under the preparation stress;
    then the soil is scaled to what fills the box at the void ratio reached and
    compacted once more (the report says the target was missed); what still
    stands above H is trimmed (soil spheres with centres above H, blocks with
-   centroids above H).
+   centroids above H). With `preparation = "growth"` (soil samples), steps 3-4 are
+   radius growth instead (geometry/growth.py): the cloud placed in the box itself
+   at a fraction of the radii, grown to full size under gravity and settled; when
+   the target is denser than the growth can go (it jams), built again with less
+   soil.
 
 Rock content is block volume / sample volume (L W H). The void ratio is
 (sample volume - solid volume) / solid volume, solids being the soil spheres
@@ -40,6 +45,7 @@ from geometry.cloud import random_cloud
 from geometry.compaction import Clump, compact
 from geometry.filling import fill_polyhedron, protrusion
 from geometry.gradation import Gradation, draw_blocks
+from geometry.growth import grow
 from geometry.packing_file import checked_packing, coordination_number, file_digest, hull_blocks, packing_path
 from geometry.placement import place_blocks
 from geometry.polyhedra import BlockShape, block_size, equivalent_diameter, random_polyhedron
@@ -49,6 +55,7 @@ from tidem.packing import Packing, read_packing, write_packing
 
 SAMPLE_FORMAT = 2  # bump when a change to the builder changes the samples it makes
 CLOUD_SOLID_FRACTION = 0.22  # loose enough for random sequential addition
+GROWTH_ATTEMPTS = 3  # radius growth: builds with less soil after a jam
 
 
 @dataclass
@@ -126,6 +133,8 @@ def build_sample(case: Case, progress=None) -> Sample:
     materials = preparation_materials(case)
     cloud_seed = int(rng.integers(2 ** 31))
     geometry_seconds = time.perf_counter() - started
+    if soil.preparation == "growth":
+        return _grown_sample(case, soil_solid, cloud_seed, started, geometry_seconds, say)
     for attempt in (1, 2):
         say(f"loose cloud of soil spheres ({soil_solid:.4g} m3 of solids)")
         cloud = random_cloud((0, 0, 0), (box.length, box.width, cloud_height), (soil.radius_min, soil.radius_max),
@@ -158,6 +167,38 @@ def build_sample(case: Case, progress=None) -> Sample:
     report.update({"geometry_seconds": geometry_seconds,
                    "build_seconds": time.perf_counter() - started})
     return Sample(packing, blocks, report)
+
+
+def _grown_sample(case: Case, soil_solid: float, cloud_seed: int, started: float, geometry_seconds: float,
+                  say) -> Sample:
+    """A soil sample prepared by radius growth in the box (geometry/growth.py): the spheres
+    placed at random at CLOUD_SOLID_FRACTION of the box's volume, grown to the solid volume of
+    the target void ratio; when the packing jams first, built again (GROWTH_ATTEMPTS in all)
+    with the soil the scale it reached holds, less 3 %."""
+    box, soil = case.box, case.soil
+    volume = box.length * box.width * box.height
+    for attempt in range(1, GROWTH_ATTEMPTS + 1):
+        scale = min(1.0, (CLOUD_SOLID_FRACTION * volume / soil_solid) ** (1 / 3))
+        say(f"random cloud at {scale:.3f} of the radii ({soil_solid:.4g} m3 of solids at full size)")
+        cloud = random_cloud((0, 0, 0), (box.length, box.width, box.height),
+                             (scale * soil.radius_min, scale * soil.radius_max), seed=cloud_seed,
+                             solid_volume=scale ** 3 * soil_solid)
+        full = Packing(cloud.centers, cloud.radii / scale, None)
+        soil_material, _, wall_material = preparation_materials(case)
+        say(f"growing {len(full)} soil spheres")
+        grown = grow(full, box.length, box.width, box.height, soil_material, wall_material, start_scale=scale,
+                     stress=preparation_stress(case), progress=say)
+        if grown.report["full_size"]:
+            break
+        soil_solid *= grown.report["scale_reached"] ** 3 * 0.97
+    else:
+        raise RuntimeError(f"radius growth jammed in each of {GROWTH_ATTEMPTS} attempts: lower [soil] "
+                           f"preparation_friction_deg or raise void_ratio")
+    grown.report["passes"] = attempt
+    packing, _ = _trimmed(grown.packing, [], box.height)
+    report = _report(case, Sample(packing, [], {}), grown.report)
+    report.update({"geometry_seconds": geometry_seconds, "build_seconds": time.perf_counter() - started})
+    return Sample(packing, [], report)
 
 
 def _trimmed(packing: Packing, blocks: list, height: float) -> tuple[Packing, list]:
@@ -215,7 +256,7 @@ def sample_inputs(case: Case) -> dict:
                 "rock": {k: getattr(case.rock, k) for k in radii}}
     soil = asdict(case.soil)
     geometric = {k: soil[k] for k in ("radius_min", "radius_max", "void_ratio", "density", "young_mpa", "poisson",
-                                      "preparation_friction_deg", "preparation_stress_kpa")}
+                                      "preparation_friction_deg", "preparation_stress_kpa", "preparation")}
     # the build compacts in the closed box with frictionless walls: the box gap and wall friction do not enter
     box = {k: getattr(case.box, k) for k in ("length", "width", "height")}
     wall = {k: getattr(case.wall, k) for k in ("young_gpa", "poisson")}

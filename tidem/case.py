@@ -52,6 +52,7 @@ class Soil:
     eta_roll: float = 0.1
     preparation_friction_deg: float = 5.0
     preparation_stress_kpa: float = 2.0
+    preparation: str = "deposition"  # or "growth" (geometry/growth.py): radius growth inside the box
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,7 @@ RANGES = {
              "density": (1.0, 1e5), "young_mpa": (1e-3, 1e6), "poisson": (0.0, 1.0),
              "friction_deg": (0.0, 89.0), "cohesion_kpa": (0.0, 1e5), "rolling": None,
              "alpha_kr": (0.0, 100.0), "eta_roll": (-1.0, 10.0), "preparation_friction_deg": (0.0, 89.0),
-             "preparation_stress_kpa": (0.01, 1e4)},
+             "preparation_stress_kpa": (0.01, 1e4), "preparation": ("deposition", "growth")},
     "rock": {"content": (0.0, 0.6), "distribution": ("sieve", "uniform", "fuller"), "sieve_sizes": (1e-4, 10.0),
              "passing_percent": (0.0, 100.0), "size_min": (1e-4, 10.0), "size_max": (1e-4, 10.0),
              "size_measure": ("equivalent", "sieve"), "vertices_min": (4, 200), "vertices_max": (4, 200),
@@ -237,6 +238,9 @@ def _check_consistency(case: Case) -> None:
                         f"2 x radius_min = {2 * soil.radius_min} m, or spheres leak out between the boxes")
     if rock.content > 0 and not case.sample.file:
         _check_rock(rock, box)
+        if soil.preparation == "growth":
+            raise CaseError('[soil] preparation = "growth" is for soil samples ([rock] content = 0): rigid blocks '
+                            'do not grow; use "deposition"')
     smallest = min(box.length, box.width, box.height / 2)
     if smallest < 4 * soil.radius_max:
         raise CaseError(f"[box] is too small for the particles: the smallest box dimension (half height "

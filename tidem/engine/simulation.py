@@ -119,6 +119,27 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         self.member_count.from_numpy(count)
         self._need_rebuild = True
 
+    def set_radii(self, radii) -> None:
+        """Give the spheres radii `radii` (m, every sphere in the scene's order; a clump member
+        keeps its own: ValueError otherwise), each free sphere's mass and moment of inertia
+        following at its material's density (radius growth, geometry/growth.py). The time
+        step stays the scene's (set by the radii it was built with); the next step rebuilds
+        the contact rows, their cells sized for the largest radius so far."""
+        radii = np.asarray(radii, dtype=float)
+        old = self.radii()
+        if radii.shape != old.shape or not np.all(radii > 0):
+            raise ValueError(f"radii: {old.shape[0]} positive values in the scene's order (got shape {radii.shape})")
+        members = self.clump_ids() >= 0
+        if np.any(radii[members] != old[members]):
+            raise ValueError("radii: a clump member keeps its radius (its block is rigid)")
+        mass = self.masses() * (radii / old) ** 3
+        for field_, values in ((self.radius, radii), (self.mass, mass), (self.inertia, 0.4 * mass * radii ** 2)):
+            engine_order = np.empty_like(values)
+            engine_order[self.sphere_rank] = values
+            field_.from_numpy(engine_order)
+        self.max_radius = max(self.max_radius, float(radii.max()))
+        self._need_rebuild = True
+
     def set_cohesion_on_new_contacts(self, enabled: bool) -> None:
         """Bond every new cohesive contact from now on (YADE setCohesionOnNewContacts)."""
         self.bond_new[None] = int(enabled)
