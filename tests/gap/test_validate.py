@@ -4,7 +4,7 @@ as the module states."""
 from tidem.case import case_data
 from tidem.gap.diagnose import NO_GAP, UNEXPLAINED
 from tidem.gap.effects import effects_for
-from tidem.gap.validate import COARSER, LOOSER, NULL, scored, unregistered_twins
+from tidem.gap.validate import COARSER, LOOSER, NULL, POWER_MARGIN, power_twins, scored, unregistered_twins
 from tidem.sweep.spec import RunSpec
 
 
@@ -43,3 +43,18 @@ def test_a_twin_is_scored_by_its_verdict():
                            ("wall_friction + cohesion", False)):
         row = scored("grading (not registered)", other, _diagnosis(verdict), registered, True)
         assert row["correct"] is right and row["expected"] == UNEXPLAINED and row["strength_error_of_range"] is None
+
+
+def test_power_check_twins_sit_just_above_each_detectable_strength():
+    case = RunSpec(case_data(None)).case()
+    effects = effects_for(case, ["cohesion", "wall_friction", "box_gap"])
+    spans = {n: e.span(case) for n, e in effects.items()}
+    near_top = spans["box_gap"][0] + 0.9 * (spans["box_gap"][1] - spans["box_gap"][0])
+    power = {"cohesion": {"detectable_strength": 10.0}, "wall_friction": {"detectable_strength": None},
+             "box_gap": {"detectable_strength": near_top}}
+    twins = {name: (truth, overrides) for name, truth, overrides in power_twins(effects, case, power)}
+    assert set(twins) == {"cohesion", "box_gap"}  # wall friction: not detectable within its range
+    off = spans["cohesion"][0]
+    assert twins["cohesion"][0]["strength"] == off + POWER_MARGIN * (10.0 - off)
+    assert twins["cohesion"][1] == effects["cohesion"].overrides(twins["cohesion"][0]["strength"])
+    assert twins["box_gap"][0]["strength"] == spans["box_gap"][1]  # 1.2 x would pass the range's top

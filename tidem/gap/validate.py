@@ -8,7 +8,10 @@ a registered effect's name: "unexplained" or, if its gap is inside the scatter, 
 significant gap"), the strength errors (a fraction of
 the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
-one after another, so that the diagnosis is validated on curves the model did not make."""
+one after another, so that the diagnosis is validated on curves the model did not make.
+The power check (`power_check`) makes one more twin per effect that the power table says is
+detectable within its range, just above that strength (power_twins), and says whether the
+diagnosis names it."""
 from __future__ import annotations
 
 import json
@@ -46,6 +49,25 @@ def unregistered_twins(case) -> dict[str, dict]:
             f"void_ratio {UNREGISTERED}": {"soil.void_ratio": soil.void_ratio + LOOSER}}
 
 
+POWER_MARGIN = 1.2  # a power-check twin's strength above the off strength, x the detectable one's
+
+
+def power_twins(effects: dict, case, power: dict) -> list[tuple[str, dict, dict]]:
+    """(effect, truth, overrides) of a twin just above each effect's detectable strength
+    (POWER_MARGIN x its distance from the off strength, at most the range's top), for the
+    effects detectable within their range (tidem/gap/power.py)."""
+    twins = []
+    for name, effect in effects.items():
+        detectable = (power.get(name) or {}).get("detectable_strength")
+        if detectable is None:
+            continue
+        off, high = effect.span(case)
+        strength = min(high, off + POWER_MARGIN * (detectable - off))
+        twins.append((name, {"effect": name, "strength": strength, "range": [off, high],
+                             "detectable_strength": detectable}, effect.overrides(strength)))
+    return twins
+
+
 def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unregistered: bool) -> dict:
     """One twin's row: its expected verdict (the null twin: no significant gap; an
     unregistered one: unexplained, though any verdict naming no registered effect is right;
@@ -69,11 +91,13 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
              noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
              jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False,
              nuisance: list[str] | None = None, nuisance_evaluations: int = EVALUATIONS,
-             engine: str = "tidem") -> dict:
+             engine: str = "tidem", power_check: bool = False) -> dict:
     """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
     diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
-    OUT/<twin>/; returns the validation report."""
+    OUT/<twin>/; with `power_check`, also a twin just above each effect's detectable strength
+    (power_twins; "power_check" in the report, outside the confusion matrix); returns the
+    validation report."""
     started = time.perf_counter()
     out = Path(out)
     cache = out / "runs"
@@ -93,15 +117,29 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     specs = {label: twin_spec(case_data, overrides, twin_seed, fields=fields) for label, (_, overrides) in twins.items()}
     if engine == "tidem":
         run_sweep(list(specs.values()), cache, jobs, scheduler, progress=progress)  # every twin, in parallel
+
+    def diagnosed(k: int, label: str, truth: dict, spec: RunSpec) -> dict:
+        """Twin k's observed data (made by the engine) diagnosed blind."""
+        folder = out / f"twin_{k}_{label.split()[0]}"
+        if engine == "yade":
+            index = make_yade_twin(spec, folder, truth, noise, noise_seed=k)
+        else:
+            record = run_sweep([spec], cache, jobs, scheduler)[0]  # found in the cache unless a power-check twin
+            if record["status"] != "done":
+                raise RuntimeError(f"twin {label} failed: {record['error']}")
+            index = write_twin(spec, cache / spec.key() / "run", folder, truth, noise, noise_seed=k)
+        return diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
+                        progress=progress, nuisance=nuisance, nuisance_evaluations=nuisance_evaluations)
+
     rows, power = [], None
     for k, (label, (truth, _)) in enumerate(twins.items()):
-        folder = out / f"twin_{k}_{label.split()[0]}"
-        index = (make_yade_twin(specs[label], folder, truth, noise, noise_seed=k) if engine == "yade" else
-                 write_twin(specs[label], cache / specs[label].key() / "run", folder, truth, noise, noise_seed=k))
-        d = diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
-                     progress=progress, nuisance=nuisance, nuisance_evaluations=nuisance_evaluations)
+        d = diagnosed(k, label, truth, specs[label])
         power = power or d["power"]  # the same signatures and threshold for every twin
         rows.append(scored(label, truth, d, list(effects), label in unregistered))
+    checks = []
+    for k, (name, truth, overrides) in enumerate(power_twins(effects, case, power) if power_check else []):
+        d = diagnosed(len(twins) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
+        checks.append(scored(name, truth, d, list(effects), False))
     table = pd.DataFrame(rows)
     labels_true = list(twins)
     labels_verdict = list(effects) + [NO_GAP, UNEXPLAINED]
@@ -112,7 +150,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
-              "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+              "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
