@@ -102,6 +102,14 @@ def results_table() -> str:
         rows.append(f"| speed, the whole direct shear test in both engines (`crosscheck yade`, {c['case']}, "
                     f"{sigmas} kPa, same sample) | {stamp(c)} | tidem {tidem_s} s, YADE {yade_s} s: {ratio}; "
                     f"peaks within {within:.1f} % |")
+    for path in sorted(RESULTS.glob("box-size-*.json")):
+        b = load(path)
+        sizes = joined(f"{r['diameters']:g}" for r in b["rows"])
+        phis = joined(_interval(r["friction_deg"], r["friction_deg_ci95"], 1.0, 1) for r in b["rows"])
+        cs = joined(f"{r['cohesion'] / 1e3:.1f}" for r in b["rows"])
+        rows.append(f"| box-size study, {b['case']} (`study box-size`, boxes of {sizes} mean diameters, "
+                    f"{joined(str(r['seeds']) for r in b['rows'])} packings) | {stamp(b)} | phi {phis} deg "
+                    f"(95 %), c {cs} kPa: docs/running.md |")
     for path in sorted(RESULTS.glob("validate-*.json")):
         v = load(path)
         right = sum(t["correct"] for t in v["twins"])
@@ -270,6 +278,14 @@ def crosscheck_table() -> str:
 def validation_table() -> str:
     """docs/gap-diagnosis.md: each withheld-effect validation's twins, verdicts and confusion."""
     parts = []
+    for path in sorted(RESULTS.glob("box-size-*.json")):
+        b = load(path)
+        sizes = joined(f"{r['diameters']:g}" for r in b["rows"])
+        phis = joined(_interval(r["friction_deg"], r["friction_deg_ci95"], 1.0, 1) for r in b["rows"])
+        cs = joined(f"{r['cohesion'] / 1e3:.1f}" for r in b["rows"])
+        rows.append(f"| box-size study, {b['case']} (`study box-size`, boxes of {sizes} mean diameters, "
+                    f"{joined(str(r['seeds']) for r in b['rows'])} packings) | {stamp(b)} | phi {phis} deg "
+                    f"(95 %), c {cs} kPa: docs/running.md |")
     for path in sorted(RESULTS.glob("validate-*.json")):
         v = load(path)
         right = sum(t["correct"] for t in v["twins"])

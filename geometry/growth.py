@@ -82,7 +82,7 @@ def grow(soil: Packing, length: float, width: float, height: float, soil_materia
                                f"(unbalanced force {ratio:.2e})")
     report = {"method": "growth", "steps": sim.step_count, "growth_steps": grown_steps, "dt": sim.dt,
               "start_scale": start_scale, "scale_reached": scale, "full_size": not jammed,
-              "platen_at_target_height": not jammed, "unbalanced_force": ratio,
+              "unbalanced_force": ratio,
               "lid_stress": abs(float(sim.wall_forces()[lid, 2])) / (length * width),
               "coordination_number": _coordination(sim)}
     return Compacted(sim.packing(), np.zeros((0, 3, 3)), np.zeros((0, 3)), height, report)
