@@ -25,9 +25,9 @@ def test_the_unregistered_twins_change_the_case_outside_the_registry():
     assert looser["soil.void_ratio"] == case.soil.void_ratio + LOOSER
 
 
-def _diagnosis(verdict):
-    return {"verdict": verdict, "ranking": [{"effect": "cohesion", "strength": 30.0}],
-            "gap_calibration": 3.0, "gap_before": 2.0, "gap_after": 1.0, "shrinkage": 0.5}
+def _diagnosis(verdict, gap=3.0):
+    return {"verdict": verdict, "ranking": [{"effect": "cohesion", "strength": 30.0}], "significance_threshold": 2.0,
+            "gap_calibration": gap, "gap_before": 2.0, "gap_after": 1.0, "shrinkage": 0.5}
 
 
 def test_a_twin_is_scored_by_its_verdict():
@@ -36,6 +36,9 @@ def test_a_twin_is_scored_by_its_verdict():
     row = scored("cohesion", effect, _diagnosis("cohesion"), registered, False)
     assert row["correct"] and row["strength_error_of_range"] == 10.0 / 60.0
     assert not scored("cohesion", effect, _diagnosis(NO_GAP), registered, False)["correct"]
+    # ranked first: the top of the ranking of a significant gap (confirm 0 names no effect)
+    assert scored("cohesion", effect, _diagnosis(UNEXPLAINED), registered, False)["ranked_first"] == "cohesion"
+    assert scored("cohesion", effect, _diagnosis(NO_GAP, gap=1.5), registered, False)["ranked_first"] is None
     assert scored(NULL, {"effect": NULL}, _diagnosis(NO_GAP), registered, False)["correct"]
     assert not scored(NULL, {"effect": NULL}, _diagnosis("cohesion"), registered, False)["correct"]
     other = {"effect": "grading (not registered)"}

@@ -86,16 +86,18 @@ def _validate(args) -> int:
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
                       progress=_progress(args.quiet), fields=args.fields, nuisance=args.nuisance,
                       nuisance_evaluations=args.nuisance_evaluations, engine=args.engine,
-                      power_check=args.power_check)
+                      power_check=args.power_check, confirm=args.confirm)
     for row in report["twins"]:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
         print(f"{row['twin']:>34}: {row['verdict']:<20} {'ok' if row['correct'] else 'WRONG'}{strength}, "
-              f"held-out gap {row['gap_before']:.2f} -> {row['gap_after']:.2f}")
+              f"held-out gap {row['gap_before']:.2f} -> {row['gap_after']:.2f}, ranked first {row['ranked_first']}")
     _print_power(report["power"])
     for row in report["power_check"]:
         print(f"power check, {row['twin']} at {row['true_strength']:.4g}: {row['verdict']} "
               f"({'named' if row['correct'] else 'not named'}), gap index {row['gap_calibration']:.2f}")
+    if report["ranked_first_fraction"] is not None:
+        print(f"registered effects ranked first: {100 * report['ranked_first_fraction']:.0f} %")
     print(f"accuracy {100 * report['accuracy']:.0f} %, median held-out shrinkage "
           f"{report['median_holdout_shrinkage']:.2f}, {report['wall_seconds']:.0f} s; "
           f"confusion matrix in {args.out}/confusion.csv")
@@ -138,6 +140,8 @@ def add_gap_parser(sub) -> None:
     val.add_argument("--fields", action="store_true", help="twins with observed end-of-shear height profiles")
     val.add_argument("--engine", choices=("tidem", "yade"), default="tidem",
                      help="the engine that makes the twins (yade: YADE 2023.02a on the same samples)")
+    val.add_argument("--confirm", type=int, default=2, metavar="N",
+                     help="effects confirmed by a run per twin (default 2; 0: ranking only, no confirming runs)")
     val.add_argument("--power-check", action="store_true", help="also a twin just above each effect's "
                      "detectable strength (1.2 x it), to check the power table")
     _common(val)

@@ -224,7 +224,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     else:
         verdict = UNEXPLAINED
     pair = (_pair(model, effects, signatures, ranking, gap_cal, cal, base_cal, before_cal, calibration, seed0)
-            if verdict == UNEXPLAINED else None)
+            if verdict == UNEXPLAINED and confirm > 0 else None)  # confirm 0: a ranking, no confirming runs
     if pair is not None:
         pair["holdout_z_after"] = z_scores(obs["holdout"], _shifted(hold["mean"], _difference(
             model.features(pair["curves"], holdout), base_hold)), hold["scale"])

@@ -9,7 +9,10 @@ significant gap"), the strength errors (a fraction of
 the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make.
-The power check (`power_check`) makes one more twin per effect that the power table says is
+With `confirm` 0 the diagnoses rank the effects by their predicted shares and confirm
+none (no confirming runs): no verdict names an effect, and `ranked_first` (the top of a
+significant gap's ranking) is what to read; the registered twins ranked first are
+`ranked_first_fraction`. The power check (`power_check`) makes one more twin per effect that the power table says is
 detectable within its range, just above that strength (power_twins), and says whether the
 diagnosis names it."""
 from __future__ import annotations
@@ -21,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from tidem.gap.diagnose import NO_GAP, SEEDS, UNEXPLAINED, diagnose
+from tidem.gap.diagnose import CONFIRM, NO_GAP, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.nuisance import EVALUATIONS
 from tidem.gap.twin import ENGINES, NOISE, TWIN_SEED, make_yade_twin, twin_spec, write_twin
@@ -79,8 +82,10 @@ def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unre
     fitted = next((r for r in diagnosis["ranking"] if r["effect"] == truth["effect"]), None)
     error = (abs(fitted["strength"] - truth["strength"]) / (truth["range"][1] - truth["range"][0])
              if fitted is not None and "strength" in truth else None)
+    significant = diagnosis["gap_calibration"] >= diagnosis["significance_threshold"]
     return {"twin": label, "expected": expected, "verdict": verdict,
             "correct": not named if unregistered else verdict == expected,
+            "ranked_first": diagnosis["ranking"][0]["effect"] if significant and diagnosis["ranking"] else None,
             "true_strength": truth.get("strength"), "fitted_strength": fitted["strength"] if fitted is not None else None,
             "strength_error_of_range": error, "gap_calibration": diagnosis["gap_calibration"],
             "gap_before": diagnosis["gap_before"], "gap_after": diagnosis["gap_after"],
@@ -91,7 +96,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
              noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
              jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False,
              nuisance: list[str] | None = None, nuisance_evaluations: int = EVALUATIONS,
-             engine: str = "tidem", power_check: bool = False) -> dict:
+             engine: str = "tidem", power_check: bool = False, confirm: int = CONFIRM) -> dict:
     """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
     diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
@@ -129,7 +134,8 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                 raise RuntimeError(f"twin {label} failed: {record['error']}")
             index = write_twin(spec, cache / spec.key() / "run", folder, truth, noise, noise_seed=k)
         return diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
-                        progress=progress, nuisance=nuisance, nuisance_evaluations=nuisance_evaluations)
+                        confirm=confirm, progress=progress, nuisance=nuisance,
+                        nuisance_evaluations=nuisance_evaluations)
 
     rows, power = [], None
     for k, (label, (truth, _)) in enumerate(twins.items()):
@@ -146,11 +152,12 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     confusion = pd.crosstab(pd.Categorical(table["twin"], labels_true), pd.Categorical(table["verdict"], labels_verdict),
                             dropna=False, rownames=["twin"], colnames=["verdict"])
     named = table[table["twin"].isin(list(effects))]
+    ranked = float((named["ranked_first"] == named["twin"]).mean()) if len(named) else None
     report = {"case": case.name, "engine": engine, "twins": rows, "accuracy": float(table["correct"].mean()), "power": power,
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
-              "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+              "ranked_first_fraction": ranked, "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
