@@ -115,9 +115,10 @@ def results_table() -> str:
         right = sum(t["correct"] for t in v["twins"])
         named = [t["twin"] for t in v["twins"] if t["correct"] and t["twin"] == t["verdict"]]
         wrong = sum(not t["correct"] and t["verdict"] not in ("no significant gap", "unexplained") for t in v["twins"])
+        score = (f"ranking only: {_ranked_first(v)} registered effects ranked first" if _ranking_only(v) else
+                 f"{right} of {len(v['twins'])} right (named: {', '.join(named) or 'none'}; given a wrong name: {wrong})")
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
-                    f"({v['case']}, {v['seeds']} seeds) | {stamp(v)} | {right} of {len(v['twins'])} right "
-                    f"(named: {', '.join(named) or 'none'}; given a wrong name: {wrong}); which effects this sample "
+                    f"({v['case']}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
                     f"size can show at all: the power table in docs/gap-diagnosis.md |")
     return "\n".join(rows)
 
@@ -278,26 +279,26 @@ def crosscheck_table() -> str:
 def validation_table() -> str:
     """docs/gap-diagnosis.md: each withheld-effect validation's twins, verdicts and confusion."""
     parts = []
-    for path in sorted(RESULTS.glob("box-size-*.json")):
-        b = load(path)
-        sizes = joined(f"{r['diameters']:g}" for r in b["rows"])
-        phis = joined(_interval(r["friction_deg"], r["friction_deg_ci95"], 1.0, 1) for r in b["rows"])
-        cs = joined(f"{r['cohesion'] / 1e3:.1f}" for r in b["rows"])
-        rows.append(f"| box-size study, {b['case']} (`study box-size`, boxes of {sizes} mean diameters, "
-                    f"{joined(str(r['seeds']) for r in b['rows'])} packings) | {stamp(b)} | phi {phis} deg "
-                    f"(95 %), c {cs} kPa: docs/running.md |")
     for path in sorted(RESULTS.glob("validate-*.json")):
         v = load(path)
         right = sum(t["correct"] for t in v["twins"])
+        if _ranking_only(v):
+            score = (f"**ranking only** (`--confirm 0`: no confirming runs, so no verdict names an effect and only "
+                     f"the null twin's verdict is scored): {_ranked_first(v)} registered effects ranked first, the "
+                     f"strength fitted from the signatures")
+        else:
+            score = (f"**{right} of {len(v['twins'])} right**, median held-out shrinkage "
+                     f"{_number(v['median_holdout_shrinkage'])}, median strength error "
+                     f"{_number(v['median_strength_error_of_range'])} of the range")
         rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {v['seeds']} seeds, noise "
-                f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min: **{right} of "
-                f"{len(v['twins'])} right**, median held-out shrinkage {_number(v['median_holdout_shrinkage'])}, "
-                f"median strength error {_number(v['median_strength_error_of_range'])} of the range.", "",
-                "| twin | hidden strength | verdict | right | calibration gap index | strength fitted | "
-                "held-out gap before / after |", "|---|---|---|---|---|---|---|"]
+                f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min (runs found in its cache not "
+                f"counted): {score}.", "",
+                "| twin | hidden strength | verdict | right | ranked first | calibration gap index | strength fitted | "
+                "held-out gap before / after |", "|---|---|---|---|---|---|---|---|"]
         for t in v["twins"]:
             rows.append(f"| {t['twin']} | {_number(t['true_strength'])} | {t['verdict']} | "
-                        f"{'yes' if t['correct'] else 'no'} | {t['gap_calibration']:.2f} | "
+                        f"{'-' if _ranking_only(v) and t['expected'] != 'no significant gap' else 'yes' if t['correct'] else 'no'} | "
+                        f"{t.get('ranked_first') or '-'} | {t['gap_calibration']:.2f} | "
                         f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         power = v.get("power") or {}
         if power:
@@ -309,6 +310,15 @@ def validation_table() -> str:
                             f"{p['gap_index_at_top']:.2f} ({p['threshold']:.2f}) |")
         parts.append("\n".join(rows))
     return "\n\n".join(parts)
+
+
+def _ranking_only(v: dict) -> bool:
+    return v.get("confirm") == 0
+
+
+def _ranked_first(v: dict) -> str:
+    registered = [t for t in v["twins"] if t["expected"] == t["twin"]]
+    return f"{sum(t.get('ranked_first') == t['twin'] for t in registered)} of {len(registered)}"
 
 
 def _interval(value, ci, scale: float, digits: int) -> str:
