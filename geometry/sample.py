@@ -134,7 +134,7 @@ def build_sample(case: Case, progress=None) -> Sample:
     cloud_seed = int(rng.integers(2 ** 31))
     geometry_seconds = time.perf_counter() - started
     if soil.preparation == "growth":
-        return _grown_sample(case, soil_solid, cloud_seed, started, geometry_seconds, say)
+        return _grown_sample(case, materials, soil_solid, cloud_seed, started, geometry_seconds, say)
     for attempt in (1, 2):
         say(f"loose cloud of soil spheres ({soil_solid:.4g} m3 of solids)")
         cloud = random_cloud((0, 0, 0), (box.length, box.width, cloud_height), (soil.radius_min, soil.radius_max),
@@ -169,8 +169,8 @@ def build_sample(case: Case, progress=None) -> Sample:
     return Sample(packing, blocks, report)
 
 
-def _grown_sample(case: Case, soil_solid: float, cloud_seed: int, started: float, geometry_seconds: float,
-                  say) -> Sample:
+def _grown_sample(case: Case, materials: tuple, soil_solid: float, cloud_seed: int, started: float,
+                  geometry_seconds: float, say) -> Sample:
     """A soil sample prepared by radius growth in the box (geometry/growth.py): the spheres
     placed at random at CLOUD_SOLID_FRACTION of the box's volume, grown to the solid volume of
     the target void ratio; when the packing jams first, built again (GROWTH_ATTEMPTS in all)
@@ -184,7 +184,7 @@ def _grown_sample(case: Case, soil_solid: float, cloud_seed: int, started: float
                              (scale * soil.radius_min, scale * soil.radius_max), seed=cloud_seed,
                              solid_volume=scale ** 3 * soil_solid)
         full = Packing(cloud.centers, cloud.radii / scale, None)
-        soil_material, _, wall_material = preparation_materials(case)
+        soil_material, _, wall_material = materials
         say(f"growing {len(full)} soil spheres")
         grown = grow(full, box.length, box.width, box.height, soil_material, wall_material, start_scale=scale,
                      stress=preparation_stress(case), progress=say)

@@ -45,11 +45,11 @@ def sized_case(case_data: dict, diameters: float) -> dict:
     return data
 
 
-def _size_row(diameters: float, summary: dict, seconds: float) -> dict:
-    """One size's row of the study (module docstring) from its seeds' summary."""
+def _size_row(diameters: float, box: float, summary: dict, seconds: float) -> dict:
+    """One size's row of the study (module docstring) from its seeds' summary; box: its side (m)."""
     runs = summary["runs"]
     env = summary.get("envelope") or {}
-    row = {"diameters": diameters, "box": None, "seeds": len(runs),
+    row = {"diameters": diameters, "box": box, "seeds": len(runs),
            "spheres": float(np.mean([r["sample"]["spheres"] for r in runs])),
            "void_ratio": float(np.mean([r["sample"]["void_ratio"] for r in runs])),
            "cohesion": env.get("cohesion"), "cohesion_ci95": env.get("cohesion_ci95"),
@@ -94,7 +94,7 @@ def box_size_study(case_data: dict, out: str | Path, diameters: list[float], see
     for n, data, specs, size_out in sorted(plans, key=lambda plan: plan[0]):
         summary = seeds_of_runs(specs, [records[spec.key()] for spec in specs], size_out, render=False)
         seconds = sum(records[spec.key()].get("wall_seconds") or 0.0 for spec in specs)
-        rows.append({**_size_row(n, summary, seconds), "box": RunSpec(data).case().box.length})
+        rows.append(_size_row(n, RunSpec(data).case().box.length, summary, seconds))
     study = {"case": RunSpec(case_data).case().name, "measured": measured(), "rows": rows,
              "sigmas_kpa": list(RunSpec(case_data, {}, tuple(sigmas)).sigmas()),
              "study_seconds": time.perf_counter() - started,

@@ -58,11 +58,7 @@ def _study(args) -> int:
     from tidem.box_size import box_size_study, sized_case
     from tidem.case import case_data, check_normal_stresses
     from tidem.sweep.spec import RunSpec, parse_settings
-    data = case_data(args.case)
-    overrides = parse_settings(args.set)
-    for dotted, value in overrides.items():
-        section, _, key = dotted.partition(".")
-        data.setdefault(section, {})[key] = value
+    data = RunSpec(case_data(args.case), parse_settings(args.set)).resolved_data()
     name = RunSpec(data).case().name  # all case errors before any computation
     for n in args.diameters:
         sized_case(data, n)

@@ -76,8 +76,8 @@ def test_a_looser_twins_stated_state_is_what_the_models_sample_reaches(tmp_path)
     observed = read_observed(index)
     stated = observed.specimens[20.0]
     assert abs(stated["void_ratio"] - 0.9) <= 0.02 and stated["height"] == pytest.approx(0.1, rel=0.02)
-    model = ModelRuns(TINY, [20.0], tmp_path / "runs", jobs=1)
-    model.specimens = specimen_overrides(model.case, observed)
+    model = ModelRuns(TINY, [20.0], tmp_path / "runs", jobs=1,
+                      specimens=specimen_overrides(RunSpec(TINY).case(), observed))
     curves = model.curves([({}, 7)])[0]
     reached = curves[20.0].attrs["sample"]
     assert abs(reached["void_ratio"] - stated["void_ratio"]) <= 0.02

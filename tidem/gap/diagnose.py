@@ -53,6 +53,7 @@ from tidem.gap.which import fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import check_same_box, read_observed
 from tidem.specimen import specimen_overrides, state_rows
+from tidem.sweep.spec import RunSpec
 
 SEEDS = 5
 PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range above its off strength
@@ -133,9 +134,10 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     observed = read_observed(observed_path)
     fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
     cache = Path(cache or out / "runs")
-    plain = ModelRuns(case_data, sorted(observed.curves), cache, jobs, scheduler, progress=progress, fields=fields)
+    specimens = specimen_overrides(RunSpec(case_data).case(), observed)
+    plain = ModelRuns(case_data, sorted(observed.curves), cache, jobs, scheduler, progress=progress, fields=fields,
+                      specimens=specimens)
     check_same_box(plain.case, observed)
-    plain.specimens = specimens = specimen_overrides(plain.case, observed)
     sigmas = sorted(observed.curves)
     if len(sigmas) < 2:
         raise CaseError("the diagnosis needs observed curves at two or more normal stresses (one is held out)")

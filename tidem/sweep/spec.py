@@ -27,14 +27,20 @@ class RunSpec:
     overrides: dict = field(default_factory=dict)
     normal_stresses_kpa: tuple = ()
 
-    def case(self) -> Case:
-        """The case with the overrides applied, checked (CaseError names a bad key)."""
+    def resolved_data(self) -> dict:
+        """A copy of the case's data with the overrides written in (CaseError for an override
+        that is not section.key)."""
         data = json.loads(json.dumps(self.case_data))
         for dotted, value in self.overrides.items():
             section, _, key = dotted.partition(".")
             if not key:
                 raise CaseError(f"override {dotted!r}: write it as section.key, e.g. soil.friction_deg")
             data.setdefault(section, {})[key] = value
+        return data
+
+    def case(self) -> Case:
+        """The case with the overrides applied, checked (CaseError names a bad key)."""
+        data = self.resolved_data()
         return parse_case(data, str(data.get("name", "case")))
 
     def sigmas(self) -> tuple:
