@@ -1,28 +1,35 @@
 """The validation's twins and its scoring (tidem/gap/validate.py): the unregistered twins are
 valid changes of the case outside the registry's keys, and a twin is scored right or wrong
 as the module states."""
+import json
+
 from tidem.case import case_data
 from tidem.gap.diagnose import NO_GAP, UNEXPLAINED
 from tidem.gap.effects import effects_for
-from tidem.gap.validate import COARSER, LOOSER, NULL, POWER_MARGIN, power_twins, scored, unregistered_twins
+from tidem.gap.probes import (COARSER, FINER, LOOSER, UNREGISTERED, probes_for, unregistered_changes,
+                               unregistered_twins)
+from tidem.gap.validate import NULL, POWER_MARGIN, power_twins, scored
 from tidem.sweep.spec import RunSpec
 
 
-def test_the_unregistered_twins_change_the_case_outside_the_registry():
+def test_the_probes_and_the_unregistered_twins_change_the_case_outside_the_registry():
     data = case_data(None)
     case = RunSpec(data).case()
-    twins = unregistered_twins(case)
-    assert len(twins) == 3
+    probes, twins = unregistered_changes(case), unregistered_twins(case)
+    assert len(probes) == 3 and len(twins) == 3
     registered_keys = {key for effect in effects_for(case, None).values()
                        for key in effect.overrides(effect.span(case)[1])}
-    for label, overrides in twins.items():
+    for label, overrides in {**probes, **twins}.items():
         changed = RunSpec(data, overrides).case()  # valid within the case's ranges
         assert not set(overrides) & registered_keys, label
         assert changed != case
-    grading = next(o for label, o in twins.items() if label.startswith("grading"))
+    assert not set(map(json.dumps, probes.values())) & set(map(json.dumps, twins.values()))  # not the same changes
+    grading = next(o for label, o in probes.items() if label.startswith("grading"))
     assert grading["soil.radius_max"] == case.soil.radius_max * COARSER
-    looser = next(o for label, o in twins.items() if label.startswith("void_ratio"))
+    looser = next(o for label, o in probes.items() if label.startswith("void_ratio"))
     assert looser["soil.void_ratio"] == case.soil.void_ratio + LOOSER
+    finer = next(o for label, o in twins.items() if label.startswith("finer"))
+    assert finer["soil.radius_min"] == case.soil.radius_min * FINER
 
 
 def _diagnosis(verdict, gap=3.0):
@@ -61,3 +68,11 @@ def test_power_check_twins_sit_just_above_each_detectable_strength():
     assert twins["cohesion"][0]["strength"] == off + POWER_MARGIN * (10.0 - off)
     assert twins["cohesion"][1] == effects["cohesion"].overrides(twins["cohesion"][0]["strength"])
     assert twins["box_gap"][0]["strength"] == spans["box_gap"][1]  # 1.2 x would pass the range's top
+
+
+def test_a_probe_the_box_cannot_hold_or_that_sets_a_fitted_key_is_left_out_with_its_reason():
+    from tests.gap.test_diagnose import BASE
+    changes, left_out = probes_for(BASE, {}, {"soil.young_mpa"})
+    assert list(changes) == [f"void_ratio {UNREGISTERED}"]
+    assert "too small for the particles" in left_out[f"grading {UNREGISTERED}"]
+    assert "fitted or stated already" in left_out[f"grain_stiffness {UNREGISTERED}"]

@@ -3,7 +3,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tidem.gap.scatter import FLOOR, gap_scale, noise_std, seed_null_gaps, seed_statistics
+from tidem.gap.scatter import FLOOR, gap_scale, noise_std, seed_null_gaps, seed_null_residuals, seed_statistics
 from tidem.gap.where import gap_index, gap_table, part_of, where_summary
 
 
@@ -70,10 +70,10 @@ def test_each_seeds_null_gap_is_its_gap_against_the_others_and_an_outlier_seed_s
     rng = np.random.default_rng(1)
     seeds = [seed_curves(20 * (1 + 0.05 * rng.standard_normal()), 0.02 * (1 + 0.05 * rng.standard_normal()))
              for _ in range(5)]
-    typical = seed_null_gaps(seeds, [10.0], 0.0, 0.2)
+    typical = seed_null_gaps(seed_null_residuals(seeds, [10.0], 0.0, 0.2))
     assert len(typical) == 5 and max(typical) < 3.0  # 5 % scatter in every feature: one more draw
     outlier = seeds[:4] + [seed_curves(30.0, 0.06)]  # 50 % stronger, three times slower to peak
-    gaps = seed_null_gaps(outlier, [10.0], 0.0, 0.2)
+    gaps = seed_null_gaps(seed_null_residuals(outlier, [10.0], 0.0, 0.2))
     assert np.argmax(gaps) == 4 and gaps[4] > 2 * max(typical)
     # identical seeds: the scale is the 1 % floor and every gap is zero
-    assert seed_null_gaps([seed_curves(20.0, 0.02)] * 3, [10.0], 0.0, 0.2) == [0.0, 0.0, 0.0]
+    assert seed_null_gaps(seed_null_residuals([seed_curves(20.0, 0.02)] * 3, [10.0], 0.0, 0.2)) == [0.0, 0.0, 0.0]

@@ -47,7 +47,8 @@ def _diagnose(args) -> int:
     from tidem.case import case_data
     d = diagnose(case_data(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
                  args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet),
-                 nuisance=args.nuisance, nuisance_evaluations=args.nuisance_evaluations)
+                 nuisance=args.nuisance, nuisance_evaluations=args.nuisance_evaluations,
+                 probes=not args.no_probes)
     if d["nuisance"]:
         fitted = ", ".join(f"{n} = {p['value']:.4g} +- {p['std']:.2g} (range {p['bounds'][0]:g} to {p['bounds'][1]:g})"
                            for n, p in d["nuisance"]["parameters"].items())
@@ -58,7 +59,14 @@ def _diagnose(args) -> int:
     for r in d["ranking"]:
         share = f"{r['explained_fraction']:.2f} confirmed" if r["confirmed"] else \
             f"{r['predicted_explained_fraction']:.2f} predicted"
-        print(f"  {r['effect']:>20}: strength {r['strength']:.4g} {r['unit']}, explains {share}")
+        t = d["tests"][r["effect"]]
+        print(f"  {r['effect']:>20}: strength {r['strength']:.4g} {r['unit']}, explains {share}; its test "
+              f"{t['statistic']:.1f} against {t['critical']:.1f}: {'passed' if t['passed'] else 'not passed'}")
+    if d["separation"]:
+        sep = d["separation"]
+        told = ", ".join(f"{a['alternative']} ({a['loss_difference']:+.1f})" for a in sep["alternatives"])
+        print(f"  {sep['effect']} told from (loss difference, separable from {sep['separation']:.2f}): {told}"
+              + ("; its fit is at the top of its range" if sep["at_edge"] else ""))
     if d["pair"]:
         p = d["pair"]
         print(f"  pair {' + '.join(p['effects'])} at {p['strengths'][0]:.4g} {p['units'][0]} and "
@@ -86,7 +94,7 @@ def _validate(args) -> int:
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
                       progress=_progress(args.quiet), fields=args.fields, nuisance=args.nuisance,
                       nuisance_evaluations=args.nuisance_evaluations, engine=args.engine,
-                      power_check=args.power_check, confirm=args.confirm)
+                      power_check=args.power_check, confirm=args.confirm, probes=not args.no_probes)
     for row in report["twins"]:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
@@ -162,5 +170,8 @@ def _common(parser) -> None:
                              "and Young's modulus) or section.key=lo:hi ... (default: none)")
     parser.add_argument("--nuisance-evaluations", type=int, default=3, metavar="N",
                         help="the nuisance fit's evaluations (each 1 + 2 x parameters runs; default 3)")
+    parser.add_argument("--no-probes", action="store_true",
+                        help="skip the unregistered changes (softer grains, coarser grading, looser sample: one run "
+                             "each) that a named effect is told apart from")
     add_quiet_argument(parser)
     add_executor_arguments(parser)

@@ -27,10 +27,16 @@ builds its sample to them (tidem/specimen.py), and `specimens` sets the stated s
 the one the model's samples reached.
 
 Verdict: "no significant gap" when the calibration gap index is below the significance
-threshold: SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
-larger (each seed taken as the observation against the others, tidem/gap/scatter.py);
+threshold (SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
+larger, each seed taken as the observation against the others, tidem/gap/scatter.py) and
+no effect passes its own matched test (tidem/gap/evidence.py: the fit along its signature
+against the chi-square value at a stated false-alarm rate and the seeds' null statistics);
 else the confirmed effect explaining the largest share, if that share is at least
-MIN_EXPLAINED; else "unexplained".
+MIN_EXPLAINED and the effect passed its test (below the overall threshold only effects that
+passed are confirmed); else "unexplained". A named effect that the observation does not
+tell from another registered effect or an unregistered change of the sample (one run each,
+tidem/gap/probes.py) reads "consistent with <effect>, not separable from <alternatives>";
+`separation` gives each alternative's loss difference and flags a fit at its range's edge.
 """
 from __future__ import annotations
 
@@ -42,12 +48,14 @@ import pandas as pd
 
 from tidem.case import CaseError
 from tidem.gap.effects import effects_for
+from tidem.gap.evidence import consistent_verdict, matched_tests, null_exceedances, separation
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import by_part, verdict_sentence
 from tidem.gap.power import power_table
-from tidem.gap.scatter import mean_and_scale, seed_null_gaps
+from tidem.gap.probes import probes_for
+from tidem.gap.scatter import mean_and_scale, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
@@ -122,14 +130,17 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
              effect_names: list[str] | None = None, seeds: int = SEEDS, noise: float = 0.0,
              jobs: int | None = None, scheduler: str | None = None, cache: str | Path | None = None,
              confirm: int = CONFIRM, progress=None, nuisance: list[str] | None = None,
-             nuisance_evaluations: int = EVALUATIONS) -> dict:
+             nuisance_evaluations: int = EVALUATIONS, probes: bool = True) -> dict:
     """Diagnose the observed curves (observed index, tidem/sweep/calibrate.py) against the
     case; writes OUT/diagnosis.json, OUT/where.csv, OUT/ranking.csv and the report
     (tidem/gap/report.py); returns the diagnosis. Runs are cached in `cache` (default
     OUT/runs). noise: the measurement noise the user states, a fraction of each curve's
     peak shear stress. holdout_kpa: default the largest observed normal stress. nuisance:
     ordinary parameters fitted first on the calibration normal stresses ("default" or
-    section.key=lo:hi ...; tidem/gap/nuisance.py), the diagnosis then run on the fitted model."""
+    section.key=lo:hi ...; tidem/gap/nuisance.py), the diagnosis then run on the fitted model.
+    probes: simulate the unregistered changes (tidem/gap/probes.py) that the leading effect
+    must be told apart from (one run each on the base seed; those that set a nuisance key or
+    a stated specimen's key, or that the case's box cannot hold, are left out: `probes_left_out`)."""
     out = Path(out)
     observed = read_observed(observed_path)
     fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
@@ -167,12 +178,15 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         raise CaseError(f"effects {roomless}: the case is already at the top of their range {spans}")
     seed0 = model.case.test.seed
     seed_list = [seed0 + k for k in range(seeds)]
-    probes = {n: [min(off + p * (high - off), high) for p in PROBES] for n, (off, high) in spans.items()}
+    probe_strengths = {n: [min(off + p * (high - off), high) for p in PROBES] for n, (off, high) in spans.items()}
+    taken = set(bounds) | {key for state in specimens.values() for key in state}
+    changes, left_out = probes_for(case_data, model.base_overrides, taken) if probes else ({}, {})
 
-    # 1. scatter and signatures: one batch of runs
-    variants = [({}, s) for s in seed_list] + [(effects[n].overrides(x), seed0) for n in effects for x in probes[n]]
-    curves = model.curves(variants)
-    per_seed, probe_curves = curves[:seeds], curves[seeds:]
+    # 1. scatter, signatures and the unregistered changes: one batch of runs
+    signature_runs = [(effects[n].overrides(x), seed0) for n in effects for x in probe_strengths[n]]
+    curves = model.curves([({}, s) for s in seed_list] + signature_runs + [(o, seed0) for o in changes.values()])
+    per_seed, probe_curves = curves[:seeds], curves[seeds:seeds + len(signature_runs)]
+    change_curves = curves[seeds + len(signature_runs):]
     states = state_rows(observed, {s: [run[s].attrs["sample"] for run in per_seed] for s in sigmas})
     sets = {"calibration": calibration, "holdout": holdout}
     length = model.case.box.length
@@ -185,9 +199,10 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     cal = stats["calibration"]
     before_cal = gap_index(z_scores(obs["calibration"], cal["mean"], cal["scale"]))
-    null_gaps = seed_null_gaps(per_seed, calibration, noise, length)
+    nulls = seed_null_residuals(per_seed, calibration, noise, length)
+    null_gaps = seed_null_gaps(nulls)
     threshold = max(SIGNIFICANT_GAP, *null_gaps)
-    significant = before_cal >= threshold
+    any_gap = before_cal >= threshold
 
     # 2. which effect: fitted on the calibration stresses from the signatures
     base_cal = model.features(per_seed[0], calibration)
@@ -196,16 +211,22 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     for name in effects:
         probe_features = [model.features(probe_curves[k + j], calibration) for j in range(len(PROBES))]
         k += len(PROBES)
-        signatures[name] = signature_of([spans[name][0], *probes[name]], [base_cal, *probe_features])
+        signatures[name] = signature_of([spans[name][0], *probe_strengths[name]], [base_cal, *probe_features])
         fit = fit_strength(signatures[name], gap_cal, cal["scale"])
         ranking.append({"effect": name, "strength": fit["strength"], "unit": effects[name].unit,
                         "off_strength": spans[name][0], "range": list(spans[name]),
                         "predicted_explained_fraction": fit["explained_fraction"],
                         "explained_fraction": fit["explained_fraction"], "confirmed": False})
     ranking.sort(key=lambda r: -r["predicted_explained_fraction"])
+    tests = matched_tests(signatures, gap_cal, cal["scale"], nulls)
+    significant = any_gap or any(t["passed"] for t in tests.values())
+    for r in ranking:
+        r["test_passed"] = tests[r["effect"]]["passed"]
 
-    # 2b. confirmation and 3. how far, by simulation at the fitted strengths
-    chosen = [r for r in ranking if r["predicted_explained_fraction"] > 0][:confirm] if significant else []
+    # 2b. confirmation and 3. how far, by simulation at the fitted strengths: below the overall
+    # threshold only effects that passed their own test are candidates
+    candidates = [r for r in ranking if r["predicted_explained_fraction"] > 0 and (any_gap or r["test_passed"])]
+    chosen = candidates[:confirm] if significant else []
     runs = _confirm(model, effects, {r["effect"]: r["strength"] for r in chosen}, signatures, seed0, gap_cal,
                     cal, base_cal, calibration)
     hold = stats["holdout"]
@@ -221,7 +242,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     best = ranking[0] if ranking and ranking[0]["confirmed"] else None
     if not significant:
         verdict = NO_GAP
-    elif best is not None and best["explained_fraction"] >= MIN_EXPLAINED:
+    elif best is not None and best["explained_fraction"] >= MIN_EXPLAINED and best["test_passed"]:
         verdict = best["effect"]
     else:
         verdict = UNEXPLAINED
@@ -235,14 +256,28 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     parts = by_part(gap_cal, cal["scale"], obs["calibration"], signatures, {r["effect"]: r["strength"] for r in ranking})
     lead = None if not significant or not ranking else ranking[0]["effect"]
     sentence = verdict_sentence(lead, parts, MIN_EXPLAINED) if significant else "no significant gap"
+    fits = {name: {**fit_strength(signatures[name], gap_cal, cal["scale"]), "range": list(spans[name])}
+            for name in effects}
+    for label, c in zip(changes, change_curves):
+        fits[label] = {**fit_strength(signature_of([0.0, 1.0], [base_cal, model.features(c, calibration)]),
+                                      gap_cal, cal["scale"]), "range": [0.0, 1.0]}
+    kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
+    separated = separation(lead, fits, kinds) if lead is not None else None
+    if verdict in effects and separated["not_separable_from"]:
+        verdict = consistent_verdict(verdict, separated["not_separable_from"])
+    if separated is not None and separated["not_separable_from"]:
+        sentence = f"{consistent_verdict(lead, separated['not_separable_from'])}; {sentence}"
     gap_before = gap_index(before_hold)
     after_z = (pair["holdout_z_after"] if pair is not None and verdict == " + ".join(pair["effects"])
-               else ranking[0]["holdout_z_after"] if verdict not in (NO_GAP, UNEXPLAINED) else before_hold)
+               else ranking[0]["holdout_z_after"] if ranking and "holdout_z_after" in ranking[0]
+               and verdict not in (NO_GAP, UNEXPLAINED) else before_hold)
     gap_after = gap_index(after_z)
     diagnosis = {
         "verdict": verdict, "verdict_text": sentence, "by_part": parts, "nuisance": fitted, "specimens": states,
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
         "power": power_table(signatures, cal["scale"], threshold),
+        "tests": tests, "null_exceedances": null_exceedances(tests), "separation": separated,
+        "probes": changes, "probes_left_out": left_out,
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
         "gap_before": gap_before, "gap_after": gap_after,
         "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,

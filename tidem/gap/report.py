@@ -80,6 +80,34 @@ def curves_figure(observed: dict, per_seed: list[dict], with_effects: dict, hold
     return path
 
 
+def evidence_section(diagnosis: dict) -> list[str]:
+    """The matched tests and the leading effect's separation from its alternatives (HTML)."""
+    tests, parts = diagnosis.get("tests") or {}, []
+    if tests:
+        rows = [[name, f"{t['statistic']:.2f}", f"{t['critical']:.2f}", f"{t['chi2_critical']:.2f}",
+                 ", ".join(f"{v:.2f}" for v in t["null_statistics"]), "yes" if t["passed"] else "no"]
+                for name, t in tests.items()]
+        first = next(iter(tests.values()))
+        over = diagnosis["null_exceedances"]
+        parts.append(f"<h2>The test for each effect (fit along its own signature, false-alarm rate "
+                     f"{first['false_alarm']:g} over the effects, {first['seeds']} seeds' null runs)</h2>"
+                     + html_table(rows, ["effect", "statistic", "critical", "chi-square value", "seeds' nulls",
+                                         "passed"])
+                     + f"<p>{over['exceeding']} of the seeds' {over['of']} null statistics exceed the chi-square "
+                       f"value alone (it states {over['stated_rate_per_test']:.3g} per test).</p>")
+    sep = diagnosis.get("separation")
+    if sep:
+        rows = [[a["alternative"], a["kind"], f"{a['strength']:.4g}", f"{a['explained_fraction']:.2f}",
+                 f"{a['loss_difference']:+.2f}", "yes" if a["separable"] else "no"] for a in sep["alternatives"]]
+        edge = " Its fit sits at the top of its range: the strength is a lower bound." if sep["at_edge"] else ""
+        parts.append(f"<h2>Told apart from the alternatives? ({html.escape(sep['effect'])})</h2>"
+                     + html_table(rows, ["alternative", "kind", "fitted strength", "share", "loss difference",
+                                         "separable"])
+                     + f"<p>Separable when the alternative's loss exceeds the effect's by {sep['separation']:.2f} "
+                       f"or more.{edge}</p>")
+    return parts
+
+
 def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, observed: dict, per_seed: list[dict],
                            with_effects: dict) -> Path:
     """OUT/where.png, OUT/ranking.png, OUT/curves.png and OUT/report.html."""
@@ -100,7 +128,7 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
     power_rows = [[name, "-" if p["detectable_strength"] is None else f"{p['detectable_strength']:.4g}",
                    "not within the range" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %",
                    f"{p['gap_index_at_top']:.2f}"] for name, p in diagnosis.get("power", {}).items()]
-    extra = ""
+    extra = "".join(evidence_section(diagnosis))
     if diagnosis.get("nuisance"):
         n = diagnosis["nuisance"]
         extra += ("<h2>Nuisance parameters, fitted first</h2>" + html_table(

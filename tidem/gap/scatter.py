@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from tidem.gap.features import features_of, is_region, split_key
-from tidem.gap.where import gap_index, z_scores
+from tidem.gap.where import gap_index
 from tidem.observed import with_noise
 
 FLOOR = 0.01
@@ -101,15 +101,20 @@ def mean_and_scale(per_seed: list[dict[float, pd.DataFrame]], sigmas: list[float
     return mean, gap_scale(mean, std, noisy, len(per_seed), pool=pool)
 
 
-def seed_null_gaps(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
-                   box_length: float, seed: int = 0) -> list[float]:
-    """Gap index of each seed's curves at the calibration stresses (noise added as in the
-    observations) against the other seeds' mean and scale (module docstring); one value per
-    seed, needs 3 seeds or more."""
+def seed_null_residuals(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
+                        box_length: float, seed: int = 0) -> list[tuple[dict, dict]]:
+    """Each seed's curves at the calibration stresses (noise added as in the observations)
+    taken as the observation against the other seeds: (gap = observed - their mean, their
+    scale) per feature, one pair per seed; needs 3 seeds or more."""
     rng = np.random.default_rng(seed)
-    gaps = []
+    nulls = []
     for k, own in enumerate(per_seed):
         mean, scale = mean_and_scale(per_seed[:k] + per_seed[k + 1:], calibration, noise, box_length)
         observed = features_of({s: with_noise(own[s], noise, rng) for s in calibration}, box_length)
-        gaps.append(gap_index(z_scores(observed, mean, scale)))
-    return gaps
+        nulls.append(({f: observed[f] - mean[f] for f in mean if f in observed}, scale))
+    return nulls
+
+
+def seed_null_gaps(nulls: list[tuple[dict, dict]]) -> list[float]:
+    """The gap index of each seed's null residual (seed_null_residuals; module docstring)."""
+    return [gap_index({f: g / scale[f] for f, g in gap.items() if np.isfinite(g)}) for gap, scale in nulls]

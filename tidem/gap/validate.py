@@ -1,8 +1,8 @@
 """Withheld-effect validation of the diagnosis: twins of the case for every registered
 effect (at a hidden strength drawn in HIDDEN_FRACTIONS of its range), a null twin (no
-effect) and twins whose difference is not in the registry (unregistered_twins: softer
-grains, a coarser grading, a looser sample), each from another packing seed with
-measurement noise, diagnosed blind. Scores: the confusion matrix (true effect x verdict;
+effect) and twins whose difference is not in the registry (tidem/gap/probes.py: softer
+grains, a finer grading, a denser sample; not the diagnosis's own probes), each from
+another packing seed with measurement noise, diagnosed blind. Scores: the confusion matrix (true effect x verdict;
 the null twin is right with "no significant gap", an unregistered one with any verdict but
 a registered effect's name: "unexplained" or, if its gap is inside the scatter, "no
 significant gap"), the strength errors (a fraction of
@@ -27,6 +27,7 @@ import pandas as pd
 from tidem.gap.diagnose import CONFIRM, NO_GAP, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.nuisance import EVALUATIONS
+from tidem.gap.probes import unregistered_twins
 from tidem.gap.twin import ENGINES, NOISE, TWIN_SEED, make_yade_twin, twin_spec, write_twin
 from tidem.io_atomic import atomic_write_text
 from tidem.stamp import measured
@@ -35,23 +36,6 @@ from tidem.sweep.spec import RunSpec
 
 HIDDEN_FRACTIONS = (0.4, 0.9)
 NULL = "none"
-UNREGISTERED = "(not registered)"
-COARSER = 1.25       # the coarser grading's radius factor
-LOOSER = 0.5         # added to the looser sample's void ratio target
-
-
-def unregistered_twins(case) -> dict[str, dict]:
-    """Differences a real sample may have that no registered effect models, by label: grains
-    ten times softer; a grading COARSER x coarser (both radius bounds scaled); a looser sample
-    (the void ratio target raised by LOOSER: the quick cases reach 0.76-0.78 for their 0.4,
-    so the twin asks 0.9 and reaches about that)."""
-    soil = case.soil
-    return {f"grain_stiffness {UNREGISTERED}": {"soil.young_mpa": soil.young_mpa / 10},
-            f"grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * COARSER,
-                                        "soil.radius_max": soil.radius_max * COARSER},
-            f"void_ratio {UNREGISTERED}": {"soil.void_ratio": soil.void_ratio + LOOSER}}
-
-
 POWER_MARGIN = 1.2  # a power-check twin's strength above the off strength, x the detectable one's
 
 
@@ -73,17 +57,20 @@ def power_twins(effects: dict, case, power: dict) -> list[tuple[str, dict, dict]
 
 def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unregistered: bool) -> dict:
     """One twin's row: its expected verdict (the null twin: no significant gap; an
-    unregistered one: unexplained, though any verdict naming no registered effect is right;
-    else the effect), the verdict, whether it is right, the strength error as a fraction of
-    the effect's range, and the gaps."""
+    unregistered one: unexplained, though any verdict naming no registered effect is right,
+    "consistent with <effect>, not separable from ..." included; else the effect), the
+    verdict, the effect it is consistent with when not separable, whether it is right, the
+    strength error as a fraction of the effect's range, and the gaps."""
     verdict = diagnosis["verdict"]
     expected = NO_GAP if label == NULL else UNEXPLAINED if unregistered else label
     named = set(verdict.split(" + ")) & set(registered)  # a pair names two
     fitted = next((r for r in diagnosis["ranking"] if r["effect"] == truth["effect"]), None)
     error = (abs(fitted["strength"] - truth["strength"]) / (truth["range"][1] - truth["range"][0])
              if fitted is not None and "strength" in truth else None)
-    significant = diagnosis["gap_calibration"] >= diagnosis["significance_threshold"]
-    return {"twin": label, "expected": expected, "verdict": verdict,
+    significant = verdict != NO_GAP
+    consistent = verdict.removeprefix("consistent with ").split(",")[0] if verdict.startswith("consistent with ") \
+        else None
+    return {"twin": label, "expected": expected, "verdict": verdict, "consistent_with": consistent,
             "correct": not named if unregistered else verdict == expected,
             "ranked_first": diagnosis["ranking"][0]["effect"] if significant and diagnosis["ranking"] else None,
             "true_strength": truth.get("strength"), "fitted_strength": fitted["strength"] if fitted is not None else None,
@@ -96,13 +83,15 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
              noise: float = NOISE, twin_seed: int = TWIN_SEED, hidden_seed: int = 0, holdout_kpa=None,
              jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False,
              nuisance: list[str] | None = None, nuisance_evaluations: int = EVALUATIONS,
-             engine: str = "tidem", power_check: bool = False, confirm: int = CONFIRM) -> dict:
+             engine: str = "tidem", power_check: bool = False, confirm: int = CONFIRM,
+             probes: bool = True) -> dict:
     """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
     diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
     OUT/<twin>/; with `power_check`, also a twin just above each effect's detectable strength
-    (power_twins; "power_check" in the report, outside the confusion matrix); returns the
-    validation report."""
+    (power_twins; "power_check" in the report, outside the confusion matrix); `probes`: the
+    diagnoses simulate the unregistered changes they tell a named effect from
+    (tidem/gap/diagnose.py); returns the validation report."""
     started = time.perf_counter()
     out = Path(out)
     cache = out / "runs"
@@ -135,7 +124,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
             index = write_twin(spec, cache / spec.key() / "run", folder, truth, noise, noise_seed=k)
         return diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
                         confirm=confirm, progress=progress, nuisance=nuisance,
-                        nuisance_evaluations=nuisance_evaluations)
+                        nuisance_evaluations=nuisance_evaluations, probes=probes)
 
     rows, power = [], None
     for k, (label, (truth, _)) in enumerate(twins.items()):

@@ -39,8 +39,13 @@ class Signature:
 
     def at(self, strength: float, keys: list[str]) -> np.ndarray:
         """The changes of `keys` at `strength`, linear between the probes."""
-        table = np.array([[c.get(k, np.nan) for k in keys] for c in self.changes])
-        return np.array([np.interp(strength, self.strengths, table[:, j]) for j in range(len(keys))])
+        return self.on_grid(np.array([strength]), keys)[0]
+
+    def on_grid(self, grid: np.ndarray, keys: list[str]) -> np.ndarray:
+        """The changes of `keys` at every strength of `grid`, (grid points, keys)."""
+        table = np.array([[c.get(k, np.nan) for k in keys] for c in self.changes]).reshape(len(self.changes), len(keys))
+        return np.column_stack([np.interp(grid, self.strengths, table[:, j]) for j in range(len(keys))]
+                               ) if keys else np.zeros((len(grid), 0))
 
 
 def signature_of(strengths: list[float], features: list[dict]) -> Signature:
@@ -60,16 +65,19 @@ def explained_fraction(z_gap: np.ndarray, z_effect: np.ndarray) -> float:
 
 
 def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
-    """The strength that best explains `gap` (observed - model, per feature) and its
-    explained fraction; only features finite in the gap and at every probe count."""
+    """The strength that best explains `gap` (observed - model, per feature), its explained
+    fraction and the Huber loss of the gap before and after (sums over the features used:
+    their difference is the matched test's statistic, tidem/gap/evidence.py); only features
+    finite in the gap and at every probe count."""
     keys = [k for k in gap if np.isfinite(gap[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     g = np.array([gap[k] / scale[k] for k in keys])
     s = np.array([scale[k] for k in keys])
     grid = np.linspace(signature.strengths[0], signature.strengths[-1], GRID_POINTS)
-    misfit = [_loss(g - signature.at(x, keys) / s) for x in grid]
-    best = grid[int(np.argmin(misfit))]
-    return {"strength": float(best), "explained_fraction": explained_fraction(g, signature.at(best, keys) / s),
-            "features_used": len(keys)}
+    d = signature.on_grid(grid, keys) / s
+    misfit = np.sum(huber(g - d), axis=1)
+    best = int(np.argmin(misfit))
+    return {"strength": float(grid[best]), "explained_fraction": explained_fraction(g, d[best]),
+            "features_used": len(keys), "loss_before": _loss(g), "loss_after": float(misfit[best])}
 
 
 PAIR_GRID_POINTS = 81
@@ -85,8 +93,8 @@ def fit_pair(first: Signature, second: Signature, gap: dict, scale: dict) -> dic
     g = np.array([gap[k] / scale[k] for k in keys])
     s = np.array([scale[k] for k in keys])
     grids = [np.linspace(sig.strengths[0], sig.strengths[-1], PAIR_GRID_POINTS) for sig in (first, second)]
-    d1 = np.array([first.at(x, keys) / s for x in grids[0]])    # (grid, features)
-    d2 = np.array([second.at(x, keys) / s for x in grids[1]])
+    d1 = first.on_grid(grids[0], keys) / s    # (grid, features)
+    d2 = second.on_grid(grids[1], keys) / s
     misfit = np.array([[_loss(g - a - b) for b in d2] for a in d1])
     i, j = np.unravel_index(int(np.argmin(misfit)), misfit.shape)
     return {"strengths": [float(grids[0][i]), float(grids[1][j])],
