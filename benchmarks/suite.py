@@ -1,9 +1,17 @@
-"""The benchmark suite: tidem and YADE on the same settled packings, the direct shear step of
-the quick cases, the Voronoi and render steps; a table, a JSON file and the scaling figure.
+"""The benchmark suite: the whole direct shear test in tidem and YADE on the same sample, tidem
+and YADE on the same settled packings, the direct shear step of the quick cases, the Voronoi and
+render steps; a table, a JSON file and the scaling figure.
 
-    python benchmarks/suite.py [--scenes compact shuffled beds] [--sizes 1000 10000 100000] [--steps 200]
+    python benchmarks/suite.py [--shear-boxes 0.2 0.28 0.516] [--shear-strain 0.25]
+                               [--scenes compact shuffled beds] [--sizes 1000 10000 100000] [--steps 200]
                                [--warmup 3000] [--windows 5] [--threads 2] [--yade yade] [--arch cpu]
                                [--out benchmarks/results]
+
+The direct shear test (the headline, what a user runs): the embedded soil-quick case (r 8-16 mm)
+in cubic boxes of --shear-boxes metres (about 600, 1,600 and 10,000 spheres), at its first normal
+stress, consolidated and sheared to --shear-strain in both engines on the same sample
+(benchmarks/shear_test.py, the scene of `tidem crosscheck yade`); the whole test's seconds and
+the shear phase's particle-steps/s.
 
 Scenes: "compact" (the headline, a user's kind of sample): a block of spheres, r 3.9-7.2 mm,
 placed by random sequential addition in a cube (geometry.cloud.random_cloud: largest first,
@@ -140,6 +148,13 @@ def shear_step(case: str | None, threads: int, arch: str) -> dict:
     return last_json(out.stdout)
 
 
+def shear_test(box: float, strain: float, threads: int, yade: str) -> dict:
+    """The direct shear test of the soil-quick case in a cube of `box` metres (shear_test.py)."""
+    command = [sys.executable, str(HERE / "shear_test.py"), "--set", f"box.length={box}", f"box.width={box}",
+               f"box.height={box}", "--strain", str(strain), "--threads", str(threads), "--yade", yade]
+    return last_json(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
+
+
 def scaling_figure(rows: list[dict], path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -158,7 +173,10 @@ def scaling_figure(rows: list[dict], path: Path) -> None:
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--scenes", nargs="+", choices=["compact", "shuffled", "beds"],
+    parser.add_argument("--shear-boxes", type=float, nargs="*", default=[0.2, 0.28, 0.516],
+                        help="cube sides (m) of the soil-quick direct shear tests timed in both engines")
+    parser.add_argument("--shear-strain", type=float, default=0.25, help="their end shear strain")
+    parser.add_argument("--scenes", nargs="*", choices=["compact", "shuffled", "beds"],
                         default=["compact", "shuffled", "beds"])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--steps", type=int, default=200)
@@ -173,6 +191,29 @@ def main():
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    previous = json.loads((out / "suite.json").read_text()) if (out / "suite.json").exists() else {}
+    report = dict(previous)
+    if args.shear_boxes:
+        report["shear_tests"] = shear_tests(args)
+    if args.scenes:
+        report.update(packings_part(args, out))
+    (out / "suite.json").write_text(json.dumps(report, indent=2))
+    print("tables: python docs/tables.py")
+
+
+def shear_tests(args) -> dict:
+    """The suite's direct shear tests, with their own date."""
+    rows = []
+    for box in args.shear_boxes:
+        rows.append(shear_test(box, args.shear_strain, args.threads, args.yade))
+        t = rows[-1]
+        print(f"direct shear test, {t['n_particles']:,} spheres: tidem {t['tidem']['seconds']:.0f} s, YADE "
+              f"{t['yade']['seconds']:.0f} s ({t['test_ratio']:.2f}x); shear phase {t['shear_ratio']:.2f}x", flush=True)
+    return {"measured": measured(), "threads": args.threads, "rows": rows}
+
+
+def packings_part(args, out: Path) -> dict:
+    """The packings' rows, the quick cases' shear steps and the scaling figure."""
     rows = []
     for scene in args.scenes:
         for n in args.sizes:
@@ -192,17 +233,12 @@ def main():
     shear = [shear_step(case, args.threads, args.arch) for case in args.cases]
     headline = [r for r in rows if r["scene"].startswith("compact block, generator")] or rows
     cost = [1.0 / r["tidem"]["particle_steps_per_s"] for r in headline]
-    report = {"measured": measured(), "packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
-              "warmup_steps": args.warmup, "windows": args.windows,
-              "cost_per_particle_step_max_over_min": max(cost) / min(cost)}
-    (out / "suite.json").write_text(json.dumps(report, indent=2))
     scaling_figure(headline, out / "scaling.png")
-    for r in rows:
-        print(f"{r['scene']}, {r['n_particles']:,}: ratio {r['ratio']:.2f}" if r["ratio"] else r["scene"])
-    print("tables: python docs/tables.py")
     print(f"cost per particle-step of the compact blocks in generator order, largest over smallest: "
-          f"{report['cost_per_particle_step_max_over_min']:.2f}")
-
+          f"{max(cost) / min(cost):.2f}")
+    return {"measured": measured(), "packings": rows, "shear_steps": shear, "threads": args.threads, "arch": args.arch,
+            "warmup_steps": args.warmup, "windows": args.windows,
+            "cost_per_particle_step_max_over_min": max(cost) / min(cost)}
 
 if __name__ == "__main__":
     main()

@@ -24,7 +24,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
 SUITE = ROOT / "benchmarks" / "results" / "suite.json"
-QUICK_CASES = ("soil-quick", "srm-quick")
+SOIL_SRM_PAIRS = (("soil-quick", "srm-quick"), ("soil-mid", "srm-mid"))  # the cases run over several packings
+
+
+def seed_cases() -> list[str]:
+    """The cases of SOIL_SRM_PAIRS with a result file, in that order."""
+    return [case for pair in SOIL_SRM_PAIRS for case in pair if (RESULTS / f"{case}-seeds.json").exists()]
 
 
 def load(path: Path) -> dict:
@@ -78,12 +83,21 @@ def results_table() -> str:
     """The README's results: the quick cases over their packings, the speed headline, the
     whole test in both engines."""
     rows = ["| what | measured | result |", "|---|---|---|"]
-    for case in QUICK_CASES:
+    for case in seed_cases():
         s = seeds(case)
         peaks = joined(pm(t["peak_shear_stress_mean"], t["peak_shear_stress_std"], 1e-3, 1) for t in s["tests"])
         rows.append(f"| {case}, {len(s['seeds'])} packings ({_sample(s)}) | {stamp(s)} | peaks {peaks} kPa at "
                     f"{_sigmas(s)} kPa (mean +- std); {_envelope(s['envelope'])} (95 % intervals) |")
     suite = load(SUITE)
+    if "shear_tests" in suite:
+        tests = suite["shear_tests"]
+        boxes = joined(f"{t_box(t):g}" for t in tests["rows"])
+        sizes = joined(f"{t['n_particles']:,}" for t in tests["rows"])
+        whole = joined(f"{t['test_ratio']:.1f}x" for t in tests["rows"])
+        shear = joined(f"{t['shear_ratio']:.1f}x" for t in tests["rows"])
+        rows.append(f"| speed, the direct shear test in both engines on the same sample (`benchmarks/suite.py`, "
+                    f"soil-quick in boxes of {boxes} m, {sizes} spheres, {tests['threads']} threads both) | "
+                    f"{stamp(tests)} | whole test {whole} YADE's speed; shear phase {shear} |")
     for scene in ("compact block, generator order", "compact block, shuffled"):
         chosen = [r for r in suite["packings"] if r["scene"] == scene and r["ratio"]]
         if chosen:
@@ -127,7 +141,7 @@ def quick_cases_table() -> str:
     """docs/running.md: per quick case and normal stress, the results over the packings."""
     rows = ["| case | measured | normal stress (kPa) | peak (kPa) | strain at peak | residual (kPa) | "
             "max dilation (mm) | envelope (95 % intervals) |", "|---|---|---|---|---|---|---|---|"]
-    for case in QUICK_CASES:
+    for case in seed_cases():
         s = seeds(case)
         for k, t in enumerate(s["tests"]):
             head = (f"{case}, {len(s['seeds'])} packings ({_sample(s)})", stamp(s)) if k == 0 else ("", "")
@@ -145,7 +159,7 @@ def localization_table() -> str:
     shear surface roughness per quick case and normal stress, over the packings."""
     rows = ["| case | measured | normal stress (kPa) | rotation zone (mm) | dilation zone (mm) | "
             "force anisotropy a_f peak | shear surface roughness, std (mm) |", "|---|---|---|---|---|---|---|"]
-    for case in QUICK_CASES:
+    for case in seed_cases():
         s = seeds(case)
         for k, t in enumerate(s["tests"]):
             a = t["analysis"]
@@ -194,11 +208,16 @@ def welch(a: list[float], b: list[float]) -> tuple[float, float, float]:
 
 
 def findings_table() -> str:
-    """docs/running.md: the paper's soil against S-RM findings, over the quick cases' packings."""
-    soil, srm = seeds("soil-quick"), seeds("srm-quick")
-    rows = [f"soil-quick ({len(soil['seeds'])} packings, {stamp(soil)}) against srm-quick ({len(srm['seeds'])} "
+    """docs/running.md: the paper's soil against S-RM findings, over each pair's packings."""
+    cases = seed_cases()
+    return "\n\n".join(_findings(*pair) for pair in SOIL_SRM_PAIRS if set(pair) <= set(cases))
+
+
+def _findings(soil_case: str, srm_case: str) -> str:
+    soil, srm = seeds(soil_case), seeds(srm_case)
+    rows = [f"{soil_case} ({len(soil['seeds'])} packings, {stamp(soil)}) against {srm_case} ({len(srm['seeds'])} "
             f"packings, {stamp(srm)}):", "",
-            "| finding | unit | soil-quick | srm-quick | S-RM - soil (95 % Welch interval) | at this scatter |",
+            f"| finding | unit | {soil_case} | {srm_case} | S-RM - soil (95 % Welch interval) | at this scatter |",
             "|---|---|---|---|---|---|"]
     for label, unit, scale, value in FINDINGS:
         a = [scale * value(run) for run in soil["runs"]]
@@ -222,6 +241,30 @@ def _mean_sd(values: list[float]) -> str:
 def _rate(result: dict) -> str:
     windows = result["window_particle_steps_per_s"]
     return f"{result['particle_steps_per_s']:.3g} ({min(windows):.2g}-{max(windows):.2g})"
+
+
+def t_box(test: dict) -> float:
+    """A suite shear test's box side (m), from its --set box.length."""
+    return float(next(v.split("=")[1] for v in test["settings"] if v.startswith("box.length=")))
+
+
+def shear_test_table() -> str:
+    """docs/speed.md: the suite's direct shear tests in both engines."""
+    suite = load(SUITE)
+    if "shear_tests" not in suite:
+        return "Not measured yet: `python benchmarks/suite.py --scenes`."
+    tests = suite["shear_tests"]
+    rows = [f"Measured {stamp(tests)}, {tests['threads']} threads in both engines, one run each:", "",
+            "| box (m) | spheres | normal stress (kPa), end strain | tidem test (s) | YADE test (s) | YADE / tidem | "
+            "shear phase, tidem particle-steps/s | YADE | tidem / YADE | peak tidem / YADE (kPa) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for t in tests["rows"]:
+        a, b = t["tidem"], t["yade"]
+        rows.append(f"| {t_box(t):g} | {t['n_particles']:,} | {t['sigma_kpa']:g}, {100 * t['shear_strain_end']:g} % | "
+                    f"{a['seconds']:.1f} | {b['seconds']:.1f} | {t['test_ratio']:.1f} | "
+                    f"{a['particle_steps_per_s']:.3g} | {b['particle_steps_per_s']:.3g} | {t['shear_ratio']:.1f} | "
+                    f"{a['peak_shear_stress'] / 1e3:.2f} / {b['peak_shear_stress'] / 1e3:.2f} |")
+    return "\n".join(rows)
 
 
 def suite_table() -> str:
@@ -359,7 +402,7 @@ TABLES = {  # file -> {table name: its maker}
     "README.md": {"results": results_table},
     "docs/running.md": {"quick-cases": quick_cases_table, "findings": findings_table, "box-size": box_size_table},
     "docs/analyses.md": {"localization": localization_table},
-    "docs/speed.md": {"suite": suite_table},
+    "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
     "docs/gap-diagnosis.md": {"validation": validation_table},
 }

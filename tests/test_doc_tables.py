@@ -19,9 +19,12 @@ def test_every_table_is_what_the_result_files_give():
 def test_each_table_row_names_the_version_and_date_it_was_measured_at():
     suite = json.loads(tables.SUITE.read_text())
     assert f"{suite['measured']['date']}, tidem {suite['measured']['version']}" in tables.suite_table()
-    for case in tables.QUICK_CASES:
+    for case in tables.seed_cases():
         stamp = tables.seeds(case)["measured"]
         assert f"{stamp['date']}, tidem {stamp['version']}" in tables.results_table()
+    if "shear_tests" in suite:
+        stamp = suite["shear_tests"]["measured"]
+        assert f"{stamp['date']}, tidem {stamp['version']}" in tables.shear_test_table()
 
 
 def test_a_result_without_its_stamp_or_a_file_without_the_block_is_refused(tmp_path):

@@ -142,6 +142,7 @@ def run_one(test):
                      position(walls, "platen", 2) - z0, total_force(walls, scene["lower"], 0) / area])
 
     row()
+    shear_start = time.time()
     while done < t["shear_steps"]:
         n = min(t["log_steps"], t["shear_steps"] - done)
         O.run(n, True)
@@ -156,7 +157,8 @@ def run_one(test):
     if sigma_kpa == scene["tests"][0]["sigma_kpa"]:
         with open(os.path.join(out_dir, "clumps.json"), "w") as fh:
             json.dump([{"mass": O.bodies[c].state.mass, "inertia": list(O.bodies[c].state.inertia)} for c in clumps], fh)
-    return {"sigma_kpa": sigma_kpa, "seconds": time.time() - start, "consolidation_steps": consolidation_steps,
+    return {"sigma_kpa": sigma_kpa, "seconds": time.time() - start, "shear_seconds": time.time() - shear_start,
+            "consolidation_steps": consolidation_steps,
             "shear_steps": t["shear_steps"], "threads": O.numThreads}
 
 
