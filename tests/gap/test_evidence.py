@@ -2,7 +2,8 @@
 rate is the one its chi-square value states (Gaussian gaps, a linear signature); an effect
 that moves a few features passes its test while the overall gap index misses it; an
 alternative with nearly the same signature is not separable, one of another shape is; a
-fit at the top of its range is flagged."""
+fit at the top of its range is flagged; below the overall threshold only effects that passed
+their tests are candidates for confirmation and for the pair."""
 import numpy as np
 import pytest
 
@@ -72,3 +73,12 @@ def test_a_near_twin_of_the_effect_is_not_separable_another_shape_is_and_the_ran
         "consistent with lead, not separable from near (not registered)"
     inside = separation("lead", {**fits, "lead": {**fits["lead"], "strength": 0.5}}, kinds)
     assert not inside["at_edge"]
+
+
+def test_below_the_overall_threshold_only_effects_that_passed_their_test_are_candidates():
+    from tidem.gap.diagnose import candidates_of
+    ranking = [{"effect": "a", "predicted_explained_fraction": 0.6, "test_passed": False},
+               {"effect": "b", "predicted_explained_fraction": 0.3, "test_passed": True},
+               {"effect": "c", "predicted_explained_fraction": 0.0, "test_passed": True}]
+    assert [r["effect"] for r in candidates_of(ranking, any_gap=False)] == ["b"]  # so no pair can be made
+    assert [r["effect"] for r in candidates_of(ranking, any_gap=True)] == ["a", "b"]

@@ -15,8 +15,9 @@
 4. By part: each effect's share of the gap in each part of the curve and normal stress at
    its strength (tidem/gap/parts.py), and the verdict's sentence read from it for the
    leading effect ("<effect> explains the peak gap (0.8); the pre-peak gap stays unexplained").
-5. Pairs: when no single effect explains MIN_EXPLAINED, the two with the largest predicted
-   shares are fitted jointly and confirmed by one run with both on; the verdict names the
+5. Pairs: when no single effect explains MIN_EXPLAINED, the two candidates (candidates_of:
+   below the overall threshold, only effects that passed their own tests) with the largest
+   predicted shares are fitted jointly and confirmed by one run with both on; the verdict names the
    pair ("a + b") when it explains MIN_EXPLAINED.
 6. Power: per effect, the smallest strength this case and seed count tells from the packing
    scatter, from its signature (tidem/gap/power.py).
@@ -79,6 +80,12 @@ def _difference(after: dict, before: dict) -> dict:
     return {k: after[k] - before[k] for k in before if k in after}
 
 
+def candidates_of(ranking: list[dict], any_gap: bool) -> list[dict]:
+    """The ranking's rows that may be confirmed, named or paired: a positive predicted share
+    and, when the overall gap index is below its threshold, a passed matched test."""
+    return [r for r in ranking if r["predicted_explained_fraction"] > 0 and (any_gap or r["test_passed"])]
+
+
 def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict, seed: int, gap: dict,
              cal: dict, base_cal: dict, calibration: list) -> dict:
     """Run each effect at its strength on the base seed; each run joins the effect's signature
@@ -108,9 +115,9 @@ def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict,
 
 def _pair(model: ModelRuns, effects: dict, signatures: dict, ranking: list, gap: dict, cal: dict, base_cal: dict,
           before: float, calibration: list, seed: int) -> dict | None:
-    """The two effects with the largest predicted shares fitted jointly (tidem/gap/which.py:
-    fit_pair) and confirmed by one run with both switched on; None with fewer than two
-    candidates or when both set the same case key."""
+    """The two candidates (rows of the ranking) with the largest predicted shares fitted
+    jointly (tidem/gap/which.py: fit_pair) and confirmed by one run with both switched on;
+    None with fewer than two candidates or when both set the same case key."""
     names = [r["effect"] for r in ranking if r["predicted_explained_fraction"] > 0][:2]
     if len(names) < 2:
         return None
@@ -225,7 +232,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 2b. confirmation and 3. how far, by simulation at the fitted strengths: below the overall
     # threshold only effects that passed their own test are candidates
-    candidates = [r for r in ranking if r["predicted_explained_fraction"] > 0 and (any_gap or r["test_passed"])]
+    candidates = candidates_of(ranking, any_gap)
     chosen = candidates[:confirm] if significant else []
     runs = _confirm(model, effects, {r["effect"]: r["strength"] for r in chosen}, signatures, seed0, gap_cal,
                     cal, base_cal, calibration)
@@ -246,7 +253,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         verdict = best["effect"]
     else:
         verdict = UNEXPLAINED
-    pair = (_pair(model, effects, signatures, ranking, gap_cal, cal, base_cal, before_cal, calibration, seed0)
+    # the pair from the candidates only: below the overall threshold, effects that passed their tests
+    pair = (_pair(model, effects, signatures, candidates, gap_cal, cal, base_cal, before_cal, calibration, seed0)
             if verdict == UNEXPLAINED and confirm > 0 else None)  # confirm 0: a ranking, no confirming runs
     if pair is not None:
         pair["holdout_z_after"] = z_scores(obs["holdout"], _shifted(hold["mean"], _difference(
