@@ -82,3 +82,13 @@ def test_below_the_overall_threshold_only_effects_that_passed_their_test_are_can
                {"effect": "c", "predicted_explained_fraction": 0.0, "test_passed": True}]
     assert [r["effect"] for r in candidates_of(ranking, any_gap=False)] == ["b"]  # so no pair can be made
     assert [r["effect"] for r in candidates_of(ranking, any_gap=True)] == ["a", "b"]
+
+
+def test_an_effect_seen_by_its_own_test_alone_is_not_told_from_the_packing_scatter():
+    from tidem.gap.diagnose import unresolved_alternatives
+    separated = {"not_separable_from": ["rolling_resistance"]}
+    assert unresolved_alternatives(separated, True, 3.1, 2.9) == ["rolling_resistance"]
+    assert unresolved_alternatives({"not_separable_from": []}, False, 1.78, 2.89) == \
+        ["the packing scatter (overall gap index 1.78 below 2.89)"]
+    assert consistent_verdict("wall_friction", unresolved_alternatives(None, False, 1.2, 2.0)) == \
+        "consistent with wall_friction, not separable from the packing scatter (overall gap index 1.20 below 2.00)"

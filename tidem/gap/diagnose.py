@@ -36,7 +36,9 @@ else the confirmed effect explaining the largest share, if that share is at leas
 MIN_EXPLAINED and the effect passed its test (below the overall threshold only effects that
 passed are confirmed); else "unexplained". A named effect that the observation does not
 tell from another registered effect or an unregistered change of the sample (one run each,
-tidem/gap/probes.py) reads "consistent with <effect>, not separable from <alternatives>";
+tidem/gap/probes.py), or whose gap passed its own test while the overall gap index stays
+inside the packing scatter, reads "consistent with <effect>, not separable from
+<alternatives>" (the packing scatter among them): a confident name needs both tests;
 `separation` gives each alternative's loss difference and flags a fit at its range's edge.
 """
 from __future__ import annotations
@@ -84,6 +86,14 @@ def candidates_of(ranking: list[dict], any_gap: bool) -> list[dict]:
     """The ranking's rows that may be confirmed, named or paired: a positive predicted share
     and, when the overall gap index is below its threshold, a passed matched test."""
     return [r for r in ranking if r["predicted_explained_fraction"] > 0 and (any_gap or r["test_passed"])]
+
+
+def unresolved_alternatives(separated: dict | None, any_gap: bool, gap: float, threshold: float) -> list[str]:
+    """What the leading effect is not told apart from: the alternatives its separation could
+    not exclude and, when the overall gap index is below its threshold, the packing scatter
+    (the effect's own test alone gives no confident name)."""
+    scatter = [] if any_gap else [f"the packing scatter (overall gap index {gap:.2f} below {threshold:.2f})"]
+    return (separated["not_separable_from"] if separated else []) + scatter
 
 
 def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict, seed: int, gap: dict,
@@ -271,10 +281,11 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                                       gap_cal, cal["scale"]), "range": [0.0, 1.0]}
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
     separated = separation(lead, fits, kinds) if lead is not None else None
-    if verdict in effects and separated["not_separable_from"]:
-        verdict = consistent_verdict(verdict, separated["not_separable_from"])
-    if separated is not None and separated["not_separable_from"]:
-        sentence = f"{consistent_verdict(lead, separated['not_separable_from'])}; {sentence}"
+    unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)
+    if verdict in effects and unresolved:
+        verdict = consistent_verdict(verdict, unresolved)
+    if lead is not None and unresolved:
+        sentence = f"{consistent_verdict(lead, unresolved)}; {sentence}"
     gap_before = gap_index(before_hold)
     after_z = (pair["holdout_z_after"] if pair is not None and verdict == " + ".join(pair["effects"])
                else ranking[0]["holdout_z_after"] if ranking and "holdout_z_after" in ranking[0]
