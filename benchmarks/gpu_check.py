@@ -1,4 +1,4 @@
-"""The GPU check of issue 11, one bounded script: the CUDA backend on the dense
+"""The GPU check, one bounded script: the CUDA backend on the dense
 100,000-sphere packing and on the paper-scale soil direct shear apparatus, with an
 estimate of the paper's test time.
 
