@@ -123,12 +123,12 @@ def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict,
     return results
 
 
-def _pair(model: ModelRuns, effects: dict, signatures: dict, ranking: list, gap: dict, cal: dict, base_cal: dict,
+def _pair(model: ModelRuns, effects: dict, signatures: dict, candidates: list, gap: dict, cal: dict, base_cal: dict,
           before: float, calibration: list, seed: int) -> dict | None:
-    """The two candidates (rows of the ranking) with the largest predicted shares fitted
+    """The first two candidates (candidates_of, largest predicted share first) fitted
     jointly (tidem/gap/which.py: fit_pair) and confirmed by one run with both switched on;
     None with fewer than two candidates or when both set the same case key."""
-    names = [r["effect"] for r in ranking if r["predicted_explained_fraction"] > 0][:2]
+    names = [r["effect"] for r in candidates][:2]
     if len(names) < 2:
         return None
     first, second = (effects[n] for n in names)
@@ -286,6 +286,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         verdict = consistent_verdict(verdict, unresolved)
     if lead is not None and unresolved:
         sentence = f"{consistent_verdict(lead, unresolved)}; {sentence}"
+    if separated is not None and separated["at_edge"]:
+        sentence += f"; {lead}'s fit sits at the top of its range, so its strength is a lower bound"
     gap_before = gap_index(before_hold)
     after_z = (pair["holdout_z_after"] if pair is not None and verdict == " + ".join(pair["effects"])
                else ranking[0]["holdout_z_after"] if ranking and "holdout_z_after" in ranking[0]
