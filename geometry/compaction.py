@@ -52,6 +52,28 @@ def open_box(length: float, width: float, height: float, material: int) -> list:
             rect("side_y1", (0, width, 0), (length, 0, 0), (0, 0, height), material)]
 
 
+def add_rock_material(scene: Scene, soil_id: int, soil_material: Material, rock_material: Material,
+                      interface_friction_deg: float) -> int:
+    """Register the rock's material, its pair with the soil at the interface friction (deg,
+    capped at the soil's) without cohesion; returns its index."""
+    rock_id = scene.add_material(rock_material)
+    scene.materials.set_pair(soil_id, rock_id, friction_deg=min(interface_friction_deg, soil_material.friction_deg),
+                             is_cohesive=False)
+    return rock_id
+
+
+def clump_motion(sim: Simulation, start: dict | None, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each of the `count` clumps' rigid motion since `start` (sim.clump_state() then):
+    rotations (K, 3, 3) and translations (K, 3, m), x_now = rotation @ x_start + translation."""
+    rotations, translations = np.zeros((count, 3, 3)), np.zeros((count, 3))
+    if count:
+        end = sim.clump_state()
+        turn = Rotation.from_quat(np.roll(end["orientation"], -1, axis=1))  # (w, x, y, z) -> (x, y, z, w)
+        rotations = (turn * Rotation.from_quat(np.roll(start["orientation"], -1, axis=1)).inv()).as_matrix()
+        translations = end["position"] - np.einsum("kij,kj->ki", rotations, start["position"])
+    return rotations, translations
+
+
 def compact(soil: Packing, clumps: list[Clump], length: float, width: float, target_height: float,
             soil_material: Material, rock_material: Material, wall_material: Material, *,
             interface_friction_deg: float, stress: float, damping: float = 0.3, timestep_safety: float = 0.5,
@@ -69,10 +91,8 @@ def compact(soil: Packing, clumps: list[Clump], length: float, width: float, tar
     top = float(max(np.max(t) for t in tops if len(t)))
     scene = Scene(gravity=(0.0, 0.0, -9.81), damping=damping, timestep_safety=timestep_safety)
     soil_id = scene.add_material(soil_material)
-    rock_id = scene.add_material(rock_material)
+    rock_id = add_rock_material(scene, soil_id, soil_material, rock_material, interface_friction_deg)
     wall_id = scene.add_material(wall_material)
-    scene.materials.set_pair(soil_id, rock_id, friction_deg=min(interface_friction_deg, soil_material.friction_deg),
-                             is_cohesive=False)
     platen_start = top + 0.01 * top
     for body in open_box(length, width, platen_start * 1.05, wall_id):
         scene.add_wall(body)
@@ -105,12 +125,7 @@ def compact(soil: Packing, clumps: list[Clump], length: float, width: float, tar
     if not converged:
         raise RuntimeError(f"compaction did not come to rest in {max_steps} steps (platen at {height:.4f} m, "
                            f"stress error {error:.2e}, unbalanced force {ratio:.2e})")
-    rotations, translations = np.zeros((len(clumps), 3, 3)), np.zeros((len(clumps), 3))
-    if clumps:
-        end = sim.clump_state()
-        turn = Rotation.from_quat(np.roll(end["orientation"], -1, axis=1))  # (w, x, y, z) -> (x, y, z, w)
-        rotations = (turn * Rotation.from_quat(np.roll(start["orientation"], -1, axis=1)).inv()).as_matrix()
-        translations = end["position"] - np.einsum("kij,kj->ki", rotations, start["position"])
+    rotations, translations = clump_motion(sim, start, len(clumps))
     contacts = sim.contacts()
     bodies = len(soil) + len(clumps)
     report = {"steps": sim.step_count, "dt": sim.dt, "platen_height": height, "target_height": target_height,

@@ -13,11 +13,11 @@ Steps (all from the case's seed, so a build is deterministic):
    then the soil is scaled to what fills the box at the void ratio reached and
    compacted once more (the report says the target was missed); what still
    stands above H is trimmed (soil spheres with centres above H, blocks with
-   centroids above H). With `preparation = "growth"` (soil samples), steps 3-4 are
-   radius growth instead (geometry/growth.py): the cloud placed in the box itself
-   at a fraction of the radii, grown to full size under gravity and settled; when
-   the target is denser than the growth can go (it jams), built again with less
-   soil.
+   centroids above H). With `preparation = "growth"`, steps 2-4 are radius growth
+   instead (geometry/growth.py): the blocks placed in the box itself, the soil cloud
+   around them at a fraction of the radii, grown to full size under gravity (the
+   rigid blocks keep theirs) and settled; when the target is denser than the growth
+   can go (it jams), built again with less soil.
 
 Rock content is block volume / sample volume (L W H). The void ratio is
 (sample volume - solid volume) / solid volume, solids being the soil spheres
@@ -42,12 +42,12 @@ import trimesh
 from scipy.spatial import ConvexHull
 
 from geometry.cloud import random_cloud
-from geometry.compaction import Clump, compact
+from geometry.compaction import Clump, Compacted, compact
 from geometry.filling import fill_polyhedron, protrusion
 from geometry.gradation import Gradation, draw_blocks
 from geometry.growth import grow
 from geometry.packing_file import checked_packing, coordination_number, file_digest, hull_blocks, packing_path
-from geometry.placement import place_blocks
+from geometry.placement import PlacementError, place_blocks
 from geometry.polyhedra import BlockShape, block_size, equivalent_diameter, random_polyhedron
 from tidem.case import Case
 from tidem.case_scene import preparation_materials, preparation_stress
@@ -119,7 +119,16 @@ def build_sample(case: Case, progress=None) -> Sample:
     soil_solid = (volume - block_volume) / (1 + soil.void_ratio)
     cloud_height = (block_volume + soil_solid / CLOUD_SOLID_FRACTION) / area
     say(f"placing {len(blocks)} blocks")
-    blocks = place_blocks(blocks, (0, 0, 0), (box.length, box.width, cloud_height), rock.clearance, rng)
+    growth = soil.preparation == "growth"  # the blocks go into the box itself, the soil grows around them
+    try:
+        blocks = place_blocks(blocks, (0, 0, 0), (box.length, box.width, box.height if growth else cloud_height),
+                              rock.clearance, rng)
+    except PlacementError as error:
+        if not growth:
+            raise
+        raise PlacementError(f'{error}. [soil] preparation = "growth" places the blocks in the box itself, at '
+                             f'random: it needs a box several block sizes wide and a wide grading; "deposition" '
+                             f'places them in a taller column') from None
     clumps, protrusions = [], []
     for k, block in enumerate(blocks):
         centers, radii = fill_polyhedron(block, rock.radius_min, rock.radius_max, rng)
@@ -133,16 +142,14 @@ def build_sample(case: Case, progress=None) -> Sample:
     materials = preparation_materials(case)
     cloud_seed = int(rng.integers(2 ** 31))
     geometry_seconds = time.perf_counter() - started
-    if soil.preparation == "growth":
-        return _grown_sample(case, materials, soil_solid, cloud_seed, started, geometry_seconds, say)
+    if growth:
+        grown = _grown(case, materials, blocks, clumps, soil_solid, cloud_seed, say)
+        return _finished(case, grown, blocks, protrusions, started, geometry_seconds)
     for attempt in (1, 2):
         say(f"loose cloud of soil spheres ({soil_solid:.4g} m3 of solids)")
         cloud = random_cloud((0, 0, 0), (box.length, box.width, cloud_height), (soil.radius_min, soil.radius_max),
                              seed=cloud_seed, obstacles=blocks, solid_volume=soil_solid)
-        missing = soil_solid - float(np.sum(4 / 3 * np.pi * cloud.radii ** 3))
-        if missing > 0:
-            raise RuntimeError(f"the loose cloud holds {missing:.3g} m3 less soil than the target "
-                               f"({soil_solid:.3g} m3)")
+        _check_cloud(cloud, soil_solid)
         say(f"compacting {len(cloud)} soil spheres and {len(clumps)} blocks "
             f"({sum(len(c.radii) for c in clumps)} member spheres)")
         compacted = compact(
@@ -156,11 +163,26 @@ def build_sample(case: Case, progress=None) -> Sample:
         # at the void ratio it did reach, then compact again
         soil_solid *= (volume - block_volume) / (area * compacted.platen_height - block_volume)
     compacted.report["passes"] = attempt
+    return _finished(case, compacted, blocks, protrusions, started, geometry_seconds)
+
+
+def _check_cloud(cloud: Packing, soil_solid: float) -> None:
+    """RuntimeError when the loose cloud (radii at full size) holds less than soil_solid (m3),
+    beyond rounding."""
+    missing = soil_solid - float(np.sum(4 / 3 * np.pi * cloud.radii ** 3))
+    if missing > 1e-9 * soil_solid:
+        raise RuntimeError(f"the loose cloud holds {missing:.3g} m3 less soil than the target ({soil_solid:.3g} m3)")
+
+
+def _finished(case: Case, compacted: Compacted, blocks: list, protrusions: list, started: float,
+              geometry_seconds: float) -> Sample:
+    """The prepared sample: the blocks moved as their clumps did, what stands above the box
+    trimmed, and its report (times in s since `started`)."""
     for k, block in enumerate(blocks):
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = compacted.rotations[k], compacted.translations[k]
         block.apply_transform(transform)
-    packing, blocks = _trimmed(compacted.packing, blocks, box.height)
+    packing, blocks = _trimmed(compacted.packing, blocks, case.box.height)
     report = _report(case, Sample(packing, blocks, {}), compacted.report)
     if protrusions:
         report["protrusion_max"] = max(protrusions)
@@ -169,36 +191,33 @@ def build_sample(case: Case, progress=None) -> Sample:
     return Sample(packing, blocks, report)
 
 
-def _grown_sample(case: Case, materials: tuple, soil_solid: float, cloud_seed: int, started: float,
-                  geometry_seconds: float, say) -> Sample:
-    """A soil sample prepared by radius growth in the box (geometry/growth.py): the spheres
-    placed at random at CLOUD_SOLID_FRACTION of the box's volume, grown to the solid volume of
-    the target void ratio; when the packing jams first, built again (GROWTH_ATTEMPTS in all)
-    with the soil the scale it reached holds, less 3 %."""
-    box, soil = case.box, case.soil
-    volume = box.length * box.width * box.height
+def _grown(case: Case, materials: tuple, blocks: list, clumps: list[Clump], soil_solid: float, cloud_seed: int,
+           say) -> Compacted:
+    """Radius growth in the box (geometry/growth.py) around the placed blocks: the soil
+    spheres placed at random at CLOUD_SOLID_FRACTION of the space the blocks leave, grown to
+    the solid volume of the target void ratio; when the packing jams first, grown again
+    (GROWTH_ATTEMPTS in all) with the soil the scale it reached holds, less 3 %."""
+    box, soil, rock = case.box, case.soil, case.rock
+    space = box.length * box.width * box.height - float(sum(b.volume for b in blocks))
+    soil_material, rock_material, wall_material = materials
     for attempt in range(1, GROWTH_ATTEMPTS + 1):
-        scale = min(1.0, (CLOUD_SOLID_FRACTION * volume / soil_solid) ** (1 / 3))
+        scale = min(1.0, (CLOUD_SOLID_FRACTION * space / soil_solid) ** (1 / 3))
         say(f"random cloud at {scale:.3f} of the radii ({soil_solid:.4g} m3 of solids at full size)")
         cloud = random_cloud((0, 0, 0), (box.length, box.width, box.height),
                              (scale * soil.radius_min, scale * soil.radius_max), seed=cloud_seed,
-                             solid_volume=scale ** 3 * soil_solid)
+                             obstacles=blocks, solid_volume=scale ** 3 * soil_solid)
         full = Packing(cloud.centers, cloud.radii / scale, None)
-        soil_material, _, wall_material = materials
-        say(f"growing {len(full)} soil spheres")
+        _check_cloud(full, soil_solid)
+        say(f"growing {len(full)} soil spheres around {len(clumps)} blocks")
         grown = grow(full, box.length, box.width, box.height, soil_material, wall_material, start_scale=scale,
-                     stress=preparation_stress(case), progress=say)
+                     stress=preparation_stress(case), clumps=clumps, rock_material=rock_material,
+                     interface_friction_deg=rock.interface_friction_deg, progress=say)
         if grown.report["full_size"]:
-            break
+            grown.report["passes"] = attempt
+            return grown
         soil_solid *= grown.report["scale_reached"] ** 3 * 0.97
-    else:
-        raise RuntimeError(f"radius growth jammed in each of {GROWTH_ATTEMPTS} attempts: lower [soil] "
-                           f"preparation_friction_deg or raise void_ratio")
-    grown.report["passes"] = attempt
-    packing, _ = _trimmed(grown.packing, [], box.height)
-    report = _report(case, Sample(packing, [], {}), grown.report)
-    report.update({"geometry_seconds": geometry_seconds, "build_seconds": time.perf_counter() - started})
-    return Sample(packing, [], report)
+    raise RuntimeError(f"radius growth jammed in each of {GROWTH_ATTEMPTS} attempts: lower [soil] "
+                       f"preparation_friction_deg or raise void_ratio")
 
 
 def _trimmed(packing: Packing, blocks: list, height: float) -> tuple[Packing, list]:

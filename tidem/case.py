@@ -238,9 +238,6 @@ def _check_consistency(case: Case) -> None:
                         f"2 x radius_min = {2 * soil.radius_min} m, or spheres leak out between the boxes")
     if rock.content > 0 and not case.sample.file:
         _check_rock(rock, box)
-        if soil.preparation == "growth":
-            raise CaseError('[soil] preparation = "growth" is for soil samples ([rock] content = 0): rigid blocks '
-                            'do not grow; use "deposition"')
     smallest = min(box.length, box.width, box.height / 2)
     if smallest < 4 * soil.radius_max:
         raise CaseError(f"[box] is too small for the particles: the smallest box dimension (half height "

@@ -2,10 +2,15 @@
 made with strong rolling resistance is told from cohesion, named, and its held-out gap
 shrinks (expected to fail since the significance threshold became the seeds' largest null
 gap: see its mark); a null twin (another seed, noise, no effect) has no significant gap; a
-tiny S-RM twin whose blocks crush is named, and its held-out gap shrinks. The soil sample's
-seed scatter is 16 % on the peaks, with heavy tails."""
+tiny S-RM twin whose blocks crush is named, and its held-out gap shrinks; an effect beside a
+shifted nuisance parameter is named with the parameter fitted; a pre-peak mismatch beside an
+effect is attributed by part. The soil sample's seed scatter is 16 % on the peaks, with heavy
+tails."""
 import json
+import re
 
+import numpy as np
+import pandas as pd
 import pytest
 
 from tidem.gap.diagnose import NO_GAP, diagnose
@@ -101,3 +106,56 @@ def test_a_stiffness_mismatch_is_fitted_as_a_nuisance_not_named_as_an_effect(cac
     assert fitted["value"] > 80.0, d["nuisance"]  # more than half way from 40 towards 120
     assert d["verdict"] in (NO_GAP, "unexplained"), (d["verdict"], d["ranking"])
     assert set(d["power"]) == set(EFFECTS)
+
+
+@pytest.mark.slow  # about 5 min here (some 30 tiny runs)
+def test_a_wall_friction_twin_with_stiffer_grains_gets_its_stiffness_fitted_and_no_confident_wrong_name(
+        cache, tmp_path):
+    """Real data differ from the model in an unmodelled effect and in a parameter the user
+    is unsure of at once: a twin with rough walls (35 deg against 8) and grains 3 x stiffer
+    (120 MPa against 40). With the modulus a nuisance parameter, the fit moves it up by many
+    of its standard errors and wall friction passes its own test; on this 200-sphere sample
+    the overall gap stays inside the heavy tail of the seeds' null gaps, so no effect may be
+    named with confidence. Measured: modulus 62 +- 3.7 MPa, wall friction's statistic 10.3
+    against 3.8, cohesion leading at the top of its range, overall index 3.05 against one
+    seed's null gap of 6.61: "consistent with cohesion, not separable from the packing scatter"."""
+    index = make_twin(BASE, {"wall.friction_deg": 35.0, "soil.young_mpa": 120.0}, tmp_path / "twin",
+                      {"effect": "wall_friction"}, noise=0.02, cache=cache, jobs=2)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=["wall_friction", "cohesion"], seeds=3,
+                 noise=0.02, cache=cache, jobs=2, confirm=1, nuisance=["soil.young_mpa=20:200"],
+                 nuisance_evaluations=2)
+    fitted = d["nuisance"]["parameters"]["soil.young_mpa"]
+    assert fitted["value"] - 40.0 > 3.0 * fitted["std"], d["nuisance"]
+    assert d["tests"]["wall_friction"]["passed"], d["tests"]
+    wrong = {"cohesion"}
+    assert d["verdict"] not in wrong, (d["verdict_text"], d["gap_calibration"], d["significance_threshold"])
+    # the probe that softens the grains sets the fitted modulus: left out, with its reason
+    assert any("soil.young_mpa" in reason for reason in d["probes_left_out"].values()), d["probes_left_out"]
+
+
+@pytest.mark.slow  # about 4 min here (some 12 tiny runs)
+@pytest.mark.xfail(strict=True, reason="on this 200-sphere sample cohesion at the top of its range moves the peak part "
+                   "by 1.15 scatter units: overall gap index 1.09 against 4.77, no significant gap, wall friction "
+                   "ranked first (the by-part logic itself: tests/gap/test_parts.py)")
+def test_a_pre_peak_mismatch_beside_an_effect_is_attributed_by_part(cache, tmp_path):
+    """Observed curves as real data carry them: a twin with strong cohesion (60 kPa against 0,
+    the top of its range, an effect on the peak) whose start is half as stiff as the model's
+    (its shear stress halved up to 0.8 % of strain, blended back by 1.2 %, as a bedding error
+    in the apparatus would make; nothing in the registry does that). Cohesion explains the
+    peak's part of the gap; the pre-peak part stays unexplained, and the sentence says so."""
+    index = make_twin(BASE, {"soil.cohesion_kpa": 60.0}, tmp_path / "twin", {"effect": "cohesion"},
+                      noise=0.02, cache=cache, jobs=2)
+    for path in sorted((tmp_path / "twin").glob("observed_sigma_*.csv")):
+        frame = pd.read_csv(path)
+        strain = frame["shear_strain"].to_numpy()
+        assert strain[np.argmax(frame["shear_stress"].to_numpy())] > 0.012  # the peak lies past the mismatch
+        frame["shear_stress"] *= 0.5 + 0.5 * np.clip((strain - 0.008) / 0.004, 0.0, 1.0)
+        frame.to_csv(path, index=False)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=["wall_friction", "cohesion"], seeds=3,
+                 noise=0.02, cache=cache, jobs=2, confirm=1, probes=False)
+    rows = {r["part"]: r for r in d["by_part"] if r["sigma_kpa"] is None}
+    assert d["ranking"][0]["effect"] == "cohesion", d["ranking"]
+    assert rows["pre-peak"]["gap_index"] >= 1.0 and (rows["pre-peak"]["explained"]["cohesion"] or 0.0) < 0.5, rows
+    assert rows["peak"]["explained"]["cohesion"] >= 0.5, rows
+    assert re.search(r"cohesion explains the [^;]*peak.*; the [^;]*pre-peak[^;]* stays? unexplained",
+                     d["verdict_text"]), d["verdict_text"]

@@ -1,12 +1,15 @@
 """Sample preparation by radius growth (geometry/growth.py, `[soil] preparation = "growth"`):
 the spheres reach exactly their full radii, inside the box, without overlapping more than
 the preparation stress allows, and at rest; a target denser than the growth can reach jams
-and is built again looser, as the report says; rock cases are refused."""
+and is built again looser, as the report says; in an S-RM sample the soil grows around rigid
+blocks that keep their member spheres inside them."""
 import numpy as np
 import pytest
 
 from geometry.cloud import random_cloud
 from geometry.growth import grow
+from geometry.placement import PlacementError
+from geometry.polyhedra import face_planes
 from geometry.sample import build_sample
 from tidem.case import CaseError
 from tidem.case_scene import preparation_materials
@@ -51,8 +54,46 @@ def test_a_target_denser_than_growth_reaches_is_built_again_looser():
     assert np.all(sample.packing.radii >= 0.007) and np.all(sample.packing.radii <= 0.011)
 
 
-def test_growth_is_refused_for_a_sample_with_rock():
-    with pytest.raises(CaseError, match=r'preparation = "growth" is for soil samples'):
-        RunSpec(TINY_SRM, {"soil.preparation": "growth"}).case()
+# blocks placed in the box itself need room: a box 3-7 block sizes wide and a wide grading
+GROWN_SRM = {**TINY_SRM, "box": {"length": 0.15, "width": 0.15, "height": 0.12},
+             "soil": {"radius_min": 0.005, "radius_max": 0.008, "preparation_stress_kpa": 10.0,
+                      "preparation": "growth", "void_ratio": 0.9},
+             "rock": {**TINY_SRM["rock"], "content": 0.2, "sieve_sizes": [0.02, 0.045], "size_measure": "equivalent",
+                      "radius_min": 0.003, "radius_max": 0.005}}
+
+
+@pytest.mark.slow  # about 1,900 spheres and 31 blocks grown, 28 s here; python -m pytest -m slow
+def test_srm_soil_grows_around_rigid_blocks_that_keep_their_spheres_inside():
+    sample = build_sample(RunSpec(GROWN_SRM).case())
+    r, packing = sample.report, sample.packing
+    assert r["compaction"]["method"] == "growth" and r["compaction"]["full_size"]
+    assert r["compaction"]["unbalanced_force"] < 0.02
+    # the blocks were placed in the box and none was trimmed: the rock content is the drawn one
+    assert r["blocks"] == len(sample.blocks) >= 10 and abs(r["rock_content"] - 0.2) < 0.01
+    # the soil drawn fills the space the blocks leave at the target void ratio; it settles a
+    # little below the lid, denser (0.868 for 0.9 here)
+    free = packing.clumps < 0
+    space = 0.15 * 0.15 * 0.12 - sum(b.volume for b in sample.blocks)
+    assert np.sum(4 / 3 * np.pi * packing.radii[free] ** 3) == pytest.approx(space / 1.9, rel=0.01)
+    assert 0.8 < r["soil_matrix_void_ratio"] <= 0.92 and 0.95 * 0.12 < r["sample_height"] <= 0.12 + 1e-12
+    assert np.all(packing.radii[free] >= 0.005) and np.all(packing.radii[free] <= 0.008)
+    assert np.all(packing.radii[~free] >= 0.003) and np.all(packing.radii[~free] <= 0.005)  # blocks do not grow
+    for k, block in enumerate(sample.blocks):
+        # each block moved as its clump did: its member spheres still lie inside it
+        normals, offsets = face_planes(block)
+        members = packing.clumps == k
+        reach = packing.centers[members] @ normals.T - offsets + packing.radii[members, None]
+        assert reach.max() < 1e-9
+    c, radius = packing.centers, packing.radii
+    gap = np.linalg.norm(c[:, None] - c[None], axis=2) - (radius[:, None] + radius[None])
+    same_body = (packing.clumps[:, None] == packing.clumps[None]) & ~free[:, None]
+    gap[same_body] = np.inf
+    np.fill_diagonal(gap, np.inf)
+    assert gap.min() > -0.01 * radius.min()  # at rest under its weight: overlaps far below 1 % of a radius
+
+
+def test_blocks_too_large_for_growth_in_the_box_get_a_clear_error():
+    with pytest.raises(PlacementError, match=r'"growth" places the blocks in the box itself.*"deposition"'):
+        build_sample(RunSpec(TINY_SRM, {"soil.preparation": "growth"}).case())
     with pytest.raises(CaseError, match=r"preparation"):
         RunSpec(TINY, {"soil.preparation": "pluviation"}).case()
