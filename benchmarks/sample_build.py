@@ -1,22 +1,48 @@
-"""Time the stages of a sample build: python benchmarks/sample_build.py CASE.toml [COMPACTION_STEPS].
+"""Time the stages of a sample build:
+python benchmarks/sample_build.py CASE.toml [COMPACTION_STEPS] [--record RESULTS.json].
 
 Runs geometry.sample.build_sample and stamps each progress message; with
 COMPACTION_STEPS it stops once the compaction has run that many steps and
 prints the time per step (for paper-scale samples that would take hours on a CPU).
+With --record, a finished build's row (spheres, steps, density reached, wall time)
+replaces the case's row in RESULTS.json (docs/results/sample-builds.json feeds the
+README's results table).
 """
-import sys
+import argparse
+import json
 import time
+from pathlib import Path
 
 from geometry.sample import build_sample
 from tidem.case import load_case
 from tidem.engine import backend
+from tidem.stamp import measured
+from tidem.io_atomic import atomic_write_text
 
 
 class Enough(Exception):
     pass
 
 
-def main(path: str, compaction_steps: int | None) -> None:
+def build_row(case_name: str, report: dict) -> dict:
+    """The result row of a finished build from its sample report (geometry/sample.py)."""
+    keys = ("spheres", "soil_spheres", "rock_spheres", "blocks", "sample_height", "void_ratio",
+            "soil_matrix_void_ratio", "void_ratio_target", "rock_content", "build_seconds")
+    compaction = report["compaction"]
+    return {"case": case_name, **{k: report.get(k) for k in keys}, "method": compaction.get("method", "deposition"),
+            "steps": compaction["steps"], "passes": compaction.get("passes"),
+            "coordination_number": compaction["coordination_number"]}
+
+
+def record(path: Path, row: dict) -> None:
+    """Replace the case's row in the result file `path` (kept rows keep their own stamps)."""
+    data = json.loads(path.read_text()) if path.exists() else {"rows": []}
+    rows = [r for r in data["rows"] if r["case"] != row["case"]] + [{**row, "measured": measured()}]
+    data = {"measured": measured(), "rows": sorted(rows, key=lambda r: r["case"])}
+    atomic_write_text(path, json.dumps(data, indent=2))
+
+
+def main(path: str, compaction_steps: int | None, record_path: str | None = None) -> None:
     backend.init("auto")
     case = load_case(path)
     start = time.perf_counter()
@@ -37,6 +63,8 @@ def main(path: str, compaction_steps: int | None) -> None:
     try:
         sample = build_sample(case, progress)
         print(sample.report)
+        if record_path:
+            record(Path(record_path), build_row(case.name, sample.report))
     except Enough:
         first_time, _, first_message = next(s for s in stamps if s[1] == "compaction")
         last_time, _, last_message = stamps[-1]
@@ -47,4 +75,9 @@ def main(path: str, compaction_steps: int | None) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else None)
+    parser = argparse.ArgumentParser()
+    parser.add_argument("case")
+    parser.add_argument("compaction_steps", nargs="?", type=int, help="stop the compaction after this many steps")
+    parser.add_argument("--record", metavar="RESULTS.json", help="write the finished build's row there")
+    args = parser.parse_args()
+    main(args.case, args.compaction_steps, args.record)

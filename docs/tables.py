@@ -124,6 +124,11 @@ def results_table() -> str:
         rows.append(f"| box-size study, {b['case']} (`study box-size`, boxes of {sizes} mean diameters, "
                     f"{joined(str(r['seeds']) for r in b['rows'])} packings) | {stamp(b)} | phi {phis} deg "
                     f"(95 %), c {cs} kPa: docs/running.md |")
+    builds = RESULTS / "sample-builds.json"
+    if builds.exists():
+        for r in load(builds)["rows"]:
+            rows.append(f"| sample build, {r['case']} ({r['method']}, `benchmarks/sample_build.py`) | {stamp(r)} | "
+                        f"{_built(r)} in {r['build_seconds'] / 60:.1f} min, {r['steps']:,} steps |")
     for path in sorted(RESULTS.glob("validate-*.json")):
         v = load(path)
         right = sum(t["correct"] for t in v["twins"])
@@ -134,6 +139,27 @@ def results_table() -> str:
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
                     f"({v['case']}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
                     f"size can show at all: the power table in docs/gap-diagnosis.md |")
+    return "\n".join(rows)
+
+
+def _built(r: dict) -> str:
+    """What a build made: spheres, blocks, the density and rock content it reached."""
+    what = f"{r['spheres']:,} spheres"
+    if r["blocks"]:
+        return (f"{what} ({r['rock_spheres']:,} in {r['blocks']} blocks), rock content {100 * r['rock_content']:.1f} %, "
+                f"e {r['void_ratio']:.3f} (soil matrix {r['soil_matrix_void_ratio']:.3f}, asked "
+                f"{r['void_ratio_target']:g})")
+    return f"{what}, e {r['void_ratio']:.3f} (asked {r['void_ratio_target']:g})"
+
+
+def sample_builds_table() -> str:
+    """docs/samples.md: the recorded sample builds (benchmarks/sample_build.py --record)."""
+    rows = ["| case | preparation | built | steps | sample height (m) | coordination | build time | measured |",
+            "|---|---|---|---|---|---|---|---|"]
+    for r in load(RESULTS / "sample-builds.json")["rows"]:
+        rows.append(f"| {r['case']} | {r['method']}, {r['passes']} pass{'es' if r['passes'] != 1 else ''} | {_built(r)} | "
+                    f"{r['steps']:,} | {r['sample_height']:.3f} | {r['coordination_number']:.2f} | "
+                    f"{r['build_seconds'] / 60:.1f} min | {stamp(r)} |")
     return "\n".join(rows)
 
 
@@ -405,6 +431,7 @@ TABLES = {  # file -> {table name: its maker}
     "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
     "docs/gap-diagnosis.md": {"validation": validation_table},
+    "docs/samples.md": {"sample-builds": sample_builds_table},
 }
 
 
