@@ -98,6 +98,12 @@ def results_table() -> str:
         rows.append(f"| speed, the direct shear test in both engines on the same sample (`benchmarks/suite.py`, "
                     f"soil-quick in boxes of {boxes} m, {sizes} spheres, {tests['threads']} threads both) | "
                     f"{stamp(tests)} | whole test {whole} YADE's speed; shear phase {shear} |")
+    for path in sorted(SUITE.parent.glob("shear_test_*.json")):  # single direct shear tests outside the suite run
+        t = load(path)
+        rows.append(f"| speed, the direct shear test in both engines on the same sample (`benchmarks/shear_test.py`, "
+                    f"soil-quick in a box of {t_box(t):g} m, {t['n_particles']:,} spheres, sheared to "
+                    f"{100 * t['shear_strain_end']:g} %, {t['threads']} threads both) | {stamp(t)} | whole test "
+                    f"{t['test_ratio']:.1f}x YADE's speed; shear phase {t['shear_ratio']:.1f}x |")
     for scene in ("compact block, generator order", "compact block, shuffled"):
         chosen = [r for r in suite["packings"] if r["scene"] == scene and r["ratio"]]
         if chosen:
