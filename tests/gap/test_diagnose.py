@@ -127,8 +127,8 @@ def test_a_wall_friction_twin_with_stiffer_grains_gets_its_stiffness_fitted_and_
     fitted = d["nuisance"]["parameters"]["soil.young_mpa"]
     assert fitted["value"] - 40.0 > 3.0 * fitted["std"], d["nuisance"]
     assert d["tests"]["wall_friction"]["passed"], d["tests"]
-    wrong = {"cohesion"}
-    assert d["verdict"] not in wrong, (d["verdict_text"], d["gap_calibration"], d["significance_threshold"])
+    # no confident wrong name: a bare "cohesion" verdict would be one
+    assert d["verdict"] != "cohesion", (d["verdict_text"], d["gap_calibration"], d["significance_threshold"])
     # the probe that softens the grains sets the fitted modulus: left out, with its reason
     assert any("soil.young_mpa" in reason for reason in d["probes_left_out"].values()), d["probes_left_out"]
 
