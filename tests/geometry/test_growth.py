@@ -62,7 +62,7 @@ GROWN_SRM = {**TINY_SRM, "box": {"length": 0.15, "width": 0.15, "height": 0.12},
                       "radius_min": 0.003, "radius_max": 0.005}}
 
 
-@pytest.mark.slow  # about 1,900 spheres and 31 blocks grown, 28 s here; python -m pytest -m slow
+@pytest.mark.slow  # 1,787 spheres (928 soil) and 31 blocks grown, 28 s here; python -m pytest -m slow
 def test_srm_soil_grows_around_rigid_blocks_that_keep_their_spheres_inside():
     sample = build_sample(RunSpec(GROWN_SRM).case())
     r, packing = sample.report, sample.packing
