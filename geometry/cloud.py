@@ -36,22 +36,19 @@ def random_cloud(lower, upper, radius_range: tuple[float, float], count: int | N
     hull_centers = np.array([m.centroid for m in obstacles]).reshape(-1, 3)
     hull_radii = np.array([np.max(np.linalg.norm(m.vertices - m.centroid, axis=1)) for m in obstacles])
     misses = 0
+    draws = _unit_draws(rng)
+    low, high = lo.tolist(), hi.tolist()
     while len(radii) < len(wanted) and misses < max_tries * len(wanted):
-        r = wanted[len(radii)]
-        c = rng.uniform(lo + r, hi - r)
-        key = tuple((c // cell).astype(int))
-        clear = True
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    for k in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
-                        if np.sum((centers[k] - c) ** 2) < (radii[k] + r) ** 2:
-                            clear = False
-                            break
-        if clear:
-            for k in np.flatnonzero(np.sum((hull_centers - c) ** 2, axis=1) < (hull_radii + r) ** 2):
+        r = float(wanted[len(radii)])
+        # rng.uniform(lo + r, hi - r), drawn in blocks: the same numbers
+        c = [(a + r) + ((b - r) - (a + r)) * u for a, b, u in zip(low, high, next(draws))]
+        key = tuple(int(v // cell) for v in c)
+        clear = not _overlaps_a_sphere(grid, centers, radii, c, r, key)
+        if clear and len(obstacles):
+            point = np.array(c)
+            for k in np.flatnonzero(np.sum((hull_centers - point) ** 2, axis=1) < (hull_radii + r) ** 2):
                 normals, offsets = planes[k]
-                if np.max(normals @ c - offsets) < r:
+                if np.max(normals @ point - offsets) < r:
                     clear = False
                     break
         if not clear:
@@ -61,6 +58,30 @@ def random_cloud(lower, upper, radius_range: tuple[float, float], count: int | N
         centers.append(c)
         radii.append(r)
     return Packing(np.array(centers).reshape(-1, 3), np.array(radii), None)
+
+
+def _unit_draws(rng, block: int = 4096):
+    """Triples of rng.random() in the order rng.uniform(low, high) (low + (high - low) u)
+    would draw them, made a block at a time."""
+    while True:
+        yield from rng.random((block, 3)).tolist()
+
+
+_NEIGHBOUR_CELLS = [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)]
+
+
+def _overlaps_a_sphere(grid: dict, centers: list, radii: list, c: list, r: float, key: tuple) -> bool:
+    """Whether a sphere of centre c and radius r (m) overlaps one already placed, looked up in
+    the 27 grid cells around its own (key). Plain floats: a try costs microseconds, and a
+    cloud near jamming makes hundreds of thousands of tries."""
+    x, y, z = c
+    for dx, dy, dz in _NEIGHBOUR_CELLS:
+        for k in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
+            px, py, pz = centers[k]
+            reach = radii[k] + r
+            if (px - x) * (px - x) + (py - y) * (py - y) + (pz - z) * (pz - z) < reach * reach:
+                return True
+    return False
 
 
 def _radii(rng, r_min: float, r_max: float, count: int | None, solid_volume: float | None) -> np.ndarray:
