@@ -4,8 +4,9 @@ it was. Scenes: the mixed scene of test_stepping (cohesive bonds, rolling moment
 clumps, walls with friction, a servo lid; 9,507 steps, serial launch), stepped in the order
 its spheres are given ("mixed": the reference of the engine as it was before it was split
 into modules, 2026-12-15) and sorted by cell, the default ("mixed_cells"); and the benchmark
-scene of a 1,400-sphere bed in cell order (600 steps, the launch chosen by the sample, lanes
-on two threads). Taichi compiles for the host's processor, and processors of other
+scene of a 1,400-sphere bed in cell order (600 steps, the launch chosen by the sample: lanes
+on two threads, serial in a test worker's one thread, the same state bitwise as test_stepping.py
+asserts). Taichi compiles for the host's processor, and processors of other
 instruction sets round some sums differently (a fused multiply-add where the other has two
 roundings), so one reference is kept per kind of processor this project's machines have
 (`data/engine_reference*.npz`, each written with Taichi 1.7.4 by `python -m

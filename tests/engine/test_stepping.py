@@ -65,6 +65,7 @@ def assert_same_state(a: Simulation, b: Simulation) -> None:
         np.testing.assert_array_equal(values, b.contacts()[key], err_msg=key)
 
 
+@pytest.mark.two_threads
 def test_serial_lanes_and_parallel_launches_give_the_same_state_bitwise():
     serial = settle_bond_and_press("serial")
     assert serial.step_count == 9507 and serial.rebuild_count > 10
@@ -74,6 +75,24 @@ def test_serial_lanes_and_parallel_launches_give_the_same_state_bitwise():
         other = settle_bond_and_press(stepping)
         assert other.launch == stepping
         assert_same_state(serial, other)
+
+
+ONE_THREAD_LANES = """
+from tidem.engine import Simulation, backend
+backend.init("cpu")
+from tests.engine.test_stepping import mixed_scene
+try:
+    Simulation(mixed_scene(), stepping="lanes")
+except ValueError as e:
+    print(e)
+"""
+
+
+def test_lanes_on_one_thread_are_refused_with_the_reason():
+    env = {**os.environ, "TI_CPU_MAX_NUM_THREADS": "1"}
+    done = subprocess.run([sys.executable, "-c", ONE_THREAD_LANES], env=env, capture_output=True, text=True,
+                          cwd=Path(__file__).parents[2], check=True)
+    assert "stepping 'lanes'" in done.stdout and "two or more threads (here: cpu, 1 thread(s))" in done.stdout
 
 
 def bed(order: str) -> Packing:
@@ -88,7 +107,8 @@ def bed(order: str) -> Packing:
     return cloud
 
 
-@pytest.mark.slow  # 90 s here; the lanes' bitwise state on a bed is also asserted by test_reference_state.py
+@pytest.mark.slow  # the lanes' bitwise state on a bed is also asserted by test_reference_state.py
+@pytest.mark.two_threads
 def test_lanes_share_a_bed_bitwise_and_are_chosen_only_for_an_ordered_one():
     if backend.cpu_threads() != 2:
         pytest.skip("the bed is sized for two lanes (six chunks); the lanes' bitwise state is tested above")

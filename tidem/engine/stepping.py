@@ -74,6 +74,9 @@ class Stepping:
         self.stepping = stepping or "auto"
         self.serial = self.stepping == "serial"  # compile-time: every loop of the step on one thread
         lanes_possible = cpu and backend.cpu_threads() > 1 and self.stepping in ("auto", "lanes")
+        if stepping == "lanes" and not lanes_possible:
+            raise ValueError(f"stepping 'lanes' runs one lane per CPU thread and needs the CPU backend with two or "
+                             f"more threads (here: {backend.current()}, {backend.cpu_threads()} thread(s))")
         self.lanes = backend.cpu_threads() if lanes_possible else 0
         self.launch = stepping or ("parallel" if not cpu else "lanes" if self.lanes else "serial")
         # the neighbour rebuild, the checks and the benchmark phases: one thread for a small
