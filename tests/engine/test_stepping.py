@@ -138,6 +138,7 @@ np.save(sys.argv[1], np.concatenate([sim.positions(), sim.velocities(), sim.wall
 """
 
 
+@pytest.mark.slow  # compiles the fully optimised kernels in a fresh process: 1 min
 def test_fast_compiled_kernels_give_the_optimised_kernels_state_bitwise(tmp_path):
     states = []
     for fast in ("0", "1"):

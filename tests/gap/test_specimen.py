@@ -66,6 +66,7 @@ def test_runs_are_grouped_by_specimen_state():
                                                                      ({}, (40.0, 60.0))]
 
 
+@pytest.mark.slow  # two sample builds and four shear runs: 2 min on one thread
 def test_a_looser_twins_stated_state_is_what_the_models_sample_reaches(tmp_path):
     """The twin is built looser than the case (e 0.9 asked, above the densest state this
     preparation reaches on the tiny sample) and states its void ratio and height; the model's
