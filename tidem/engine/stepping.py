@@ -11,7 +11,7 @@ arithmetic in the same order and give bitwise the same state (tested).
 
 * ``"lanes"`` (``_advance_in_lanes``), the CPU with two or more threads: one launch for many
   steps, one lane per thread, each lane a fixed contiguous share of every phase's items
-  (whole SUM_CHUNK chunks of spheres), the lanes meeting at spinning barriers before a
+  (an even share of the spheres), the lanes meeting at spinning barriers before a
   phase that reads what other lanes wrote; lane 0 runs the walls. On the 2-core test VM a
   Taichi parallel loop costs 90-180 us to start (an idle virtual CPU halts and must be
   woken), more than a small step's work; spinning lanes pay it once per launch. Inside a
@@ -41,7 +41,7 @@ STEPPINGS = ("serial", "lanes", "parallel")
 SERIAL_MAX_SPHERES = 20000  # up to this size the rebuild runs on one thread and lanes must pay (_choose_launch)
 LANE_STRIDE = 512  # Taichi's CPU range-for gives a thread at least 512 iterations: one lane each
 LANE_SPIN_LIMIT = 10 ** 9  # spins of a lane at a barrier before the launch counts as stalled
-LANES_MIN_CHUNKS = 2  # SUM_CHUNK chunks per lane, at least, for lanes to share the work evenly
+LANES_MIN_CHUNKS = 2  # SUM_CHUNK chunks of spheres per lane, at least, for lanes to pay for their barriers
 # most sphere-table entries whose two spheres lie in different lanes' shares for lanes to
 # pay below SERIAL_MAX_SPHERES (10,000-sphere bed in cell order: 0.017, lanes 1.5x faster
 # than serial; the same bed shuffled: 0.50, lanes 0.95x)
@@ -52,14 +52,13 @@ class Phase(NamedTuple):
     """One loop of the step: ``item(k)`` for every k of `over` ("spheres", "wall_chunks",
     "clumps"; "once": ``item()`` returns 1 when the next step must rebuild). `moves`: item
     returns a squared displacement since the rebuild (m^2), whose maximum the rebuild test
-    reads. `reads_other_lanes`: the items read what other items of the earlier phases wrote
-    (in lanes, a barrier comes first)."""
+    reads. In lanes a barrier comes before every phase but the first: each reads what other
+    lanes' items of the earlier phases wrote."""
 
     name: str
     item: Callable
     over: str
     moves: bool = False
-    reads_other_lanes: bool = True
 
 
 class Stepping:
@@ -94,8 +93,8 @@ class Stepping:
         """The step's phases for this scene (no wall sums without walls, no clump phases
         without clumps)."""
         phases = [Phase("contacts", self._contact_rows, "spheres")]
-        if self.n_faces:  # a lane sums the wall entries of its own spheres: no barrier
-            phases.append(Phase("wall_sums", self._sum_wall_chunk, "wall_chunks", reads_other_lanes=False))
+        if self.n_faces:
+            phases.append(Phase("wall_sums", self._sum_wall_chunk, "wall_chunks"))
         phases.append(Phase("motion", self._move_sphere, "spheres", moves=True))
         if self.n_clumps:
             phases += [Phase("clumps", self._move_clump, "clumps"),
@@ -151,18 +150,12 @@ class Stepping:
 
     @ti.func
     def _lane_share(self, lane, over: ti.template()):
-        """The items [first, end) of `over` that lane owns: whole SUM_CHUNK chunks of spheres
-        (so a lane sums the wall entries of its own spheres), an even share of the clumps."""
-        first, end = 0, 0
-        if ti.static(over == "clumps"):
-            per = (self.n_clumps + self.lanes - 1) // self.lanes
-            first, end = lane * per, ti.min((lane + 1) * per, self.n_clumps)
-        else:
-            per = (self.n_chunks + self.lanes - 1) // self.lanes
-            first, end = lane * per, ti.min((lane + 1) * per, self.n_chunks)
-            if ti.static(over == "spheres"):
-                first, end = ti.min(first * SUM_CHUNK, self.n), ti.min(end * SUM_CHUNK, self.n)
-        return ti.Vector([first, end])
+        """The items [first, end) of `over` that lane owns: an even share of the spheres, of the
+        SUM_CHUNK chunks of spheres (whose wall sums, read after a barrier, may hold other
+        lanes' spheres) or of the clumps."""
+        count = ti.static(self._items(over))
+        per = (count + self.lanes - 1) // self.lanes
+        return ti.Vector([ti.min(lane * per, count), ti.min((lane + 1) * per, count)])
 
     @ti.func
     def _lane_barrier(self, passed):
@@ -205,7 +198,7 @@ class Stepping:
                         phase = ti.static(self.step_phases[p])
                         if ti.static(phase.over == "once"):
                             self.lane_moved[lane] = moved
-                        if ti.static(p > 0 and phase.reads_other_lanes):
+                        if ti.static(p > 0):
                             passed = self._lane_barrier(passed)
                         if ti.static(phase.over == "once"):
                             if lane == 0:
@@ -252,7 +245,7 @@ class Stepping:
         if self.n > SERIAL_MAX_SPHERES:
             self.launch = "lanes"  # the crossing is not measured (it would read the table back each rebuild)
             return
-        share = -(-self.n_chunks // self.lanes) * SUM_CHUNK
+        share = -(-self.n // self.lanes)
         counts = self.sphere_count.to_numpy()
         rows = np.repeat(np.arange(self.n) // share, counts)
         partners = self.sphere_contacts.frictional.partner.to_numpy()[:len(rows)] // share
