@@ -25,8 +25,8 @@ or a small sample steps serially; above SERIAL_MAX_SPHERES lanes; in between lan
 the sphere order keeps contacts within a lane (a lane reading spheres that another lane has
 just moved waits for their cache lines). Measured with 2 threads: the 10,000-sphere bed in
 cell order 1.5-1.6x faster in lanes than serially, the same bed shuffled 0.95x, the
-100,000 bed 1.3x the parallel launches, the quick shear samples (spheres in the order they
-were built) 0.45-0.75x: those step serially.
+100,000 bed 1.3x the parallel launches, the quick shear samples in the order they were built
+0.45-0.75x (serially, then), and in the engine's cell order, with even shares, 1.3-1.4x.
 """
 from typing import Callable, NamedTuple
 
@@ -34,14 +34,15 @@ import numpy as np
 import taichi as ti
 
 from tidem.engine import backend
-from tidem.engine.forces import SUM_CHUNK
 from tidem.engine.types import real
 
 STEPPINGS = ("serial", "lanes", "parallel")
 SERIAL_MAX_SPHERES = 20000  # up to this size the rebuild runs on one thread and lanes must pay (_choose_launch)
 LANE_STRIDE = 512  # Taichi's CPU range-for gives a thread at least 512 iterations: one lane each
 LANE_SPIN_LIMIT = 10 ** 9  # spins of a lane at a barrier before the launch counts as stalled
-LANES_MIN_CHUNKS = 2  # SUM_CHUNK chunks of spheres per lane, at least, for lanes to pay for their barriers
+# spheres per lane, at least, for lanes to pay for their barriers below SERIAL_MAX_SPHERES
+# (soil-quick's 586 spheres in the engine's cell order: 1.4x faster in two lanes than serially)
+LANES_MIN_SPHERES = 256
 # most sphere-table entries whose two spheres lie in different lanes' shares for lanes to
 # pay below SERIAL_MAX_SPHERES (10,000-sphere bed in cell order: 0.017, lanes 1.5x faster
 # than serial; the same bed shuffled: 0.50, lanes 0.95x)
@@ -238,7 +239,7 @@ class Stepping:
 
     def _choose_launch(self) -> None:
         """Auto stepping on the CPU: lanes for a sample above SERIAL_MAX_SPHERES; below it,
-        lanes only where each lane gets LANES_MIN_CHUNKS chunks and the sphere order keeps
+        lanes only where each lane gets LANES_MIN_SPHERES spheres and the sphere order keeps
         contacts within a lane (at most LANES_MAX_CROSSING of the entries cross: a lane
         reading spheres that another lane has just moved waits for their cache lines),
         else one serial launch."""
@@ -250,5 +251,5 @@ class Stepping:
         rows = np.repeat(np.arange(self.n) // share, counts)
         partners = self.sphere_contacts.frictional.partner.to_numpy()[:len(rows)] // share
         self.lane_crossing = float(np.mean(rows != partners)) if len(rows) else 0.0
-        even = self.n_chunks >= LANES_MIN_CHUNKS * self.lanes
-        self.launch = "lanes" if even and self.lane_crossing <= LANES_MAX_CROSSING else "serial"
+        enough = self.n >= LANES_MIN_SPHERES * self.lanes
+        self.launch = "lanes" if enough and self.lane_crossing <= LANES_MAX_CROSSING else "serial"
