@@ -4,9 +4,12 @@ shear to the case's end strain, both engines with the same threads.
 
     python benchmarks/shear_test.py [CASE.toml] [--set box.length=0.28 ...] [--sigma KPA]
                                     [--strain 0.25] [--threads 2] [--yade yade] [--out DIR]
+                                    [--kernels DIR] [--skip-yade]
 
 The sample comes from the cache (built if absent, not timed: YADE is given it). tidem's
-seconds include its kernels' compilation, as a user's run does. YADE runs
+seconds include its kernels' compilation, as a user's run does: into an empty kernel cache on
+a first run (--kernels: a new folder), from the cache a run of the same sample left there on
+a second (the same folder again, with --skip-yade). YADE runs
 tidem/crosscheck/yade_direct_shear.py, its servo a Python runner every step (as tidem's
 servo acts every step). Per engine: the test's seconds, the shear phase's seconds and its
 particle-steps/s (free spheres and clump members, the spheres both engines step); the
@@ -14,6 +17,7 @@ peaks, so that a reader sees the two ran the same test. Prints one JSON line.
 """
 import argparse
 import json
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -28,7 +32,11 @@ def main():
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--yade", default="yade")
     parser.add_argument("--out", help="folder kept for the curves (default: a temporary one)")
+    parser.add_argument("--kernels", help="Taichi kernel cache folder (TIDEM_KERNEL_CACHE; default: the user's)")
+    parser.add_argument("--skip-yade", action="store_true", help="time tidem only")
     args = parser.parse_args()
+    if args.kernels:
+        os.environ["TIDEM_KERNEL_CACHE"] = args.kernels
     from tidem.engine import backend
     backend.init("cpu", threads=args.threads)
     import pandas as pd
@@ -63,6 +71,9 @@ def main():
                  "particle_steps_per_s": test.sim.n * shear_steps / (done - shear_started),
                  "peak_shear_stress": curve_summary(pd.read_csv(out / "tidem" / "shear.csv"),
                                                     sigma * 1e3)["peak_shear_stress"]}
+        if args.skip_yade:
+            print(json.dumps({"n_particles": test.sim.n, "tidem": tidem}))
+            return
         timing, _ = run_yade(case, sample, [test], out, args.yade, args.threads)
         yade_run = json.loads((out / "yade" / "timing.json").read_text())[0]
         yade_curve = pd.read_csv(out / "yade" / f"sigma_{sigma:g}" / "shear.csv")

@@ -41,6 +41,7 @@ import json
 import math
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -149,10 +150,18 @@ def shear_step(case: str | None, threads: int, arch: str) -> dict:
 
 
 def shear_test(box: float, strain: float, threads: int, yade: str) -> dict:
-    """The direct shear test of the soil-quick case in a cube of `box` metres (shear_test.py)."""
+    """The direct shear test of the soil-quick case in a cube of `box` metres (shear_test.py):
+    tidem into an empty kernel cache and YADE, then tidem again from the kernels the first run
+    cached (a user's second run of the sample), in a fresh process."""
     command = [sys.executable, str(HERE / "shear_test.py"), "--set", f"box.length={box}", f"box.width={box}",
                f"box.height={box}", "--strain", str(strain), "--threads", str(threads), "--yade", yade]
-    return last_json(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
+    with tempfile.TemporaryDirectory() as kernels:
+        run = command + ["--kernels", kernels]
+        row = last_json(subprocess.run(run, capture_output=True, text=True, check=True).stdout)
+        warm = last_json(subprocess.run(run + ["--skip-yade"], capture_output=True, text=True, check=True).stdout)
+    row["tidem_cached_kernels"] = warm["tidem"]
+    row["test_ratio_cached_kernels"] = row["yade"]["seconds"] / warm["tidem"]["seconds"]
+    return row
 
 
 def scaling_figure(rows: list[dict], path: Path) -> None:
@@ -208,7 +217,9 @@ def shear_tests(args) -> dict:
         rows.append(shear_test(box, args.shear_strain, args.threads, args.yade))
         t = rows[-1]
         print(f"direct shear test, {t['n_particles']:,} spheres: tidem {t['tidem']['seconds']:.0f} s, YADE "
-              f"{t['yade']['seconds']:.0f} s ({t['test_ratio']:.2f}x); shear phase {t['shear_ratio']:.2f}x", flush=True)
+              f"{t['yade']['seconds']:.0f} s ({t['test_ratio']:.2f}x; from cached kernels "
+              f"{t['tidem_cached_kernels']['seconds']:.0f} s, {t['test_ratio_cached_kernels']:.2f}x); "
+              f"shear phase {t['shear_ratio']:.2f}x", flush=True)
     return {"measured": measured(), "threads": args.threads, "rows": rows}
 
 

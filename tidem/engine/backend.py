@@ -62,14 +62,15 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
 def kernel_cache_folder(slots: int = 64) -> str | None:
     """A Taichi offline kernel cache folder that no other live process uses, so that parallel
     runs (a sweep's workers, two diagnoses) never contend for one cache's lock: the first
-    slot $TIDEM_CACHE/taichi/<k> (default ~/.cache/tidem) whose lock file this process can
-    hold, held until it exits. None (Taichi's own folder) where file locks are unavailable or
-    every slot is taken."""
+    slot <root>/<k> whose lock file this process can hold, held until it exits; the root is
+    $TIDEM_KERNEL_CACHE, else $TIDEM_CACHE/taichi (default ~/.cache/tidem/taichi). None
+    (Taichi's own folder) where file locks are unavailable or every slot is taken."""
     try:
         import fcntl
     except ImportError:  # not POSIX
         return None
-    root = Path(os.environ.get("TIDEM_CACHE", Path.home() / ".cache" / "tidem")) / "taichi"
+    root = Path(os.environ.get("TIDEM_KERNEL_CACHE")
+                or Path(os.environ.get("TIDEM_CACHE", Path.home() / ".cache" / "tidem")) / "taichi")
     for k in range(slots):
         folder = root / str(k)
         folder.mkdir(parents=True, exist_ok=True)
