@@ -93,7 +93,9 @@ def results_table() -> str:
         tests = suite["shear_tests"]
         boxes = joined(f"{t_box(t):g}" for t in tests["rows"])
         sizes = joined(f"{t['n_particles']:,}" for t in tests["rows"])
-        whole = joined(f"{t['test_ratio']:.1f}x" for t in tests["rows"])
+        whole = joined(f"{t['test_ratio']:.1f}x" + (f" ({t['test_ratio_cached_kernels']:.1f}x with its kernels cached)"
+                                                     if "test_ratio_cached_kernels" in t else "")
+                       for t in tests["rows"])
         shear = joined(f"{t['shear_ratio']:.1f}x" for t in tests["rows"])
         rows.append(f"| speed, the direct shear test in both engines on the same sample (`benchmarks/suite.py`, "
                     f"soil-quick in boxes of {boxes} m, {sizes} spheres, {tests['threads']} threads both) | "
@@ -287,13 +289,17 @@ def shear_test_table() -> str:
         return "Not measured yet: `python benchmarks/suite.py --scenes`."
     tests = suite["shear_tests"]
     rows = [f"Measured {stamp(tests)}, {tests['threads']} threads in both engines, one run each:", "",
-            "| box (m) | spheres | normal stress (kPa), end strain | tidem test (s) | YADE test (s) | YADE / tidem | "
-            "shear phase, tidem particle-steps/s | YADE | tidem / YADE | peak tidem / YADE (kPa) |",
+            "| box (m) | spheres | normal stress (kPa), end strain | tidem test (s): first run / kernels cached | "
+            "YADE test (s) | YADE / tidem | shear phase, tidem particle-steps/s | YADE | tidem / YADE | "
+            "peak tidem / YADE (kPa) |",
             "|---|---|---|---|---|---|---|---|---|---|"]
     for t in tests["rows"]:
         a, b = t["tidem"], t["yade"]
+        cached = t.get("tidem_cached_kernels")
+        seconds = f"{a['seconds']:.1f} / {cached['seconds']:.1f}" if cached else f"{a['seconds']:.1f} / -"
+        ratio = f"{t['test_ratio']:.1f} / {t['test_ratio_cached_kernels']:.1f}" if cached else f"{t['test_ratio']:.1f}"
         rows.append(f"| {t_box(t):g} | {t['n_particles']:,} | {t['sigma_kpa']:g}, {100 * t['shear_strain_end']:g} % | "
-                    f"{a['seconds']:.1f} | {b['seconds']:.1f} | {t['test_ratio']:.1f} | "
+                    f"{seconds} | {b['seconds']:.1f} | {ratio} | "
                     f"{a['particle_steps_per_s']:.3g} | {b['particle_steps_per_s']:.3g} | {t['shear_ratio']:.1f} | "
                     f"{a['peak_shear_stress'] / 1e3:.2f} / {b['peak_shear_stress'] / 1e3:.2f} |")
     return "\n".join(rows)
