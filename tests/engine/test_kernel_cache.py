@@ -2,6 +2,7 @@
 parallel runs never contend for one cache's lock."""
 import subprocess
 import sys
+from pathlib import Path
 
 from tidem.engine.backend import kernel_cache_folder
 
@@ -24,3 +25,9 @@ def test_a_slot_is_free_again_once_its_process_has_ended():
     again = subprocess.run([sys.executable, "-c", HOLD.replace("time.sleep(3)", "pass")], capture_output=True,
                            text=True).stdout.strip()
     assert first == again
+
+
+def test_tidem_kernel_cache_names_the_folder_the_slots_are_made_in(tmp_path, monkeypatch):
+    monkeypatch.setenv("TIDEM_KERNEL_CACHE", str(tmp_path / "kernels"))
+    folder = kernel_cache_folder()
+    assert Path(folder).parent == tmp_path / "kernels" and (Path(folder) / "slot.lock").exists()
