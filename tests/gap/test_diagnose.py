@@ -4,8 +4,8 @@ shrinks (expected to fail since the significance threshold became the seeds' lar
 gap: see its mark); a null twin (another seed, noise, no effect) has no significant gap; a
 tiny S-RM twin whose blocks crush is named, and its held-out gap shrinks; an effect beside a
 shifted nuisance parameter is named with the parameter fitted; a pre-peak mismatch beside an
-effect is attributed by part. The soil sample's seed scatter is 16 % on the peaks, with heavy
-tails."""
+effect is attributed by part; a twin just above an effect's detectable strength is seen.
+The soil sample's seed scatter is 16 % on the peaks, with heavy tails."""
 import json
 import re
 
@@ -14,7 +14,10 @@ import pandas as pd
 import pytest
 
 from tidem.gap.diagnose import NO_GAP, diagnose
+from tidem.gap.effects import effects_for
 from tidem.gap.twin import make_twin
+from tidem.gap.validate import power_twins
+from tidem.sweep.spec import RunSpec
 
 from tests.geometry.test_sample import TINY_SRM
 from tests.sweep.test_executor import TINY
@@ -159,3 +162,25 @@ def test_a_pre_peak_mismatch_beside_an_effect_is_attributed_by_part(cache, tmp_p
     assert rows["peak"]["explained"]["cohesion"] >= 0.5, rows
     assert re.search(r"cohesion explains the [^;]*peak.*; the [^;]*pre-peak[^;]* stays? unexplained",
                      d["verdict_text"]), d["verdict_text"]
+
+
+@pytest.mark.slow  # some 12 tiny runs
+def test_a_twin_just_above_an_effects_detectable_strength_is_seen(cache, tmp_path):
+    """The power table's claim checked by simulation: a null twin's diagnosis gives wall
+    friction's detectable strength on this sample (from its signature and the seeds' null
+    gaps); a twin at POWER_MARGIN x that strength (tidem/gap/validate.py: power_twins) then
+    makes a significant gap, and wall friction passes its own test."""
+    effects = ["wall_friction", "cohesion"]
+    null = make_twin(BASE, {}, tmp_path / "null", {"effect": "none"}, noise=0.02, cache=cache, jobs=2)
+    first = diagnose(BASE, null, tmp_path / "null-diagnosis", effect_names=effects, seeds=3, noise=0.02,
+                     cache=cache, jobs=2, confirm=0)
+    case = RunSpec(BASE).case()
+    twins = {name: (truth, overrides)
+             for name, truth, overrides in power_twins(effects_for(case, effects), case, first["power"])}
+    assert "wall_friction" in twins, first["power"]
+    truth, overrides = twins["wall_friction"]
+    index = make_twin(BASE, overrides, tmp_path / "twin", truth, noise=0.02, cache=cache, jobs=2)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=effects, seeds=3, noise=0.02, cache=cache,
+                 jobs=2, confirm=1)
+    assert d["gap_calibration"] >= d["significance_threshold"], (truth, d["gap_calibration"], d["significance_threshold"])
+    assert d["tests"]["wall_friction"]["passed"], (truth, d["tests"])
