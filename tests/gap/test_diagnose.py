@@ -164,7 +164,10 @@ def test_a_pre_peak_mismatch_beside_an_effect_is_attributed_by_part(cache, tmp_p
                      d["verdict_text"]), d["verdict_text"]
 
 
-@pytest.mark.slow  # some 12 tiny runs
+@pytest.mark.slow  # 3.5 min here (some 10 tiny runs)
+@pytest.mark.xfail(strict=True, reason="on this 200-sphere sample with 3 seeds no registered effect is detectable "
+                   "within its range: at the range's top wall friction's gap index is 0.57 and cohesion's 1.06, "
+                   "against the threshold 4.77 (the seeds' largest null gap), so there is no twin to make")
 def test_a_twin_just_above_an_effects_detectable_strength_is_seen(cache, tmp_path):
     """The power table's claim checked by simulation: a null twin's diagnosis gives wall
     friction's detectable strength on this sample (from its signature and the seeds' null
