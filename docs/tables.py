@@ -21,6 +21,8 @@ import re
 import sys
 from pathlib import Path
 
+from tidem.gap.parts import PART_ORDER
+
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
 SUITE = ROOT / "benchmarks" / "results" / "suite.json"
@@ -393,6 +395,35 @@ def validation_table() -> str:
     return "\n\n".join(parts)
 
 
+def by_part_table() -> str:
+    """docs/gap-diagnosis.md: each validation's twins, their gap by part of the curve (gap
+    index over all normal stresses) and the share of it explained by the effect ranked first."""
+    parts = []
+    for path in sorted(RESULTS.glob("power-check-*.json")) + sorted(RESULTS.glob("validate-*.json")):
+        v = load(path)
+        twins = [(t["twin"], t) for t in v["twins"] if "by_part" in t]
+        twins += [(f"{t['twin']} (power check)", t) for t in v.get("power_check", []) if "by_part" in t]
+        if not twins:
+            continue
+        names = [p for p in PART_ORDER if any(p in t["by_part"] for _, t in twins)]
+        rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {v['seeds']} seeds, measured {stamp(v)} "
+                f"(`{path.name}`): gap index of each part / share of it explained by the effect ranked first", "",
+                "| twin | hidden strength | verdict | ranked first | " + " | ".join(names) + " |",
+                "|---|---|---|---|" + "---|" * len(names)]
+        for label, t in twins:
+            first = t.get("ranked_first")
+            cells = []
+            for name in names:
+                part = t["by_part"].get(name)
+                share = part["explained"].get(first) if part and first else None
+                cells.append("-" if part is None else f"{part['gap_index']:.1f}"
+                             + ("" if share is None else f" / {share:.2f}"))
+            rows.append(f"| {label} | {_number(t['true_strength'])} | {t['verdict']} | {first or '-'} | "
+                        + " | ".join(cells) + " |")
+        parts.append("\n".join(rows))
+    return "\n\n".join(parts) or "No validation with its gap by part yet."
+
+
 def _ranking_only(v: dict) -> bool:
     return v.get("confirm") == 0
 
@@ -442,7 +473,7 @@ TABLES = {  # file -> {table name: its maker}
     "docs/analyses.md": {"localization": localization_table},
     "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
-    "docs/gap-diagnosis.md": {"validation": validation_table},
+    "docs/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table},
     "docs/samples.md": {"sample-builds": sample_builds_table},
 }
 

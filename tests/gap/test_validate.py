@@ -34,7 +34,11 @@ def test_the_probes_and_the_unregistered_twins_change_the_case_outside_the_regis
 
 def _diagnosis(verdict, gap=3.0):
     return {"verdict": verdict, "ranking": [{"effect": "cohesion", "strength": 30.0}], "significance_threshold": 2.0,
-            "gap_calibration": gap, "gap_before": 2.0, "gap_after": 1.0, "shrinkage": 0.5}
+            "gap_calibration": gap, "gap_before": 2.0, "gap_after": 1.0, "shrinkage": 0.5,
+            "by_part": [{"part": "peak", "sigma_kpa": None, "features": 4, "gap_index": 3.0,
+                         "explained": {"cohesion": 0.8}},
+                        {"part": "peak", "sigma_kpa": 20.0, "features": 2, "gap_index": 2.5,
+                         "explained": {"cohesion": 0.7}}]}
 
 
 def test_a_twin_is_scored_by_its_verdict():
@@ -42,6 +46,8 @@ def test_a_twin_is_scored_by_its_verdict():
     effect = {"effect": "cohesion", "strength": 20.0, "range": [0.0, 60.0]}
     row = scored("cohesion", effect, _diagnosis("cohesion"), registered, False)
     assert row["correct"] and row["strength_error_of_range"] == 10.0 / 60.0
+    # the gap by part over all normal stresses is kept, the per-stress rows left to the diagnosis
+    assert row["by_part"] == {"peak": {"gap_index": 3.0, "explained": {"cohesion": 0.8}}}
     assert not scored("cohesion", effect, _diagnosis(NO_GAP), registered, False)["correct"]
     # ranked first: the top of the ranking of a significant gap (confirm 0 names no effect)
     assert scored("cohesion", effect, _diagnosis(UNEXPLAINED), registered, False)["ranked_first"] == "cohesion"

@@ -60,7 +60,7 @@ def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unre
     unregistered one: unexplained, though any verdict naming no registered effect is right,
     "consistent with <effect>, not separable from ..." included; else the effect), the
     verdict, the effect it is consistent with when not separable, whether it is right, the
-    strength error as a fraction of the effect's range, and the gaps."""
+    strength error as a fraction of the effect's range, the gaps and the gap by part of the curve."""
     verdict = diagnosis["verdict"]
     expected = NO_GAP if label == NULL else UNEXPLAINED if unregistered else label
     named = set(verdict.split(" + ")) & set(registered)  # a pair names two
@@ -76,7 +76,14 @@ def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unre
             "true_strength": truth.get("strength"), "fitted_strength": fitted["strength"] if fitted is not None else None,
             "strength_error_of_range": error, "gap_calibration": diagnosis["gap_calibration"],
             "gap_before": diagnosis["gap_before"], "gap_after": diagnosis["gap_after"],
-            "shrinkage": diagnosis["shrinkage"]}
+            "shrinkage": diagnosis["shrinkage"], "by_part": whole_curve_parts(diagnosis)}
+
+
+def whole_curve_parts(diagnosis: dict) -> dict:
+    """The diagnosis's by-part rows over all normal stresses (tidem/gap/parts.py):
+    {part: {"gap_index": ..., "explained": {effect: share of the part's gap, None: no gap}}}."""
+    return {r["part"]: {"gap_index": r["gap_index"], "explained": r["explained"]}
+            for r in diagnosis["by_part"] if r["sigma_kpa"] is None}
 
 
 def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = None, seeds: int = SEEDS,
