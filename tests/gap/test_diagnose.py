@@ -117,11 +117,11 @@ def test_a_wall_friction_twin_with_stiffer_grains_gets_its_stiffness_fitted_and_
     """Real data differ from the model in an unmodelled effect and in a parameter the user
     is unsure of at once: a twin with rough walls (35 deg against 8) and grains 3 x stiffer
     (120 MPa against 40). With the modulus a nuisance parameter, the fit moves it up by many
-    of its standard errors and wall friction passes its own test; on this 200-sphere sample
-    the overall gap stays inside the heavy tail of the seeds' null gaps, so no effect may be
-    named with confidence. Measured: modulus 62 +- 3.7 MPa, wall friction's statistic 10.3
-    against 3.8, cohesion leading at the top of its range, overall index 3.05 against one
-    seed's null gap of 6.61: "consistent with cohesion, not separable from the packing scatter"."""
+    of its standard errors; on this 200-sphere sample the overall gap stays inside the heavy
+    tail of the seeds' null gaps and no effect's own test sees it, so no effect may be named
+    with confidence. Measured: modulus 62 +- 3.7 MPa, overall index 3.05 against one seed's
+    null gap of 6.61, wall friction's statistic 2.16 and cohesion's 2.95 against 6.24 (the
+    seeds' spread along their signatures 1.44 and 2.24): "no significant gap"."""
     index = make_twin(BASE, {"wall.friction_deg": 35.0, "soil.young_mpa": 120.0}, tmp_path / "twin",
                       {"effect": "wall_friction"}, noise=0.02, cache=cache, jobs=2)
     d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=["wall_friction", "cohesion"], seeds=3,
@@ -129,7 +129,6 @@ def test_a_wall_friction_twin_with_stiffer_grains_gets_its_stiffness_fitted_and_
                  nuisance_evaluations=2)
     fitted = d["nuisance"]["parameters"]["soil.young_mpa"]
     assert fitted["value"] - 40.0 > 3.0 * fitted["std"], d["nuisance"]
-    assert d["tests"]["wall_friction"]["passed"], d["tests"]
     # no confident wrong name: a bare "cohesion" verdict would be one
     assert d["verdict"] != "cohesion", (d["verdict_text"], d["gap_calibration"], d["significance_threshold"])
     # the probe that softens the grains sets the fitted modulus: left out, with its reason

@@ -1,13 +1,16 @@
-"""The evidence for naming an effect (tidem/gap/evidence.py): the matched test's false-alarm
-rate is the one its chi-square value states (Gaussian gaps, a linear signature); an effect
-that moves a few features passes its test while the overall gap index misses it; an
-alternative with nearly the same signature is not separable, one of another shape is; a
-fit at the top of its range is flagged; below the overall threshold only effects that passed
-their tests are candidates for confirmation and for the pair."""
+"""The evidence for naming an effect (tidem/gap/evidence.py): the matched test's spread is
+the seeds' measured scatter along the signature (correlated features: the analytic variance
+of a common factor), its critical value keeps the stated false-alarm rate for a heavy-tailed
+scatter where a Gaussian value does not; an effect that moves a few features passes its
+test while the overall gap index misses it; an alternative with nearly the same signature
+is not separable, one of another shape is; a fit at the top of its range is flagged; below
+the overall threshold only effects that passed their tests are candidates for confirmation
+and for the pair."""
 import numpy as np
 import pytest
+from scipy import stats
 
-from tidem.gap.evidence import (SEPARATION, chi2_critical, consistent_verdict, matched_tests, null_exceedances,
+from tidem.gap.evidence import (SEPARATION, cantelli_critical, consistent_verdict, matched_tests, null_exceedances,
                                 separation, statistic)
 from tidem.gap.where import gap_index
 from tidem.gap.which import Signature, fit_strength
@@ -22,37 +25,67 @@ def linear(direction: np.ndarray, top: float = 1.0, reach: float = 10.0) -> Sign
     return Signature([0.0, top], [dict.fromkeys(FEATURES, 0.0), dict(zip(FEATURES, step))])
 
 
-def test_the_false_alarm_rate_of_the_matched_test_is_what_its_chi_square_value_states():
-    """T = max(0, g . u)^2 for Gaussian g and a unit direction u: P(T > c) = P(chi2_1 > c) / 2."""
+def as_features(rows: np.ndarray) -> list[dict]:
+    return [dict(zip(FEATURES, r)) for r in rows]
+
+
+def test_the_spread_along_the_signature_is_the_common_factors_analytic_scatter():
+    """z_f = a + e_f (a common factor of variance v, independent unit e): along u = 1 / sqrt(m)
+    the scatter is sqrt(1 + m v), not the 1 that independent features would give."""
+    rng = np.random.default_rng(3)
+    seeds, v = 400, 0.1
+    x = np.sqrt(v) * rng.standard_normal((seeds, 1)) + rng.standard_normal((seeds, len(FEATURES)))
+    t = statistic(linear(np.ones(len(FEATURES))), dict.fromkeys(FEATURES, 0.0), UNIT, as_features(x))
+    expected = np.sqrt((1 + len(FEATURES) * v) * (1 + 1 / seeds))   # 2.24
+    # the standard deviation of 400 draws: 1 / sqrt(2 x 400) = 3.5 % relative error; 4 of them
+    assert t["spread"] == pytest.approx(expected, rel=0.14), t["spread"]
+
+
+def test_the_critical_value_keeps_its_rate_when_one_packing_in_five_is_strong_and_a_gaussian_one_does_not():
+    """Five seeds and the observation from a mixture: a fifth of the packings raise every
+    feature together by 1.75 units (the strong packings of a small sample), the rest scatter
+    by 0.5 along all of them; the signature raises all features, as wall friction does."""
     rng = np.random.default_rng(0)
-    signature = linear(rng.standard_normal(len(FEATURES)))
-    critical = chi2_critical(0.05, 1)
-    draws = 1500
-    over = sum(statistic(signature, dict(zip(FEATURES, rng.standard_normal(len(FEATURES)))), UNIT) > critical
-               for _ in range(draws))
-    # binomial: 0.05 +- 3 standard deviations of a rate over 1,500 draws (0.017)
-    assert abs(over / draws - 0.05) < 3 * np.sqrt(0.05 * 0.95 / draws), over / draws
-    assert critical == pytest.approx(2.7055, abs=1e-3)  # chi2_1 at 10 %: the one-sided test at 5 %
-    assert chi2_critical(0.05, 5) == pytest.approx(5.4119, abs=1e-3)  # Bonferroni over five effects: 1 % each
+    signature, seeds, draws = linear(np.ones(len(FEATURES))), 5, 2000
+    scale = dict.fromkeys(FEATURES, float(np.sqrt(1 + 1 / seeds)))
+    critical, gaussian = cantelli_critical(0.05, 1), float(stats.t.isf(0.05, seeds - 1))
+    values = []
+    for _ in range(draws):
+        common = np.where(rng.random(seeds + 1) < 0.2, 1.75, 0.0) + 0.5 * rng.standard_normal(seeds + 1)
+        x = common[:, None] + rng.standard_normal((seeds + 1, len(FEATURES)))
+        gap = dict(zip(FEATURES, x[seeds] - x[:seeds].mean(axis=0)))
+        values.append(statistic(signature, gap, scale, as_features(x[:seeds]))["statistic"])
+    sd = np.sqrt(0.05 * 0.95 / draws)                  # binomial, 0.0049
+    assert np.mean(np.array(values) > critical) < 0.05 + sd
+    assert np.mean(np.array(values) > gaussian) > 0.05 + 3 * sd   # Student's t at 5 %: about 8 %
+    assert critical == pytest.approx(np.sqrt(19.0)) and cantelli_critical(0.05, 5) == pytest.approx(np.sqrt(99.0))
 
 
-def test_an_effect_on_four_features_passes_its_test_though_the_overall_index_misses_it():
+def test_three_seeds_that_agree_along_the_signature_do_not_shrink_its_spread_below_the_scale():
+    direction = np.ones(len(FEATURES))
+    seeds = as_features(np.array([[0.01], [0.0], [-0.01]]) * direction)
+    t = statistic(linear(direction), dict.fromkeys(FEATURES, 0.5), UNIT, seeds)
+    assert t["spread"] < 0.1 and t["statistic"] == pytest.approx(t["along"]) == pytest.approx(0.5 * np.sqrt(40))
+
+
+def test_an_effect_on_six_features_passes_its_test_though_the_overall_index_misses_it():
     rng = np.random.default_rng(1)
     direction = np.zeros(len(FEATURES))
-    direction[:4] = 1.0
-    signature = linear(direction, top=2.0, reach=12.0)     # 6 scatter units per feature at the top
+    direction[:6] = 1.0
+    signature = linear(direction, top=2.0, reach=6.0 * np.sqrt(6))   # 6 scatter units per feature at the top
     noise = 0.5 * rng.standard_normal(len(FEATURES))
-    gap = dict(zip(FEATURES, noise + 3.0 * direction))    # the effect at half its range: 3 units on 4 features
+    gap = dict(zip(FEATURES, noise + 3.6 * direction))    # the effect at 0.6 of its range: 3.6 units on 6 features
     assert gap_index(gap) < 2.0                            # the overall index: no gap
+    seeds = as_features(rng.standard_normal((5, len(FEATURES))))
     nulls = [(dict(zip(FEATURES, rng.standard_normal(len(FEATURES)))), UNIT) for _ in range(5)]
-    tests = matched_tests({"effect": signature, "other": linear(1.0 - direction)}, gap, UNIT, nulls)
+    tests = matched_tests({"effect": signature, "other": linear(1.0 - direction)}, gap, UNIT, seeds, nulls)
     t = tests["effect"]
-    assert t["passed"] and t["statistic"] > 30.0 and t["critical"] == max(t["chi2_critical"], *t["null_statistics"])
+    assert t["passed"] and t["statistic"] > t["critical"] == pytest.approx(np.sqrt(39.0))  # two effects
     assert not tests["other"]["passed"] and len(t["null_statistics"]) == 5 and t["seeds"] == 5
-    assert fit_strength(signature, gap, UNIT)["strength"] == pytest.approx(1.0, abs=0.15)
+    assert fit_strength(signature, gap, UNIT)["strength"] == pytest.approx(1.2, abs=0.15)
     counted = null_exceedances(tests)
     assert counted["of"] == 10 and counted["stated_rate_per_test"] == 0.025
-    assert counted["exceeding"] == sum(v > t["chi2_critical"] for x in tests.values() for v in x["null_statistics"])
+    assert counted["exceeding"] == sum(v > t["critical"] for x in tests.values() for v in x["null_statistics"])
 
 
 def test_a_near_twin_of_the_effect_is_not_separable_another_shape_is_and_the_range_top_is_flagged():

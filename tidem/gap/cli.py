@@ -85,6 +85,11 @@ def _print_power(power: dict) -> None:
             f"from {p['detectable_strength']:.4g} ({100 * p['fraction_of_range']:.0f} % of its range)"
         print(f"  power: {name} is told from the packing scatter {seen} (gap index at the range's top "
               f"{p['gap_index_at_top']:.2f}, threshold {p['threshold']:.2f})")
+        if "test_detectable_strength" in p:
+            own = "not within its range" if p["test_detectable_strength"] is None else \
+                f"from {p['test_detectable_strength']:.4g} ({100 * p['test_fraction_of_range']:.0f} % of its range)"
+            print(f"         by its own test {own} (statistic at the range's top {p['test_statistic_at_top']:.2f}, "
+                  f"critical {p['test_critical']:.2f})")
 
 
 def _validate(args) -> int:

@@ -30,8 +30,8 @@ the one the model's samples reached.
 Verdict: "no significant gap" when the calibration gap index is below the significance
 threshold (SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
 larger, each seed taken as the observation against the others, tidem/gap/scatter.py) and
-no effect passes its own matched test (tidem/gap/evidence.py: the fit along its signature
-against the chi-square value at a stated false-alarm rate and the seeds' null statistics);
+no effect passes its own matched test (tidem/gap/evidence.py: the gap along its signature
+over the seeds' own spread there, against Cantelli's bound at a stated false-alarm rate);
 else the confirmed effect explaining the largest share, if that share is at least
 MIN_EXPLAINED and the effect passed its test (below the overall threshold only effects that
 passed are confirmed); else "unexplained". A named effect that the observation does not
@@ -58,7 +58,7 @@ from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import by_part, verdict_sentence
 from tidem.gap.power import power_table
 from tidem.gap.probes import probes_for
-from tidem.gap.scatter import mean_and_scale, seed_null_gaps, seed_null_residuals
+from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
@@ -235,7 +235,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                         "predicted_explained_fraction": fit["explained_fraction"],
                         "explained_fraction": fit["explained_fraction"], "confirmed": False})
     ranking.sort(key=lambda r: -r["predicted_explained_fraction"])
-    tests = matched_tests(signatures, gap_cal, cal["scale"], nulls)
+    tests = matched_tests(signatures, gap_cal, cal["scale"],
+                          noisy_seed_features(per_seed, calibration, noise, length), nulls)
     significant = any_gap or any(t["passed"] for t in tests.values())
     for r in ranking:
         r["test_passed"] = tests[r["effect"]]["passed"]
@@ -296,7 +297,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     diagnosis = {
         "verdict": verdict, "verdict_text": sentence, "by_part": parts, "nuisance": fitted, "specimens": states,
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
-        "power": power_table(signatures, cal["scale"], threshold),
+        "power": power_table(signatures, cal["scale"], threshold, tests),
         "tests": tests, "null_exceedances": null_exceedances(tests), "separation": separated,
         "probes": changes, "probes_left_out": left_out,
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],

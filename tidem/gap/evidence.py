@@ -3,80 +3,105 @@ scatter, and how well the observation tells the leading effect from its alternat
 
 Matched test. The overall gap index averages over some 40 features, so an effect that moves
 a few of them is diluted by the many it does not touch. Each effect is therefore tested
-along its own signature: with g the calibration gap in scatter units and d(s) the
-effect's signature (tidem/gap/which.py), the statistic is the drop of the Huber loss when
-the effect is fitted,
+along its own signature. With z = g / scale the calibration gap in scatter units, u the
+unit vector of the effect's signature at the top of its range in the same units
+(tidem/gap/which.py: a fixed direction, not fitted to the observation) and psi the Huber
+clip of the gap index (tidem/gap/where.py: no feature counts beyond Z_CAP), the gap along
+the signature is
 
-    T = L(g) - min_s L(g - d(s)),      L = sum over the features of rho(z)
+    p = psi(z) . u,
 
-(a likelihood ratio: for Gaussian z and a signature linear in s it is chi-square with one
-degree of freedom, and half the time 0 since s is kept at or above the off strength). The
-effect passes when T exceeds its critical value, the larger of
+and the statistic is p over its spread under no gap, t = p / max(1, S). S is measured, not
+assumed: the seeds' own features (noise added as in an observation) give p_k = psi(z_k) . u
+of each seed's deviation from the seeds' mean, and S = sqrt(sum p_k^2 / (n - 1)) sqrt(1 +
+1/n). The features of one packing are correlated (a strong packing raises every peak and
+window at once), so along a signature that raises them all S is about 2, where independent
+features would give 1: the 585-sphere soil case's nine packings measure 1.8-2.0; the
+loss-drop statistic with a chi-square value, which takes the features as independent,
+fired on 12-18 % of the gap-free observations at 3-5 seeds where it stated 2.5 %. The floor
+1 keeps three seeds that happen to agree along u (S 0.1 has been measured) from making a
+packing's p look large: no direction is taken as known better than the per-feature scale.
+The clip bounds p by Z_CAP sqrt(m) for an effect that moves m features, so one that moves
+fewer than three can pass only where the seeds' spread is below 1 (Z_CAP^2 m against the
+critical value's square, 39 for two effects).
 
-- the chi-square value at the false-alarm rate FALSE_ALARM / (number of effects tested):
-  P(T > c) = P(chi2_1 > c) / 2 under no gap, Bonferroni over the effects, so that the
-  family of tests gives a false alarm in at most FALSE_ALARM of gap-free observations; and
-- the largest T of the same effect on the seeds' null residuals (each packing seed taken as
-  the observation against the others, tidem/gap/scatter.py), which guards against the heavy
-  tails of a few seeds' scatter: a null residual exceeds the largest of n others with
-  probability 1 / (n + 1).
-
-How many of the seeds' null statistics exceed the chi-square value alone is reported: the
-false-alarm rate the packing scatter actually gives that value.
+The packing scatter has heavy tails (two of those nine packings are 3-4 standard deviations
+strong in peak strength), so the critical value assumes no law: Cantelli's inequality
+P(X - mu >= k sigma) <= 1 / (1 + k^2) holds for any law with a finite variance, and with
+k = sqrt(1 / a - 1), a = FALSE_ALARM / (number of effects tested) (Bonferroni), the family of
+tests gives a false alarm in at most FALSE_ALARM of gap-free observations, for sigma known
+(here estimated from n seeds; the rate measured by resampling is in docs/gap-diagnosis.md).
+Each seed taken as the observation against the others gives a null statistic; how many of
+them exceed k is reported: the rate the packing scatter actually gives.
 
 Separation. An unregistered change of the sample (tidem/gap/probes.py: softer grains, a
 coarser grading, a looser sample) may leave nearly the signature of a registered effect.
 For the leading effect e every alternative a (the other registered effects and the
-probes, each fitted alone to the same gap) gives the loss difference L_a - L_e at their
-best strengths, in the units of T: below SEPARATION (the chi-square value of one degree of
-freedom at 5 %) the observation does not tell e from a, and the verdict reads "consistent
-with e, not separable from a". A fit within EDGE of its range's top is flagged: the truth
-may lie beyond the range, and the strength is then a lower bound.
+probes, each fitted alone to the same gap) gives the Huber loss difference L_a - L_e at
+their best strengths (tidem/gap/which.py): below SEPARATION (the chi-square value of one
+degree of freedom at 5 %) the observation does not tell e from a, and the verdict reads
+"consistent with e, not separable from a". A fit within EDGE of its range's top is flagged:
+the truth may lie beyond the range, and the strength is then a lower bound.
 """
 from __future__ import annotations
 
+import numpy as np
 from scipy import stats
 
-from tidem.gap.which import Signature, fit_strength
+from tidem.gap.where import Z_CAP
+from tidem.gap.which import Signature
 
 FALSE_ALARM = 0.05
 SEPARATION = float(stats.chi2.isf(0.05, 1))   # 3.84
 EDGE = 0.02                                    # of the range, from its top
 
 
-def chi2_critical(false_alarm: float, tests: int) -> float:
-    """c with P(chi2_1 > c) / 2 = false_alarm / tests (the one-sided matched test's value)."""
-    return float(stats.chi2.isf(2.0 * false_alarm / max(tests, 1), 1))
+def cantelli_critical(false_alarm: float, tests: int) -> float:
+    """k with 1 / (1 + k^2) = false_alarm / tests (the one-sided bound for any law)."""
+    return float(np.sqrt(max(tests, 1) / false_alarm - 1.0))
 
 
-def statistic(signature: Signature, gap: dict, scale: dict) -> float:
-    """T of the module docstring for one gap (observed - model per feature) and scale."""
-    fit = fit_strength(signature, gap, scale)
-    return fit["loss_before"] - fit["loss_after"]
+def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict]) -> dict:
+    """t of the module docstring for one gap (observed - model mean, per feature), its scale
+    and the seeds' features the mean was taken over (noise added as in an observation):
+    the statistic, the gap along the signature p, its spread S and the features used."""
+    top = signature.changes[-1]
+    keys = [k for k in gap if np.isfinite(gap[k]) and np.isfinite(top.get(k, np.nan))
+            and all(np.isfinite(s.get(k, np.nan)) for s in seeds)]
+    u = np.array([top[k] / scale[k] for k in keys])
+    norm = float(np.linalg.norm(u))
+    if norm == 0.0:
+        return {"statistic": 0.0, "along": 0.0, "spread": 0.0, "features_used": len(keys)}
+    u /= norm
+    along = float(np.clip([gap[k] / scale[k] for k in keys], -Z_CAP, Z_CAP) @ u)
+    n = len(seeds)
+    deviations = np.array([[s[k] for k in keys] for s in seeds])
+    deviations = (deviations - deviations.mean(axis=0)) / np.array([scale[k] for k in keys])
+    seed_along = np.clip(deviations, -Z_CAP, Z_CAP) @ u
+    spread = float(np.sqrt(np.sum(seed_along ** 2) / (n - 1) * (1 + 1 / n)))
+    return {"statistic": along / max(1.0, spread), "along": along, "spread": spread, "features_used": len(keys)}
 
 
-def matched_tests(signatures: dict[str, Signature], gap: dict, scale: dict, nulls: list[tuple[dict, dict]],
-                  false_alarm: float = FALSE_ALARM) -> dict[str, dict]:
-    """Per effect: its statistic T on the observed gap, T on each seed's null residual
-    ((gap, scale) pairs), the chi-square value, the critical value, the p-value of T from the
-    chi-square law, and whether it passed; the seeds the nulls rest on."""
-    chi2 = chi2_critical(false_alarm, len(signatures))
+def matched_tests(signatures: dict[str, Signature], gap: dict, scale: dict, seeds: list[dict],
+                  nulls: list[tuple[dict, dict]], false_alarm: float = FALSE_ALARM) -> dict[str, dict]:
+    """Per effect: its statistic on the observed gap (with the seeds' features `seeds`), the
+    statistic of each seed's null residual (`nulls`: (gap, scale) of seed k against the others,
+    tidem/gap/scatter.py), the critical value, and whether it passed; the seeds it rests on."""
+    critical = cantelli_critical(false_alarm, len(signatures))
     tests = {}
     for name, signature in signatures.items():
-        observed = statistic(signature, gap, scale)
-        null = [statistic(signature, g, s) for g, s in nulls]
-        critical = max([chi2, *null])
-        tests[name] = {"statistic": observed, "null_statistics": null, "chi2_critical": chi2, "critical": critical,
-                       "p_value": float(0.5 * stats.chi2.sf(observed, 1)) if observed > 0 else 1.0,
-                       "passed": observed > critical, "seeds": len(nulls), "false_alarm": false_alarm}
+        observed = statistic(signature, gap, scale, seeds)
+        null = [statistic(signature, g, s, seeds[:k] + seeds[k + 1:])["statistic"] for k, (g, s) in enumerate(nulls)]
+        tests[name] = {**observed, "null_statistics": null, "critical": critical, "passed": observed["statistic"] > critical,
+                       "seeds": len(seeds), "false_alarm": false_alarm}
     return tests
 
 
 def null_exceedances(tests: dict[str, dict]) -> dict:
-    """How many of the seeds' null statistics (over all effects) exceed the chi-square value
-    alone, of how many, against the rate that value states."""
-    null = [(t["null_statistics"], t["chi2_critical"]) for t in tests.values()]
-    over = sum(value > chi2 for values, chi2 in null for value in values)
+    """How many of the seeds' null statistics (over all effects) exceed the critical value,
+    of how many, against the rate that value states per test."""
+    null = [(t["null_statistics"], t["critical"]) for t in tests.values()]
+    over = sum(value > critical for values, critical in null for value in values)
     count = sum(len(values) for values, _ in null)
     stated = next(iter(tests.values()))["false_alarm"] / len(tests) if tests else 0.0
     return {"exceeding": over, "of": count, "stated_rate_per_test": stated}

@@ -8,6 +8,11 @@ d(s) / scale; the detectable strength is the smallest s on a fine grid of the ef
 range with D(s) >= threshold (None: not within the range, the effect is too weak for this
 sample size and seed count to be told from the packing scatter).
 
+An effect is also named by its own matched test (tidem/gap/evidence.py) when the overall index
+misses it: its test-detectable strength is the smallest s whose signature, taken as the gap,
+gives the test's statistic psi(d(s) / scale) . u / max(1, S) at or above the critical value,
+with the seeds' spread S that the diagnosis measured along the signature.
+
 It is read from the signatures the diagnosis simulated anyway: no extra runs. A twin at
 that strength (`gap twin --strength`) checks it; the scatter falls with the sphere count
 as the features average over more contacts, so the same effect needs a smaller strength
@@ -17,27 +22,42 @@ from __future__ import annotations
 
 import numpy as np
 
-from tidem.gap.where import gap_index
+from tidem.gap.where import Z_CAP, gap_index
 from tidem.gap.which import Signature
 
 GRID_POINTS = 401
 
 
-def detectable_strength(signature: Signature, scale: dict, threshold: float) -> dict:
+def _first_above(grid: np.ndarray, values: np.ndarray, level: float) -> float | None:
+    above = np.flatnonzero(values >= level)
+    return float(grid[above[0]]) if len(above) else None
+
+
+def detectable_strength(signature: Signature, scale: dict, threshold: float, test: dict | None = None) -> dict:
     """The detectable strength (module docstring), its fraction of the range above the off
-    strength and the gap index the effect makes at the top of its range."""
+    strength and the gap index the effect makes at the top of its range; with the effect's
+    matched test (its "spread" and "critical"), also the test-detectable strength."""
     keys = [k for k in scale if np.isfinite(scale[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     s = np.array([scale[k] for k in keys])
     off, high = signature.strengths[0], signature.strengths[-1]
     grid = np.linspace(off, high, GRID_POINTS)
-    index = np.array([gap_index(dict(zip(keys, signature.at(x, keys) / s))) for x in grid])
-    above = np.flatnonzero(index >= threshold)
-    strength = float(grid[above[0]]) if len(above) else None
-    return {"detectable_strength": strength,
-            "fraction_of_range": None if strength is None else (strength - off) / (high - off),
-            "gap_index_at_top": float(index[-1]), "threshold": threshold}
+    z = signature.on_grid(grid, keys) / s
+    index = np.array([gap_index(dict(zip(keys, row))) for row in z])
+    strength = _first_above(grid, index, threshold)
+    row = {"detectable_strength": strength,
+           "fraction_of_range": None if strength is None else (strength - off) / (high - off),
+           "gap_index_at_top": float(index[-1]), "threshold": threshold}
+    if test is not None and np.linalg.norm(z[-1]) > 0:
+        along = np.clip(z, -Z_CAP, Z_CAP) @ (z[-1] / np.linalg.norm(z[-1])) / max(1.0, test["spread"])
+        seen = _first_above(grid, along, test["critical"])
+        row.update(test_detectable_strength=seen,
+                   test_fraction_of_range=None if seen is None else (seen - off) / (high - off),
+                   test_statistic_at_top=float(along[-1]), test_critical=test["critical"])
+    return row
 
 
-def power_table(signatures: dict[str, Signature], scale: dict, threshold: float) -> dict[str, dict]:
-    """detectable_strength for every effect's signature."""
-    return {name: detectable_strength(signature, scale, threshold) for name, signature in signatures.items()}
+def power_table(signatures: dict[str, Signature], scale: dict, threshold: float,
+                tests: dict[str, dict] | None = None) -> dict[str, dict]:
+    """detectable_strength for every effect's signature (and its matched test, when given)."""
+    return {name: detectable_strength(signature, scale, threshold, (tests or {}).get(name))
+            for name, signature in signatures.items()}

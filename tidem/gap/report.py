@@ -84,17 +84,18 @@ def evidence_section(diagnosis: dict) -> list[str]:
     """The matched tests and the leading effect's separation from its alternatives (HTML)."""
     tests, parts = diagnosis.get("tests") or {}, []
     if tests:
-        rows = [[name, f"{t['statistic']:.2f}", f"{t['critical']:.2f}", f"{t['chi2_critical']:.2f}",
+        rows = [[name, f"{t['along']:.2f}", f"{t['spread']:.2f}", f"{t['statistic']:.2f}", f"{t['critical']:.2f}",
                  ", ".join(f"{v:.2f}" for v in t["null_statistics"]), "yes" if t["passed"] else "no"]
                 for name, t in tests.items()]
         first = next(iter(tests.values()))
         over = diagnosis["null_exceedances"]
-        parts.append(f"<h2>The test for each effect (fit along its own signature, false-alarm rate "
-                     f"{first['false_alarm']:g} over the effects, {first['seeds']} seeds' null runs)</h2>"
-                     + html_table(rows, ["effect", "statistic", "critical", "chi-square value", "seeds' nulls",
-                                         "passed"])
-                     + f"<p>{over['exceeding']} of the seeds' {over['of']} null statistics exceed the chi-square "
-                       f"value alone (it states {over['stated_rate_per_test']:.3g} per test).</p>")
+        parts.append(f"<h2>The test for each effect (the gap along its own signature over the seeds' spread "
+                     f"there, false-alarm rate {first['false_alarm']:g} over the effects, {first['seeds']} seeds)</h2>"
+                     + html_table(rows, ["effect", "gap along it", "seeds' spread", "statistic", "critical",
+                                         "seeds' nulls", "passed"])
+                     + f"<p>{over['exceeding']} of the seeds' {over['of']} null statistics exceed the critical "
+                       f"value (it states at most {over['stated_rate_per_test']:.3g} per test for any law of the "
+                       f"scatter).</p>")
     sep = diagnosis.get("separation")
     if sep:
         rows = [[a["alternative"], a["kind"], f"{a['strength']:.4g}", f"{a['explained_fraction']:.2f}",

@@ -101,16 +101,22 @@ def mean_and_scale(per_seed: list[dict[float, pd.DataFrame]], sigmas: list[float
     return mean, gap_scale(mean, std, noisy, len(per_seed), pool=pool)
 
 
+def noisy_seed_features(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
+                        box_length: float, seed: int = 0) -> list[dict]:
+    """Each seed's features at the calibration stresses, the stated noise added to its
+    curves as in an observation (one draw per seed, in the seeds' order)."""
+    rng = np.random.default_rng(seed)
+    return [features_of({s: with_noise(own[s], noise, rng) for s in calibration}, box_length) for own in per_seed]
+
+
 def seed_null_residuals(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
                         box_length: float, seed: int = 0) -> list[tuple[dict, dict]]:
-    """Each seed's curves at the calibration stresses (noise added as in the observations)
-    taken as the observation against the other seeds: (gap = observed - their mean, their
-    scale) per feature, one pair per seed; needs 3 seeds or more."""
-    rng = np.random.default_rng(seed)
+    """Each seed's curves at the calibration stresses (noisy_seed_features) taken as the
+    observation against the other seeds: (gap = observed - their mean, their scale) per
+    feature, one pair per seed; needs 3 seeds or more."""
     nulls = []
-    for k, own in enumerate(per_seed):
+    for k, observed in enumerate(noisy_seed_features(per_seed, calibration, noise, box_length, seed)):
         mean, scale = mean_and_scale(per_seed[:k] + per_seed[k + 1:], calibration, noise, box_length)
-        observed = features_of({s: with_noise(own[s], noise, rng) for s in calibration}, box_length)
         nulls.append(({f: observed[f] - mean[f] for f in mean if f in observed}, scale))
     return nulls
 
