@@ -3,12 +3,15 @@ valid changes of the case outside the registry's keys, and a twin is scored righ
 as the module states."""
 import json
 
+import pytest
+
 from tidem.case import case_data
 from tidem.gap.diagnose import NO_GAP, UNEXPLAINED
 from tidem.gap.effects import effects_for
-from tidem.gap.probes import (COARSER, FINER, LOOSER, UNREGISTERED, probes_for, unregistered_changes,
+from tidem.gap.probes import (COARSER, FINER, LOOSER, UNREGISTERED, probe_signature, probes_for, unregistered_changes,
                                unregistered_twins)
 from tidem.gap.validate import NULL, POWER_MARGIN, power_twins, scored
+from tidem.gap.which import fit_strength
 from tidem.sweep.spec import RunSpec
 
 
@@ -82,3 +85,12 @@ def test_a_probe_the_box_cannot_hold_or_that_sets_a_fitted_key_is_left_out_with_
     assert list(changes) == [f"void_ratio {UNREGISTERED}"]
     assert "too small for the particles" in left_out[f"grading {UNREGISTERED}"]
     assert "fitted or stated already" in left_out[f"grain_stiffness {UNREGISTERED}"]
+
+
+def test_a_probe_is_fitted_either_way_so_its_mirror_image_explains_the_opposite_change():
+    base, softer = {"peak@10": 30e3, "stiffness@10": 5e6}, {"peak@10": 27e3, "stiffness@10": 2e6}
+    signature = probe_signature(base, softer)
+    stiffer_gap = {"peak@10": 1.5e3, "stiffness@10": 1.5e6}   # half the change, the other way
+    fit = fit_strength(signature, stiffer_gap, {"peak@10": 300.0, "stiffness@10": 1e5})
+    assert signature.strengths == [-1.0, 0.0, 1.0] and fit["strength"] == pytest.approx(-0.5, abs=0.01)
+    assert fit["explained_fraction"] == pytest.approx(1.0, abs=1e-3)

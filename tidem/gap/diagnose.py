@@ -57,7 +57,7 @@ from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import by_part, verdict_sentence
 from tidem.gap.power import power_table
-from tidem.gap.probes import probes_for
+from tidem.gap.probes import probe_signature, probes_for
 from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import fit_pair, fit_strength, signature_of
@@ -278,8 +278,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     fits = {name: {**fit_strength(signatures[name], gap_cal, cal["scale"]), "range": list(spans[name])}
             for name in effects}
     for label, c in zip(changes, change_curves):
-        fits[label] = {**fit_strength(signature_of([0.0, 1.0], [base_cal, model.features(c, calibration)]),
-                                      gap_cal, cal["scale"]), "range": [0.0, 1.0]}
+        fits[label] = {**fit_strength(probe_signature(base_cal, model.features(c, calibration)), gap_cal, cal["scale"]),
+                       "range": [-1.0, 1.0]}
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
     separated = separation(lead, fits, kinds) if lead is not None else None
     unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)

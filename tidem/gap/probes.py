@@ -2,8 +2,10 @@
 registered effect models (tidem/gap/effects/).
 
 The probes (unregistered_changes), which the diagnosis simulates as alternatives the
-observation must be told apart from (tidem/gap/evidence.py), each fitted between none and
-all of its change:
+observation must be told apart from (tidem/gap/evidence.py), each fitted between the
+opposite of its change and all of it (probe_signature: a real sample may differ from the
+model either way, so stiffer grains, a finer grading and a denser sample are read as the
+mirror image of the simulated change, its first-order term):
 
 - grain_stiffness: grains ten times softer (Young's modulus / 10);
 - grading: a grading COARSER x coarser (both radius bounds scaled);
@@ -18,6 +20,7 @@ grading probe) and a denser sample (deposited without friction, a change no prob
 from __future__ import annotations
 
 from tidem.case import CaseError
+from tidem.gap.which import Signature
 from tidem.sweep.spec import RunSpec
 
 UNREGISTERED = "(not registered)"
@@ -34,6 +37,13 @@ def unregistered_changes(case) -> dict[str, dict]:
             f"grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * COARSER,
                                         "soil.radius_max": soil.radius_max * COARSER},
             f"void_ratio {UNREGISTERED}": {"soil.void_ratio": soil.void_ratio + LOOSER}}
+
+
+def probe_signature(base: dict, changed: dict) -> Signature:
+    """A probe's signature over strengths -1 to 1: 0 at 0, the simulated change (changed -
+    base features) at 1 and its mirror image at -1 (module docstring)."""
+    change = {k: changed[k] - base[k] for k in base if k in changed}
+    return Signature([-1.0, 0.0, 1.0], [{k: -v for k, v in change.items()}, dict.fromkeys(change, 0.0), change])
 
 
 def probes_for(case_data: dict, base_overrides: dict, taken: set[str]) -> tuple[dict[str, dict], dict[str, str]]:

@@ -27,7 +27,7 @@ GRID_POINTS = 401
 class Signature:
     """Feature changes (same units as the features) at strengths (the effect's unit)."""
 
-    strengths: list[float]        # first: the off strength, where every change is 0
+    strengths: list[float]        # ascending; an effect's first is its off strength, every change 0 there
     changes: list[dict]           # one {feature: change} per strength
 
     def with_point(self, strength: float, changes: dict) -> "Signature":
