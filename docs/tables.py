@@ -7,6 +7,7 @@ Result files (each carries the "measured" stamp of tidem/stamp.py: version, date
 - ``docs/results/crosscheck-<case>.json``: comparison.json of ``tidem crosscheck yade``;
 - ``docs/results/validate-<engine>-<case>.json``: validation.json of ``tidem gap validate``;
 - ``docs/results/box-size-<case>.json``: box_size.json of ``tidem study box-size``;
+- ``docs/results/false-alarm-<case>.json``: ``benchmarks/gap_false_alarm.py``;
 - ``benchmarks/results/suite.json``: ``benchmarks/suite.py``.
 
 A table sits in a Markdown file between ``<!-- table NAME -->`` and ``<!-- end NAME -->``;
@@ -386,20 +387,42 @@ def validation_table() -> str:
         power = v.get("power") or {}
         if power:
             rows += ["", "| effect | told from the packing scatter from | of its range | gap index at the "
-                         "range's top (threshold) |", "|---|---|---|---|"]
+                         "range's top (threshold) | its own test sees it from | of its range | its statistic at "
+                         "the range's top (critical) |", "|---|---|---|---|---|---|---|"]
             for name, p in power.items():
-                share = "not within it" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %"
-                rows.append(f"| {name} | {_number(p['detectable_strength'])} | {share} | "
-                            f"{p['gap_index_at_top']:.2f} ({p['threshold']:.2f}) |")
+                rows.append(f"| {name} | {_number(p['detectable_strength'])} | {_share(p['fraction_of_range'])} | "
+                            f"{p['gap_index_at_top']:.2f} ({p['threshold']:.2f}) | "
+                            + (f"{_number(p['test_detectable_strength'])} | {_share(p['test_fraction_of_range'])} | "
+                               f"{p['test_statistic_at_top']:.2f} ({p['test_critical']:.2f}) |"
+                               if "test_critical" in p else "- | - | - |"))
         parts.append("\n".join(rows))
     return "\n\n".join(parts)
+
+
+def _share(fraction) -> str:
+    return "not within it" if fraction is None else f"{100 * fraction:.0f} %"
+
+
+def false_alarm_table() -> str:
+    """docs/gap-diagnosis.md: the matched test's false-alarm rate and power by resampling
+    packings (benchmarks/gap_false_alarm.py), a row per case, seed count and effect."""
+    rows = ["| case (packings) | seeds | effect | passes on gap-free observations (stated at most) | passes on "
+            "the twins | measured |", "|---|---|---|---|---|---|"]
+    for path in sorted(RESULTS.glob("false-alarm-*.json")):
+        f = load(path)
+        for r in f["summary"]:
+            power = ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["power"].items()) or "-"
+            rows.append(f"| {f['case']} ({len(f['packings'])}) | {r['seeds']} | {r['effect']} | "
+                        f"{100 * r['false_alarm']:.1f} % ({100 * f['stated_rate_per_test']:.1f} %) | {power} | "
+                        f"{stamp(f)} |")
+    return "\n".join(rows)
 
 
 def by_part_table() -> str:
     """docs/gap-diagnosis.md: each validation's twins, their gap by part of the curve (gap
     index over all normal stresses) and the share of it explained by the effect ranked first."""
     parts = []
-    for path in sorted(RESULTS.glob("power-check-*.json")) + sorted(RESULTS.glob("validate-*.json")):
+    for path in sorted(RESULTS.glob("validate-*.json")):
         v = load(path)
         twins = [(t["twin"], t) for t in v["twins"] if "by_part" in t]
         twins += [(f"{t['twin']} (power check)", t) for t in v.get("power_check", []) if "by_part" in t]
@@ -473,7 +496,8 @@ TABLES = {  # file -> {table name: its maker}
     "docs/analyses.md": {"localization": localization_table},
     "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
-    "docs/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table},
+    "docs/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table,
+                              "false-alarm": false_alarm_table},
     "docs/samples.md": {"sample-builds": sample_builds_table},
 }
 

@@ -1,0 +1,129 @@
+"""The matched test's false-alarm rate and power, measured by resampling packings.
+
+    python benchmarks/gap_false_alarm.py [--case CASE] --cache DIR --packings 1 2 ... 1000
+        [--seeds 3 4 5 8] [--effects wall_friction cohesion] [--twin wall_friction=27.4 ...]
+        [--subsets 40] [--noise 0.02] [--out docs/results/false-alarm-<case>.json]
+
+Each packing (the case at that packing seed, no effect) is taken in turn as the observation
+against `--subsets` random sets of n of the other packings (n from --seeds): the rate at
+which each effect's test (tidem/gap/evidence.py) passes is its false-alarm rate with n seeds,
+against the rate its critical value states. Each twin (the effect at that strength on the
+packing seed 1000, the validation's twin seed) is taken against sets of the packings other
+than 1000: the rate is the test's power with n seeds at that strength. The signatures are
+those of a diagnosis: the effect at PROBES of its range on the case's own seed. Noise of
+`--noise` x each curve's peak is added to every observation and seed, a fresh draw for each
+of three repeats. Runs come from the sweep cache `--cache` (a validation's OUT/runs), run there
+if missing.
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tidem.case import case_data
+from tidem.gap.diagnose import PROBES
+from tidem.gap.effects import effects_for
+from tidem.gap.evidence import FALSE_ALARM, cantelli_critical, statistic
+from tidem.gap.features import features_of
+from tidem.gap.model import ModelRuns
+from tidem.gap.scatter import mean_and_scale
+from tidem.gap.twin import TWIN_SEED
+from tidem.gap.which import signature_of
+from tidem.io_atomic import atomic_write_text
+from tidem.observed import with_noise
+from tidem.stamp import measured
+from tidem.sweep.spec import RunSpec
+
+REPEATS = 3
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case")
+    parser.add_argument("--cache", type=Path, required=True)
+    parser.add_argument("--packings", type=int, nargs="+", required=True)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[3, 4, 5])
+    parser.add_argument("--effects", nargs="+", default=["wall_friction", "cohesion"])
+    parser.add_argument("--twin", nargs="*", default=[], help="EFFECT=STRENGTH, on packing seed 1000")
+    parser.add_argument("--subsets", type=int, default=40)
+    parser.add_argument("--noise", type=float, default=0.02)
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args(argv)
+    data = case_data(args.case)
+    sigmas = sorted(RunSpec(data).case().test.normal_stresses_kpa)
+    calibration = sigmas[:-1]
+    model = ModelRuns(data, sigmas, args.cache, jobs=2)
+    length = model.case.box.length
+    effects = effects_for(model.case, args.effects)
+    seed0 = model.case.test.seed
+    twins = [(t.split("=")[0], float(t.split("=")[1])) for t in args.twin]
+    unknown = [name for name, _ in twins if name not in effects]
+    if unknown:
+        parser.error(f"--twin {unknown}: not among --effects {sorted(effects)}")
+    if min(args.seeds) < 3 or max(args.seeds) >= len(args.packings):
+        parser.error(f"--seeds {args.seeds}: 3 or more, below the {len(args.packings)} packings")
+
+    spans = {n: e.span(model.case) for n, e in effects.items()}
+    strengths = {n: [min(off + p * (high - off), high) for p in PROBES] for n, (off, high) in spans.items()}
+    runs = model.curves([({}, s) for s in args.packings] + [(effects[n].overrides(x), seed0) for n in effects
+                                                           for x in strengths[n]]
+                        + [(effects[n].overrides(x), TWIN_SEED) for n, x in twins])
+    packs = dict(zip(args.packings, runs))
+    probes = iter(runs[len(args.packings):])
+    base = model.features(model.curves([({}, seed0)])[0], calibration)
+    signatures = {n: signature_of([spans[n][0], *strengths[n]],
+                                  [base, *[model.features(next(probes), calibration) for _ in strengths[n]]])
+                  for n in effects}
+    observations = {**{str(s): packs[s] for s in args.packings}, **{f"{n}={x:g}": next(probes) for n, x in twins}}
+
+    rng = np.random.default_rng(0)
+    noisy = {(label, r): features_of({s: with_noise(c[s], args.noise, rng) for s in calibration}, length)
+             for label, c in observations.items() for r in range(REPEATS)}
+    scales = {}
+    critical = cantelli_critical(FALSE_ALARM, len(effects))
+    rows = []
+    for n in args.seeds:
+        for label in observations:
+            is_null = label in map(str, args.packings)
+            pool = [s for s in args.packings if str(s) != label and (is_null or s != TWIN_SEED)]
+            subsets = list(itertools.combinations(pool, n))
+            if len(subsets) > args.subsets:
+                subsets = [subsets[i] for i in rng.choice(len(subsets), args.subsets, replace=False)]
+            passed = dict.fromkeys(effects, 0)
+            for j, subset in enumerate(subsets):
+                if subset not in scales:
+                    scales[subset] = mean_and_scale([packs[s] for s in subset], calibration, args.noise, length)
+                mean, scale = scales[subset]
+                r = j % REPEATS
+                gap = {f: noisy[label, r][f] - mean[f] for f in mean if f in noisy[label, r]}
+                seeds = [noisy[str(s), r] for s in subset]
+                for name, signature in signatures.items():
+                    passed[name] += statistic(signature, gap, scale, seeds)["statistic"] > critical
+            rows.append({"seeds": n, "observation": label, "kind": "null" if is_null else "twin",
+                         "subsets": len(subsets), "passed": passed})
+    summary = []
+    for n in args.seeds:
+        for name in effects:
+            null = [r for r in rows if r["seeds"] == n and r["kind"] == "null"]
+            rate = sum(r["passed"][name] for r in null) / sum(r["subsets"] for r in null)
+            power = {r["observation"]: r["passed"][name] / r["subsets"] for r in rows
+                     if r["seeds"] == n and r["kind"] == "twin"}
+            summary.append({"seeds": n, "effect": name, "false_alarm": rate, "power": power})
+            print(f"{n} seeds, {name}: passes on {100 * rate:.1f} % of gap-free observations (stated at most "
+                  f"{100 * FALSE_ALARM / len(effects):.1f} %); on the twins "
+                  + ", ".join(f"{k} {100 * v:.0f} %" for k, v in power.items()))
+    report = {"case": model.case.name, "packings": args.packings, "effects": list(effects), "critical": critical,
+              "stated_rate_per_test": FALSE_ALARM / len(effects), "noise": args.noise, "summary": summary,
+              "rows": rows, "measured": measured()}
+    out = args.out or Path("docs/results") / f"false-alarm-{model.case.name}.json"
+    atomic_write_text(out, json.dumps(report, indent=2))
+    print(f"written {out}")
+    return report
+
+
+if __name__ == "__main__":
+    main()
