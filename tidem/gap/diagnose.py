@@ -216,7 +216,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     cal = stats["calibration"]
     before_cal = gap_index(z_scores(obs["calibration"], cal["mean"], cal["scale"]))
-    nulls = seed_null_residuals(per_seed, calibration, noise, length)
+    noisy = noisy_seed_features(per_seed, calibration, noise, length)
+    nulls = seed_null_residuals(per_seed, calibration, noise, length, noisy)
     null_gaps = seed_null_gaps(nulls)
     threshold = max(SIGNIFICANT_GAP, *null_gaps)
     any_gap = before_cal >= threshold
@@ -235,8 +236,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                         "predicted_explained_fraction": fit["explained_fraction"],
                         "explained_fraction": fit["explained_fraction"], "confirmed": False})
     ranking.sort(key=lambda r: -r["predicted_explained_fraction"])
-    tests = matched_tests(signatures, gap_cal, cal["scale"],
-                          noisy_seed_features(per_seed, calibration, noise, length), nulls)
+    tests = matched_tests(signatures, gap_cal, cal["scale"], noisy, nulls)
     significant = any_gap or any(t["passed"] for t in tests.values())
     for r in ranking:
         r["test_passed"] = tests[r["effect"]]["passed"]

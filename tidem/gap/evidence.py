@@ -61,6 +61,12 @@ def cantelli_critical(false_alarm: float, tests: int) -> float:
     return float(np.sqrt(max(tests, 1) / false_alarm - 1.0))
 
 
+def along(z: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """p = psi(z) . u of the module docstring: z (..., features) in scatter units, u a unit
+    direction over the same features."""
+    return np.clip(z, -Z_CAP, Z_CAP) @ u
+
+
 def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict]) -> dict:
     """t of the module docstring for one gap (observed - model mean, per feature), its scale
     and the seeds' features the mean was taken over (noise added as in an observation):
@@ -73,13 +79,14 @@ def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict]) -
     if norm == 0.0:
         return {"statistic": 0.0, "along": 0.0, "spread": 0.0, "features_used": len(keys)}
     u /= norm
-    along = float(np.clip([gap[k] / scale[k] for k in keys], -Z_CAP, Z_CAP) @ u)
+    observed = float(along(np.array([gap[k] / scale[k] for k in keys]), u))
     n = len(seeds)
     deviations = np.array([[s[k] for k in keys] for s in seeds])
     deviations = (deviations - deviations.mean(axis=0)) / np.array([scale[k] for k in keys])
-    seed_along = np.clip(deviations, -Z_CAP, Z_CAP) @ u
+    seed_along = along(deviations, u)
     spread = float(np.sqrt(np.sum(seed_along ** 2) / (n - 1) * (1 + 1 / n)))
-    return {"statistic": along / max(1.0, spread), "along": along, "spread": spread, "features_used": len(keys)}
+    return {"statistic": observed / max(1.0, spread), "along": observed, "spread": spread,
+            "features_used": len(keys)}
 
 
 def matched_tests(signatures: dict[str, Signature], gap: dict, scale: dict, seeds: list[dict],

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tidem.gap.where import Z_CAP, gap_index
+from tidem.gap.evidence import along
+from tidem.gap.where import gap_index
 from tidem.gap.which import Signature
 
 GRID_POINTS = 401
@@ -48,11 +49,11 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
            "fraction_of_range": None if strength is None else (strength - off) / (high - off),
            "gap_index_at_top": float(index[-1]), "threshold": threshold}
     if test is not None and np.linalg.norm(z[-1]) > 0:
-        along = np.clip(z, -Z_CAP, Z_CAP) @ (z[-1] / np.linalg.norm(z[-1])) / max(1.0, test["spread"])
-        seen = _first_above(grid, along, test["critical"])
+        statistic = along(z, z[-1] / np.linalg.norm(z[-1])) / max(1.0, test["spread"])
+        seen = _first_above(grid, statistic, test["critical"])
         row.update(test_detectable_strength=seen,
                    test_fraction_of_range=None if seen is None else (seen - off) / (high - off),
-                   test_statistic_at_top=float(along[-1]), test_critical=test["critical"])
+                   test_statistic_at_top=float(statistic[-1]), test_critical=test["critical"])
     return row
 
 

@@ -110,12 +110,12 @@ def noisy_seed_features(per_seed: list[dict[float, pd.DataFrame]], calibration: 
 
 
 def seed_null_residuals(per_seed: list[dict[float, pd.DataFrame]], calibration: list[float], noise: float,
-                        box_length: float, seed: int = 0) -> list[tuple[dict, dict]]:
-    """Each seed's curves at the calibration stresses (noisy_seed_features) taken as the
-    observation against the other seeds: (gap = observed - their mean, their scale) per
-    feature, one pair per seed; needs 3 seeds or more."""
+                        box_length: float, noisy: list[dict] | None = None) -> list[tuple[dict, dict]]:
+    """Each seed's curves at the calibration stresses (noisy: their noisy_seed_features,
+    drawn here when not given) taken as the observation against the other seeds: (gap =
+    observed - their mean, their scale) per feature, one pair per seed; needs 3 seeds or more."""
     nulls = []
-    for k, observed in enumerate(noisy_seed_features(per_seed, calibration, noise, box_length, seed)):
+    for k, observed in enumerate(noisy or noisy_seed_features(per_seed, calibration, noise, box_length)):
         mean, scale = mean_and_scale(per_seed[:k] + per_seed[k + 1:], calibration, noise, box_length)
         nulls.append(({f: observed[f] - mean[f] for f in mean if f in observed}, scale))
     return nulls
