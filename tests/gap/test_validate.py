@@ -8,8 +8,8 @@ import pytest
 from tidem.case import case_data
 from tidem.gap.diagnose import NO_GAP, UNEXPLAINED
 from tidem.gap.effects import effects_for
-from tidem.gap.probes import (COARSER, FINER, LOOSER, UNREGISTERED, probe_signature, probes_for, unregistered_changes,
-                               unregistered_twins)
+from tidem.gap.probes import (COARSER, DENSEST_PREPARATION_DEG, FINER, LOOSER, UNREGISTERED, probe_signature,
+                               probes_for, unregistered_changes, unregistered_twins)
 from tidem.gap.validate import NULL, POWER_MARGIN, power_twins, scored
 from tidem.gap.which import fit_strength
 from tidem.sweep.spec import RunSpec
@@ -22,17 +22,28 @@ def test_the_probes_and_the_unregistered_twins_change_the_case_outside_the_regis
     assert len(probes) == 3 and len(twins) == 3
     registered_keys = {key for effect in effects_for(case, None).values()
                        for key in effect.overrides(effect.span(case)[1])}
-    for label, overrides in {**probes, **twins}.items():
+    settings = {f"{label} {k}": o for label, probe in probes.items() for k, o in enumerate(probe.settings())}
+    for label, overrides in {**settings, **twins}.items():
         changed = RunSpec(data, overrides).case()  # valid within the case's ranges
         assert not set(overrides) & registered_keys, label
         assert changed != case
-    assert not set(map(json.dumps, probes.values())) & set(map(json.dumps, twins.values()))  # not the same changes
-    grading = next(o for label, o in probes.items() if label.startswith("grading"))
-    assert grading["soil.radius_max"] == case.soil.radius_max * COARSER
-    looser = next(o for label, o in probes.items() if label.startswith("void_ratio"))
-    assert looser["soil.void_ratio"] == case.soil.void_ratio + LOOSER
+    assert not set(map(json.dumps, settings.values())) & set(map(json.dumps, twins.values()))  # not the same changes
+    grading = next(p for label, p in probes.items() if label.startswith("grading"))
+    assert grading.change["soil.radius_max"] == case.soil.radius_max * COARSER and grading.opposite is None
+    density = next(p for label, p in probes.items() if label.startswith("void_ratio"))
+    assert density.change["soil.void_ratio"] == case.soil.void_ratio + LOOSER
+    # the denser side is simulated (the densest deposition); the denser twin lies inside its span
+    assert density.opposite == {"soil.preparation_friction_deg": DENSEST_PREPARATION_DEG}
+    denser = next(o for label, o in twins.items() if label.startswith("denser"))
+    assert DENSEST_PREPARATION_DEG < denser["soil.preparation_friction_deg"] < case.soil.preparation_friction_deg
     finer = next(o for label, o in twins.items() if label.startswith("finer"))
     assert finer["soil.radius_min"] == case.soil.radius_min * FINER
+
+
+def test_a_case_deposited_without_friction_has_its_density_probe_mirrored_and_no_denser_twin():
+    case = RunSpec(case_data(None), {"soil.preparation_friction_deg": 0.0}).case()
+    assert unregistered_changes(case)[f"void_ratio {UNREGISTERED}"].opposite is None
+    assert not any(label.startswith("denser") for label in unregistered_twins(case))
 
 
 def _diagnosis(verdict, gap=3.0):
@@ -94,3 +105,15 @@ def test_a_probe_is_fitted_either_way_so_its_mirror_image_explains_the_opposite_
     fit = fit_strength(signature, stiffer_gap, {"peak@10": 300.0, "stiffness@10": 1e5})
     assert signature.strengths == [-1.0, 0.0, 1.0] and fit["strength"] == pytest.approx(-0.5, abs=0.01)
     assert fit["explained_fraction"] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_probe_with_a_simulated_opposite_fits_a_change_the_mirror_image_would_miss():
+    base = {"peak@10": 30e3, "stiffness@10": 5e6}
+    looser, denser = {"peak@10": 27e3, "stiffness@10": 4e6}, {"peak@10": 36e3, "stiffness@10": 5.2e6}
+    scale = {"peak@10": 300.0, "stiffness@10": 1e5}
+    gap = {"peak@10": 3e3, "stiffness@10": 0.1e6}  # half the denser change: not the looser one reversed
+    two_sided = fit_strength(probe_signature(base, looser, denser), gap, scale)
+    mirrored = fit_strength(probe_signature(base, looser), gap, scale)
+    assert two_sided["strength"] == pytest.approx(-0.5, abs=0.01)
+    assert two_sided["explained_fraction"] == pytest.approx(1.0, abs=1e-3)
+    assert mirrored["explained_fraction"] < 0.5

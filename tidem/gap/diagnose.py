@@ -201,9 +201,10 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 1. scatter, signatures and the unregistered changes: one batch of runs
     signature_runs = [(effects[n].overrides(x), seed0) for n in effects for x in probe_strengths[n]]
-    curves = model.curves([({}, s) for s in seed_list] + signature_runs + [(o, seed0) for o in changes.values()])
+    change_runs = [(o, seed0) for probe in changes.values() for o in probe.settings()]
+    curves = model.curves([({}, s) for s in seed_list] + signature_runs + change_runs)
     per_seed, probe_curves = curves[:seeds], curves[seeds:seeds + len(signature_runs)]
-    change_curves = curves[seeds + len(signature_runs):]
+    change_curves = iter(curves[seeds + len(signature_runs):])
     states = state_rows(observed, {s: [run[s].attrs["sample"] for run in per_seed] for s in sigmas})
     sets = {"calibration": calibration, "holdout": holdout}
     length = model.case.box.length
@@ -277,9 +278,9 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     sentence = verdict_sentence(lead, parts, MIN_EXPLAINED) if significant else "no significant gap"
     fits = {name: {**fit_strength(signatures[name], gap_cal, cal["scale"]), "range": list(spans[name])}
             for name in effects}
-    for label, c in zip(changes, change_curves):
-        fits[label] = {**fit_strength(probe_signature(base_cal, model.features(c, calibration)), gap_cal, cal["scale"]),
-                       "range": [-1.0, 1.0]}
+    for label, probe in changes.items():
+        sides = [model.features(next(change_curves), calibration) for _ in probe.settings()]
+        fits[label] = {**fit_strength(probe_signature(base_cal, *sides), gap_cal, cal["scale"]), "range": [-1.0, 1.0]}
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
     separated = separation(lead, fits, kinds) if lead is not None else None
     unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)
@@ -299,7 +300,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
         "power": power_table(signatures, cal["scale"], threshold, tests),
         "tests": tests, "null_exceedances": null_exceedances(tests), "separation": separated,
-        "probes": changes, "probes_left_out": left_out,
+        "probes": {label: probe._asdict() for label, probe in changes.items()}, "probes_left_out": left_out,
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
         "gap_before": gap_before, "gap_after": gap_after,
         "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,

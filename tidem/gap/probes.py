@@ -4,20 +4,28 @@ registered effect models (tidem/gap/effects/).
 The probes (unregistered_changes), which the diagnosis simulates as alternatives the
 observation must be told apart from (tidem/gap/evidence.py), each fitted between the
 opposite of its change and all of it (probe_signature: a real sample may differ from the
-model either way, so stiffer grains, a finer grading and a denser sample are read as the
-mirror image of the simulated change, its first-order term):
+model either way). The opposite is simulated where the sample generator can make it, else
+read as the mirror image of the change (its first-order term):
 
-- grain_stiffness: grains ten times softer (Young's modulus / 10);
-- grading: a grading COARSER x coarser (both radius bounds scaled);
+- grain_stiffness: grains ten times softer (Young's modulus / 10); stiffer: mirrored;
+- grading: a grading COARSER x coarser (both radius bounds scaled); finer: mirrored;
 - void_ratio: a looser sample (the void ratio target raised by LOOSER: the quick cases
-  reach 0.76-0.78 for their 0.4, so it asks 0.9 and reaches about that).
+  reach 0.76-0.78 for their 0.4, so it asks 0.9 and reaches about that); the opposite, a
+  denser sample, simulated: deposited without friction (DENSEST_PREPARATION_DEG), the
+  densest state the deposition reaches (0.72 on the quick soil case; mirrored when the
+  case is prepared so already). A denser sample is not the mirror image of a looser one:
+  the frictionless deposition's twin on the quick case was explained 0.19 by the mirrored
+  looser probe and 0.80 by wall friction.
 
 The withheld-effect validation's unregistered twins (unregistered_twins) are not the probes,
 so that it does not test the diagnosis on the alternatives it was given: grains SOFTER x
 softer (inside the stiffness probe's span), a grading FINER x finer (the other way from the
-grading probe) and a denser sample (deposited without friction, a change no probe makes).
+grading probe, so read from its mirror image) and a denser sample (deposited with DENSER x
+the case's preparation friction, inside the density probe's span).
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 from tidem.case import CaseError
 from tidem.gap.which import Signature
@@ -28,46 +36,70 @@ COARSER = 1.25       # the coarser grading's radius factor
 LOOSER = 0.5         # added to the looser sample's void ratio target
 SOFTER = 3.0         # the softer grains' twin: Young's modulus / SOFTER
 FINER = 0.8          # the finer grading's twin: radius factor
+DENSEST_PREPARATION_DEG = 0.0   # the density probe's denser side: deposited without friction
+DENSER = 0.5         # the denser sample's twin: preparation friction x DENSER
 
 
-def unregistered_changes(case) -> dict[str, dict]:
-    """The changes of the module docstring as case overrides, by label ("<name> (not registered)")."""
+class Probe(NamedTuple):
+    """An unregistered change as case overrides: `change` at strength 1 and, where the
+    generator can make it, `opposite` at -1 (else None: the change mirrored)."""
+
+    change: dict
+    opposite: dict | None = None
+
+    def settings(self) -> list[dict]:
+        """The overrides of the runs the probe needs: the change, then the opposite if simulated."""
+        return [self.change] + ([self.opposite] if self.opposite is not None else [])
+
+
+def unregistered_changes(case) -> dict[str, Probe]:
+    """The probes of the module docstring, by label ("<name> (not registered)")."""
     soil = case.soil
-    return {f"grain_stiffness {UNREGISTERED}": {"soil.young_mpa": soil.young_mpa / 10},
-            f"grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * COARSER,
-                                        "soil.radius_max": soil.radius_max * COARSER},
-            f"void_ratio {UNREGISTERED}": {"soil.void_ratio": soil.void_ratio + LOOSER}}
+    denser = ({"soil.preparation_friction_deg": DENSEST_PREPARATION_DEG}
+              if soil.preparation_friction_deg > DENSEST_PREPARATION_DEG else None)
+    return {f"grain_stiffness {UNREGISTERED}": Probe({"soil.young_mpa": soil.young_mpa / 10}),
+            f"grading {UNREGISTERED}": Probe({"soil.radius_min": soil.radius_min * COARSER,
+                                              "soil.radius_max": soil.radius_max * COARSER}),
+            f"void_ratio {UNREGISTERED}": Probe({"soil.void_ratio": soil.void_ratio + LOOSER}, denser)}
 
 
-def probe_signature(base: dict, changed: dict) -> Signature:
+def probe_signature(base: dict, changed: dict, opposite: dict | None = None) -> Signature:
     """A probe's signature over strengths -1 to 1: 0 at 0, the simulated change (changed -
-    base features) at 1 and its mirror image at -1 (module docstring)."""
+    base features) at 1 and at -1 the simulated opposite (opposite - base) or, without one,
+    the change's mirror image (module docstring)."""
     change = {k: changed[k] - base[k] for k in base if k in changed}
-    return Signature([-1.0, 0.0, 1.0], [{k: -v for k, v in change.items()}, dict.fromkeys(change, 0.0), change])
+    below = ({k: -v for k, v in change.items()} if opposite is None
+             else {k: opposite[k] - base[k] for k in change if k in opposite})
+    return Signature([-1.0, 0.0, 1.0], [below, dict.fromkeys(change, 0.0), change])
 
 
-def probes_for(case_data: dict, base_overrides: dict, taken: set[str]) -> tuple[dict[str, dict], dict[str, str]]:
+def probes_for(case_data: dict, base_overrides: dict, taken: set[str]) -> tuple[dict[str, Probe], dict[str, str]]:
     """The probes (unregistered_changes of the case with `base_overrides`) that set none of the
-    `taken` keys (nuisance parameters, a stated specimen's keys) and give a valid case, and
-    those left out with the reason."""
+    `taken` keys (nuisance parameters, a stated specimen's keys) and give a valid case on both
+    sides, and those left out with the reason."""
     changes, left_out = {}, {}
-    for label, overrides in unregistered_changes(RunSpec(case_data, base_overrides).case()).items():
-        if set(overrides) & taken:
-            left_out[label] = f"sets {sorted(set(overrides) & taken)}, fitted or stated already"
+    for label, probe in unregistered_changes(RunSpec(case_data, base_overrides).case()).items():
+        keys = {key for overrides in probe.settings() for key in overrides}
+        if keys & taken:
+            left_out[label] = f"sets {sorted(keys & taken)}, fitted or stated already"
             continue
         try:
-            RunSpec(case_data, {**base_overrides, **overrides}).case()
+            for overrides in probe.settings():
+                RunSpec(case_data, {**base_overrides, **overrides}).case()
         except CaseError as err:
             left_out[label] = str(err)
             continue
-        changes[label] = overrides
+        changes[label] = probe
     return changes, left_out
 
 
 def unregistered_twins(case) -> dict[str, dict]:
-    """The validation's unregistered twins of the module docstring as case overrides, by label."""
+    """The validation's unregistered twins of the module docstring as case overrides, by label
+    (no denser sample for a case deposited without friction already)."""
     soil = case.soil
-    return {f"softer_grains {UNREGISTERED}": {"soil.young_mpa": soil.young_mpa / SOFTER},
-            f"finer_grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * FINER,
-                                              "soil.radius_max": soil.radius_max * FINER},
-            f"denser_sample {UNREGISTERED}": {"soil.preparation_friction_deg": 0.0}}
+    twins = {f"softer_grains {UNREGISTERED}": {"soil.young_mpa": soil.young_mpa / SOFTER},
+             f"finer_grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * FINER,
+                                               "soil.radius_max": soil.radius_max * FINER}}
+    if soil.preparation_friction_deg > 0.0:
+        twins[f"denser_sample {UNREGISTERED}"] = {"soil.preparation_friction_deg": soil.preparation_friction_deg * DENSER}
+    return twins
