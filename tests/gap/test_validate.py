@@ -3,6 +3,8 @@ valid changes of the case outside the registry's keys, and a twin is scored righ
 as the module states."""
 import json
 
+import numpy as np
+
 import pytest
 
 from tidem.case import case_data
@@ -27,15 +29,15 @@ def test_the_probes_and_the_unregistered_twins_change_the_case_outside_the_regis
         changed = RunSpec(data, overrides).case()  # valid within the case's ranges
         assert not set(overrides) & registered_keys, label
         assert changed != case
-    assert not set(map(json.dumps, settings.values())) & set(map(json.dumps, twins.values()))  # not the same changes
+    # the twins are not the probes' changes, but for the denser sample: the density probe's denser side
+    shared = set(map(json.dumps, settings.values())) & set(map(json.dumps, twins.values()))
+    assert shared == {json.dumps({"soil.preparation_friction_deg": DENSEST_PREPARATION_DEG})}
     grading = next(p for label, p in probes.items() if label.startswith("grading"))
     assert grading.change["soil.radius_max"] == case.soil.radius_max * COARSER and grading.opposite is None
     density = next(p for label, p in probes.items() if label.startswith("void_ratio"))
     assert density.change["soil.void_ratio"] == case.soil.void_ratio + LOOSER
-    # the denser side is simulated (the densest deposition); the denser twin lies inside its span
+    # the denser side is simulated (the densest deposition), not mirrored
     assert density.opposite == {"soil.preparation_friction_deg": DENSEST_PREPARATION_DEG}
-    denser = next(o for label, o in twins.items() if label.startswith("denser"))
-    assert DENSEST_PREPARATION_DEG < denser["soil.preparation_friction_deg"] < case.soil.preparation_friction_deg
     finer = next(o for label, o in twins.items() if label.startswith("finer"))
     assert finer["soil.radius_min"] == case.soil.radius_min * FINER
 
@@ -100,7 +102,7 @@ def test_a_probe_the_box_cannot_hold_or_that_sets_a_fitted_key_is_left_out_with_
 
 def test_a_probe_is_fitted_either_way_so_its_mirror_image_explains_the_opposite_change():
     base, softer = {"peak@10": 30e3, "stiffness@10": 5e6}, {"peak@10": 27e3, "stiffness@10": 2e6}
-    signature = probe_signature(base, softer)
+    signature = probe_signature([base], [softer])
     stiffer_gap = {"peak@10": 1.5e3, "stiffness@10": 1.5e6}   # half the change, the other way
     fit = fit_strength(signature, stiffer_gap, {"peak@10": 300.0, "stiffness@10": 1e5})
     assert signature.strengths == [-1.0, 0.0, 1.0] and fit["strength"] == pytest.approx(-0.5, abs=0.01)
@@ -112,8 +114,35 @@ def test_a_probe_with_a_simulated_opposite_fits_a_change_the_mirror_image_would_
     looser, denser = {"peak@10": 27e3, "stiffness@10": 4e6}, {"peak@10": 36e3, "stiffness@10": 5.2e6}
     scale = {"peak@10": 300.0, "stiffness@10": 1e5}
     gap = {"peak@10": 3e3, "stiffness@10": 0.1e6}  # half the denser change: not the looser one reversed
-    two_sided = fit_strength(probe_signature(base, looser, denser), gap, scale)
-    mirrored = fit_strength(probe_signature(base, looser), gap, scale)
+    two_sided = fit_strength(probe_signature([base], [looser], [denser]), gap, scale)
+    mirrored = fit_strength(probe_signature([base], [looser]), gap, scale)
     assert two_sided["strength"] == pytest.approx(-0.5, abs=0.01)
     assert two_sided["explained_fraction"] == pytest.approx(1.0, abs=1e-3)
     assert mirrored["explained_fraction"] < 0.5
+
+
+def test_a_probe_that_redraws_the_packing_is_averaged_over_the_seeds_and_explains_its_own_change():
+    """Each seed's probe run is a new packing: its features are the change plus a packing's
+    scatter, independent of that seed's base run. The twin is the same change on another
+    packing. Averaged over 8 seeds the signature's error falls by sqrt(8) and explains more
+    of the twin than one seed's signature does, over 200 draws."""
+    rng = np.random.default_rng(3)
+    keys = [f"f{k}" for k in range(12)]
+    change = dict(zip(keys, rng.normal(0.0, 3.0, len(keys))))   # in scatter units
+    scale = dict.fromkeys(keys, 1.0)
+
+    def packing(shift=0.0):
+        return {k: shift * change[k] + rng.normal() for k in keys}
+
+    errors, explained = {1: [], 8: []}, {1: [], 8: []}
+    for _ in range(200):
+        base, probed = [packing() for _ in range(8)], [packing(1.0) for _ in range(8)]
+        twin = {k: change[k] + rng.normal() for k in keys}       # against the seeds' mean, ~0
+        for n in (1, 8):
+            signature = probe_signature(base[:n], probed[:n])
+            errors[n].append(np.mean([(signature.changes[-1][k] - change[k]) ** 2 for k in keys]))
+            explained[n].append(fit_strength(signature, twin, scale)["explained_fraction"])
+    # a paired difference of two packings: variance 2 per feature; of two means of 8: 2 / 8
+    assert np.mean(errors[1]) == pytest.approx(2.0, rel=0.15)
+    assert np.mean(errors[8]) == pytest.approx(2.0 / 8, rel=0.15)
+    assert np.mean(explained[8]) > np.mean(explained[1]) + 0.05

@@ -176,7 +176,7 @@ def _common(parser) -> None:
     parser.add_argument("--nuisance-evaluations", type=int, default=3, metavar="N",
                         help="the nuisance fit's evaluations (each 1 + 2 x parameters runs; default 3)")
     parser.add_argument("--no-probes", action="store_true",
-                        help="skip the unregistered changes (softer grains, coarser grading, looser sample: one run "
-                             "each) that a named effect is told apart from")
+                        help="skip the unregistered changes (softer grains, coarser grading, a looser and a denser "
+                             "sample: one run on each seed) that a named effect is told apart from")
     add_quiet_argument(parser)
     add_executor_arguments(parser)

@@ -35,7 +35,8 @@ over the seeds' own spread there, against Cantelli's bound at a stated false-ala
 else the confirmed effect explaining the largest share, if that share is at least
 MIN_EXPLAINED and the effect passed its test (below the overall threshold only effects that
 passed are confirmed); else "unexplained". A named effect that the observation does not
-tell from another registered effect or an unregistered change of the sample (one run each,
+tell from another registered effect or an unregistered change of the sample (each side a
+run on every seed, its change averaged over them: the change re-draws the packing,
 tidem/gap/probes.py), or whose gap passed its own test while the overall gap index stays
 inside the packing scatter, reads "consistent with <effect>, not separable from
 <alternatives>" (the packing scatter among them): a confident name needs both tests;
@@ -156,7 +157,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     ordinary parameters fitted first on the calibration normal stresses ("default" or
     section.key=lo:hi ...; tidem/gap/nuisance.py), the diagnosis then run on the fitted model.
     probes: simulate the unregistered changes (tidem/gap/probes.py) that the leading effect
-    must be told apart from (one run each on the base seed; those that set a nuisance key or
+    must be told apart from (each side on every seed; those that set a nuisance key or
     a stated specimen's key, or that the case's box cannot hold, are left out: `probes_left_out`)."""
     out = Path(out)
     observed = read_observed(observed_path)
@@ -201,7 +202,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 1. scatter, signatures and the unregistered changes: one batch of runs
     signature_runs = [(effects[n].overrides(x), seed0) for n in effects for x in probe_strengths[n]]
-    change_runs = [(o, seed0) for probe in changes.values() for o in probe.settings()]
+    change_runs = [(o, s) for probe in changes.values() for o in probe.settings() for s in seed_list]
     curves = model.curves([({}, s) for s in seed_list] + signature_runs + change_runs)
     per_seed, probe_curves = curves[:seeds], curves[seeds:seeds + len(signature_runs)]
     change_curves = iter(curves[seeds + len(signature_runs):])
@@ -278,9 +279,11 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     sentence = verdict_sentence(lead, parts, MIN_EXPLAINED) if significant else "no significant gap"
     fits = {name: {**fit_strength(signatures[name], gap_cal, cal["scale"]), "range": list(spans[name])}
             for name in effects}
-    for label, probe in changes.items():
-        sides = [model.features(next(change_curves), calibration) for _ in probe.settings()]
-        fits[label] = {**fit_strength(probe_signature(base_cal, *sides), gap_cal, cal["scale"]), "range": [-1.0, 1.0]}
+    seed_features = [model.features(c, calibration) for c in per_seed]
+    for label, probe in changes.items():  # a probe re-draws the packing: its change averaged over the seeds
+        sides = [[model.features(next(change_curves), calibration) for _ in seed_list] for _ in probe.settings()]
+        fits[label] = {**fit_strength(probe_signature(seed_features, *sides), gap_cal, cal["scale"]),
+                       "range": [-1.0, 1.0]}
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
     separated = separation(lead, fits, kinds) if lead is not None else None
     unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)

@@ -17,17 +17,24 @@ read as the mirror image of the change (its first-order term):
   the frictionless deposition's twin on the quick case was explained 0.19 by the mirrored
   looser probe and 0.80 by wall friction.
 
-The withheld-effect validation's unregistered twins (unregistered_twins) are not the probes,
-so that it does not test the diagnosis on the alternatives it was given: grains SOFTER x
-softer (inside the stiffness probe's span), a grading FINER x finer (the other way from the
-grading probe, so read from its mirror image) and a denser sample (deposited with DENSER x
-the case's preparation friction, inside the density probe's span).
+Each side of a probe changes the sample's preparation, so its run re-draws the packing: the
+diagnosis runs it on every seed of the scatter and averages its change over them (a single
+packing's change carries that packing's scatter, which the registered effects' changes, made
+on one packing, do not: on the quick case the density probe's denser side, run on one seed,
+explained 0.54 of a twin that was that very change on another packing, and wall friction 0.80).
+
+The withheld-effect validation's unregistered twins (unregistered_twins) are not the probes'
+changes, except the denser sample: grains SOFTER x softer (inside the stiffness probe's
+span), a grading FINER x finer (the other way from the grading probe, so read from its
+mirror image) and a denser sample deposited without friction (the density probe's denser
+side on another packing; a change no probe made before that side was simulated).
 """
 from __future__ import annotations
 
 from typing import NamedTuple
 
 from tidem.case import CaseError
+from tidem.gap.scatter import seed_statistics
 from tidem.gap.which import Signature
 from tidem.sweep.spec import RunSpec
 
@@ -37,7 +44,6 @@ LOOSER = 0.5         # added to the looser sample's void ratio target
 SOFTER = 3.0         # the softer grains' twin: Young's modulus / SOFTER
 FINER = 0.8          # the finer grading's twin: radius factor
 DENSEST_PREPARATION_DEG = 0.0   # the density probe's denser side: deposited without friction
-DENSER = 0.5         # the denser sample's twin: preparation friction x DENSER
 
 
 class Probe(NamedTuple):
@@ -63,14 +69,20 @@ def unregistered_changes(case) -> dict[str, Probe]:
             f"void_ratio {UNREGISTERED}": Probe({"soil.void_ratio": soil.void_ratio + LOOSER}, denser)}
 
 
-def probe_signature(base: dict, changed: dict, opposite: dict | None = None) -> Signature:
-    """A probe's signature over strengths -1 to 1: 0 at 0, the simulated change (changed -
-    base features) at 1 and at -1 the simulated opposite (opposite - base) or, without one,
-    the change's mirror image (module docstring)."""
-    change = {k: changed[k] - base[k] for k in base if k in changed}
+def probe_signature(base: list[dict], changed: list[dict], opposite: list[dict] | None = None) -> Signature:
+    """A probe's signature over strengths -1 to 1 from the seeds' features (one dict per seed,
+    in the seeds' order): 0 at 0, the mean simulated change (changed - base) at 1 and at -1
+    the mean simulated opposite (opposite - base) or, without one, the change's mirror image
+    (module docstring)."""
+    mean_base = seed_statistics(base)[0]
+    change = _difference(seed_statistics(changed)[0], mean_base)
     below = ({k: -v for k, v in change.items()} if opposite is None
-             else {k: opposite[k] - base[k] for k in change if k in opposite})
+             else {k: v for k, v in _difference(seed_statistics(opposite)[0], mean_base).items() if k in change})
     return Signature([-1.0, 0.0, 1.0], [below, dict.fromkeys(change, 0.0), change])
+
+
+def _difference(after: dict, before: dict) -> dict:
+    return {k: after[k] - before[k] for k in before if k in after}
 
 
 def probes_for(case_data: dict, base_overrides: dict, taken: set[str]) -> tuple[dict[str, Probe], dict[str, str]]:
@@ -100,6 +112,6 @@ def unregistered_twins(case) -> dict[str, dict]:
     twins = {f"softer_grains {UNREGISTERED}": {"soil.young_mpa": soil.young_mpa / SOFTER},
              f"finer_grading {UNREGISTERED}": {"soil.radius_min": soil.radius_min * FINER,
                                                "soil.radius_max": soil.radius_max * FINER}}
-    if soil.preparation_friction_deg > 0.0:
-        twins[f"denser_sample {UNREGISTERED}"] = {"soil.preparation_friction_deg": soil.preparation_friction_deg * DENSER}
+    if soil.preparation_friction_deg > DENSEST_PREPARATION_DEG:
+        twins[f"denser_sample {UNREGISTERED}"] = {"soil.preparation_friction_deg": DENSEST_PREPARATION_DEG}
     return twins
