@@ -35,7 +35,7 @@ Each seed taken as the observation against the others gives a null statistic; ho
 them exceed k is reported: the rate the packing scatter actually gives.
 
 Separation. An unregistered change of the sample (tidem/gap/probes.py: softer grains, a
-coarser grading, a looser sample) may leave nearly the signature of a registered effect.
+coarser grading, a looser or denser sample) may leave nearly the signature of a registered effect.
 For the leading effect e every alternative a (the other registered effects and the
 probes, each fitted alone to the same gap) gives the Huber loss difference L_a - L_e at
 their best strengths (tidem/gap/which.py): below SEPARATION (the chi-square value of one

@@ -12,8 +12,9 @@ read as the mirror image of the change (its first-order term):
 - void_ratio: a looser sample (the void ratio target raised by LOOSER: the quick cases
   reach 0.76-0.78 for their 0.4, so it asks 0.9 and reaches about that); the opposite, a
   denser sample, simulated: deposited without friction (DENSEST_PREPARATION_DEG), the
-  densest state the deposition reaches (0.72 on the quick soil case; mirrored when the
-  case is prepared so already). A denser sample is not the mirror image of a looser one:
+  densest state the deposition reaches (e 0.71-0.72 on the quick soil case against
+  0.76-0.78; mirrored when the case is prepared so already). A denser sample is not the
+  mirror image of a looser one:
   the frictionless deposition's twin on the quick case was explained 0.19 by the mirrored
   looser probe and 0.80 by wall friction.
 

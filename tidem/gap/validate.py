@@ -1,7 +1,7 @@
 """Withheld-effect validation of the diagnosis: twins of the case for every registered
 effect (at a hidden strength drawn in HIDDEN_FRACTIONS of its range), a null twin (no
 effect) and twins whose difference is not in the registry (tidem/gap/probes.py: softer
-grains, a finer grading, a denser sample; not the diagnosis's own probes), each from
+grains, a finer grading, a denser sample; the first two not the diagnosis's own probes), each from
 another packing seed with measurement noise, diagnosed blind. Scores: the confusion matrix (true effect x verdict;
 the null twin is right with "no significant gap", an unregistered one with any verdict but
 a registered effect's name: "unexplained" or, if its gap is inside the scatter, "no
