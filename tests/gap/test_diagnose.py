@@ -33,7 +33,7 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("gap-runs")
 
 
-@pytest.mark.slow  # 2 min here (12 tiny runs); python -m pytest -m slow
+@pytest.mark.slow  # 8.5 min here beside another slow test (the probes run on each of 5 seeds); pytest -m slow
 @pytest.mark.xfail(strict=True, reason="on this 200-sphere sample one of the five seeds makes a null gap of 4.2, "
                    "above the twin's 3.5: no significant gap (cohesion 40 kPa: 2.9, wall friction 30 deg: 2.4)")
 def test_a_strong_rolling_resistance_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
@@ -71,7 +71,7 @@ SRM_BASE = {**TINY_SRM, "name": "tiny-srm-gap",
                      "log_every_strain": 0.0025}}
 
 
-@pytest.mark.slow  # 5 min 24 s here (4 tiny S-RM samples); python -m pytest -m slow
+@pytest.mark.slow  # 9.4 min here beside another slow test (tiny S-RM samples, the probes on each seed)
 @pytest.mark.xfail(strict=True, reason="at this build the twin's gap index is 1.78 against the seeds' largest null gap "
                    "3.62: no significant gap (the docstring's 5.36 against 3.21 was measured on an earlier build's samples)")
 def test_a_crushing_blocks_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_path):
@@ -95,7 +95,7 @@ def test_a_crushing_blocks_twin_is_named_and_its_heldout_gap_shrinks(cache, tmp_
     assert d["verdict_text"].startswith("breakable_blocks explains the "), d["verdict_text"]
 
 
-@pytest.mark.slow  # about 3 min here (some 25 tiny runs)
+@pytest.mark.slow  # 7 min here beside another slow test (some 35 tiny runs)
 def test_a_stiffness_mismatch_is_fitted_as_a_nuisance_not_named_as_an_effect(cache, tmp_path):
     """A twin whose grains are 3 x stiffer than the model's (Young's modulus 120 MPa against 40):
     an ordinary parameter the user is unsure of, not an unmodelled effect. With the modulus a

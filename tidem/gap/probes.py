@@ -14,9 +14,8 @@ read as the mirror image of the change (its first-order term):
   denser sample, simulated: deposited without friction (DENSEST_PREPARATION_DEG), the
   densest state the deposition reaches (e 0.71-0.72 on the quick soil case against
   0.76-0.78; mirrored when the case is prepared so already). A denser sample is not the
-  mirror image of a looser one:
-  the frictionless deposition's twin on the quick case was explained 0.19 by the mirrored
-  looser probe and 0.80 by wall friction.
+  mirror image of a looser one: the frictionless deposition's twin on the quick case was
+  explained 0.19 by the mirrored looser probe and 0.80 by wall friction.
 
 Each side of a probe changes the sample's preparation, so its run re-draws the packing: the
 diagnosis runs it on every seed of the scatter and averages its change over them (a single
