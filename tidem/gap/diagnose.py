@@ -61,7 +61,7 @@ from tidem.gap.power import power_table
 from tidem.gap.probes import probe_signature, probes_for
 from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
-from tidem.gap.which import fit_pair, fit_strength, signature_of
+from tidem.gap.which import feature_change, fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import check_same_box, read_observed
 from tidem.specimen import specimen_overrides, state_rows
@@ -77,10 +77,6 @@ NO_GAP, UNEXPLAINED = "no significant gap", "unexplained"
 
 def _shifted(mean: dict, change: dict) -> dict:
     return {k: mean[k] + change.get(k, np.nan) for k in mean}
-
-
-def _difference(after: dict, before: dict) -> dict:
-    return {k: after[k] - before[k] for k in before if k in after}
 
 
 def candidates_of(ranking: list[dict], any_gap: bool) -> list[dict]:
@@ -110,7 +106,7 @@ def _confirm(model: ModelRuns, effects: dict, strengths: dict, signatures: dict,
         names = list(current)
         following = {}
         for name, c in zip(names, model.curves([(effects[n].overrides(current[n]), seed) for n in names])):
-            change = _difference(model.features(c, calibration), base_cal)
+            change = feature_change(model.features(c, calibration), base_cal)
             d = gap_index(z_scores(gap, change, cal["scale"]))
             runs = results[name]["runs"] + 1 if name in results else 1
             if name not in results or d < results[name]["gap"]:
@@ -138,7 +134,7 @@ def _pair(model: ModelRuns, effects: dict, signatures: dict, candidates: list, g
     if set(overrides[0]) & set(overrides[1]):
         return None
     curves = model.curves([({**overrides[0], **overrides[1]}, seed)])[0]
-    after = gap_index(z_scores(gap, _difference(model.features(curves, calibration), base_cal), cal["scale"]))
+    after = gap_index(z_scores(gap, feature_change(model.features(curves, calibration), base_cal), cal["scale"]))
     return {"effects": names, "strengths": fit["strengths"], "units": [first.unit, second.unit],
             "predicted_explained_fraction": fit["explained_fraction"], "gap_after_calibration": after,
             "explained_fraction": 1.0 - after ** 2 / before ** 2 if before else 0.0, "curves": curves}
@@ -226,7 +222,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 2. which effect: fitted on the calibration stresses from the signatures
     base_cal = model.features(per_seed[0], calibration)
-    gap_cal = _difference(obs["calibration"], cal["mean"])
+    gap_cal = feature_change(obs["calibration"], cal["mean"])
     ranking, signatures, k = [], {}, 0
     for name in effects:
         probe_features = [model.features(probe_curves[k + j], calibration) for j in range(len(PROBES))]
@@ -254,7 +250,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     before_hold = z_scores(obs["holdout"], hold["mean"], hold["scale"])
     for r in chosen:
         run = runs[r["effect"]]
-        after_hold = _shifted(hold["mean"], _difference(model.features(run["curves"], holdout), base_hold))
+        after_hold = _shifted(hold["mean"], feature_change(model.features(run["curves"], holdout), base_hold))
         r.update(confirmed=True, strength=run["strength"], gap_after_calibration=run["gap"],
                  explained_fraction=1.0 - run["gap"] ** 2 / before_cal ** 2 if before_cal else 0.0,
                  confirmation_runs=run["runs"], holdout_z_after=z_scores(obs["holdout"], after_hold, hold["scale"]))
@@ -270,7 +266,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     pair = (_pair(model, effects, signatures, candidates, gap_cal, cal, base_cal, before_cal, calibration, seed0)
             if verdict == UNEXPLAINED and confirm > 0 else None)  # confirm 0: a ranking, no confirming runs
     if pair is not None:
-        pair["holdout_z_after"] = z_scores(obs["holdout"], _shifted(hold["mean"], _difference(
+        pair["holdout_z_after"] = z_scores(obs["holdout"], _shifted(hold["mean"], feature_change(
             model.features(pair["curves"], holdout), base_hold)), hold["scale"])
         if pair["explained_fraction"] >= MIN_EXPLAINED:
             verdict = " + ".join(pair["effects"])

@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 from tidem.case import CaseError
 from tidem.gap.scatter import seed_statistics
-from tidem.gap.which import Signature
+from tidem.gap.which import Signature, feature_change
 from tidem.sweep.spec import RunSpec
 
 UNREGISTERED = "(not registered)"
@@ -75,14 +75,10 @@ def probe_signature(base: list[dict], changed: list[dict], opposite: list[dict] 
     the mean simulated opposite (opposite - base) or, without one, the change's mirror image
     (module docstring)."""
     mean_base = seed_statistics(base)[0]
-    change = _difference(seed_statistics(changed)[0], mean_base)
+    change = feature_change(seed_statistics(changed)[0], mean_base)
     below = ({k: -v for k, v in change.items()} if opposite is None
-             else {k: v for k, v in _difference(seed_statistics(opposite)[0], mean_base).items() if k in change})
+             else {k: v for k, v in feature_change(seed_statistics(opposite)[0], mean_base).items() if k in change})
     return Signature([-1.0, 0.0, 1.0], [below, dict.fromkeys(change, 0.0), change])
-
-
-def _difference(after: dict, before: dict) -> dict:
-    return {k: after[k] - before[k] for k in before if k in after}
 
 
 def probes_for(case_data: dict, base_overrides: dict, taken: set[str]) -> tuple[dict[str, Probe], dict[str, str]]:

@@ -48,10 +48,14 @@ class Signature:
                                ) if keys else np.zeros((len(grid), 0))
 
 
+def feature_change(after: dict, before: dict) -> dict:
+    """after - before, feature by feature, over the features both hold."""
+    return {k: after[k] - before[k] for k in before if k in after}
+
+
 def signature_of(strengths: list[float], features: list[dict]) -> Signature:
     """The signature from the features at each strength (features[0]: the off strength)."""
-    off = features[0]
-    return Signature(list(strengths), [{k: f[k] - off[k] for k in off if k in f} for f in features])
+    return Signature(list(strengths), [feature_change(f, features[0]) for f in features])
 
 
 def _loss(z: np.ndarray) -> float:
