@@ -124,7 +124,7 @@ def test_a_probe_with_a_simulated_opposite_fits_a_change_the_mirror_image_would_
 def test_a_probe_that_redraws_the_packing_is_averaged_over_the_seeds_and_explains_its_own_change():
     """Each seed's probe run is a new packing: its features are the change plus a packing's
     scatter, independent of that seed's base run. The twin is the same change on another
-    packing. Averaged over 8 seeds the signature's error falls by sqrt(8) and explains more
+    packing. Averaged over 8 seeds the signature's squared error falls 8-fold and it explains more
     of the twin than one seed's signature does, over 200 draws."""
     rng = np.random.default_rng(3)
     keys = [f"f{k}" for k in range(12)]

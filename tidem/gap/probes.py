@@ -27,7 +27,7 @@ The withheld-effect validation's unregistered twins (unregistered_twins) are not
 changes, except the denser sample: grains SOFTER x softer (inside the stiffness probe's
 span), a grading FINER x finer (the other way from the grading probe, so read from its
 mirror image) and a denser sample deposited without friction (the density probe's denser
-side on another packing; a change no probe made before that side was simulated).
+side on another packing).
 """
 from __future__ import annotations
 
