@@ -373,16 +373,20 @@ def validation_table() -> str:
         else:
             score = (f"**{right} of {len(v['twins'])} right**, median held-out shrinkage "
                      f"{_number(v['median_holdout_shrinkage'])}, median strength error "
-                     f"{_number(v['median_strength_error_of_range'])} of the range")
+                     f"{_number(v['median_strength_error_of_range'])} of the range"
+                     + (f"; registered effects named or first in the part of the curve they act on: "
+                        f"**{v['named_or_first_in_part']} of {v['registered_twins']}**"
+                        if "named_or_first_in_part" in v else ""))
         rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {v['seeds']} seeds, noise "
                 f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min (runs found in its cache not "
                 f"counted): {score}.", "",
-                "| twin | hidden strength | verdict | right | ranked first | calibration gap index | strength fitted | "
-                "held-out gap before / after |", "|---|---|---|---|---|---|---|---|"]
+                "| twin | hidden strength | verdict | right | ranked first | first in the part it acts on | "
+                "calibration gap index | strength fitted | held-out gap before / after |",
+                "|---|---|---|---|---|---|---|---|---|"]
         for t in v["twins"]:
             rows.append(f"| {t['twin']} | {_number(t['true_strength'])} | {t['verdict']} | "
                         f"{'-' if _ranking_only(v) and t['expected'] != 'no significant gap' else 'yes' if t['correct'] else 'no'} | "
-                        f"{t.get('ranked_first') or '-'} | {t['gap_calibration']:.2f} | "
+                        f"{t.get('ranked_first') or '-'} | {_in_part(t)} | {t['gap_calibration']:.2f} | "
                         f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         power = v.get("power") or {}
         if power:
@@ -397,6 +401,14 @@ def validation_table() -> str:
                                if "test_critical" in p else "- | - | - |"))
         parts.append("\n".join(rows))
     return "\n\n".join(parts)
+
+
+def _in_part(t: dict) -> str:
+    """'peak: yes' (the part the twin's effect acts on, and whether it explains the most of that
+    part's gap), '-' for twins with no registered effect or validations from before it was scored."""
+    if t.get("acts_on") is None:
+        return "-"
+    return f"{t['acts_on']}: {'yes' if t['ranked_first_in_part'] else 'no'}"
 
 
 def _share(fraction) -> str:

@@ -64,6 +64,10 @@ def test_a_null_twin_has_no_significant_gap(cache, tmp_path):
                  cache=cache, jobs=2)
     assert len(d["seed_null_gaps"]) == 5 and d["significance_threshold"] >= max(d["seed_null_gaps"])
     assert d["verdict"] == NO_GAP, (d["gap_calibration"], d["seed_null_gaps"])
+    # where each effect acts is read from its own signature, whatever the verdict
+    assert set(d["acts_on"]) == set(EFFECTS)
+    for where in d["acts_on"].values():
+        assert where["index_at_top"] and where["part"] == max(where["index_at_top"], key=where["index_at_top"].get)
 
 
 SRM_BASE = {**TINY_SRM, "name": "tiny-srm-gap",

@@ -2,8 +2,8 @@
 whose shares are known exactly."""
 import pytest
 
-from tidem.gap.parts import by_part, verdict_sentence
-from tidem.gap.which import Signature
+from tidem.gap.parts import acting_parts, by_part, verdict_sentence
+from tidem.gap.which import Signature, signature_of
 
 # observed strain at peak 0.1: window_0_0.02 is pre-peak, peak@10 is the peak, residual@10 post-peak
 OBSERVED = {"strain_at_peak@10": 0.1, "strain_at_peak@20": 0.1}
@@ -53,3 +53,17 @@ def test_a_part_within_the_scatter_has_no_share_and_the_sentence_names_what_is_l
     rows = by_part(GAP, SCALE, OBSERVED, SIGNATURES, {"stronger": 1.0, "peak_only": 1.0})
     assert verdict_sentence("stronger", rows, 0.5) == ("stronger explains the peak (1.00), post-peak (1.00) gaps; "
                                                        "the pre-peak (D 10.2) gap stays unexplained")
+
+
+def test_an_effect_acts_on_the_part_its_signature_moves_most_in_scatter_units():
+    observed = {"strain_at_peak@10": 0.05}
+    base = {"peak@10": 30e3, "residual@10": 20e3, "window_0_0.02@10": 10e3, "max_dilation@10": 0.01}
+    strong = {**base, "peak@10": 33e3, "residual@10": 20.5e3, "window_0_0.02@10": 10.2e3}
+    scale = {"peak@10": 1e3, "residual@10": 0.25e3, "window_0_0.02@10": 0.1e3, "max_dilation@10": 1e-3}
+    parts = acting_parts({"e": signature_of([0.0, 1.0], [base, strong])}, scale, observed)["e"]
+    # 3.0 scatter units at the peak, 2.0 post-peak and pre-peak (the window ends before the peak), 0 in dilation
+    assert parts["index_at_top"] == pytest.approx({"pre-peak": 2.0, "peak": 3.0, "post-peak": 2.0, "dilation": 0.0})
+    assert parts["part"] == "peak"
+    smaller_scale = {**scale, "residual@10": 0.1e3}  # the same change is 5 units of a tighter residual
+    assert acting_parts({"e": signature_of([0.0, 1.0], [base, strong])}, smaller_scale, observed)["e"]["part"] \
+        == "post-peak"

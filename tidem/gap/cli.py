@@ -104,13 +104,17 @@ def _validate(args) -> int:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
         print(f"{row['twin']:>34}: {row['verdict']:<20} {'ok' if row['correct'] else 'WRONG'}{strength}, "
-              f"held-out gap {row['gap_before']:.2f} -> {row['gap_after']:.2f}, ranked first {row['ranked_first']}")
+              f"held-out gap {row['gap_before']:.2f} -> {row['gap_after']:.2f}, ranked first {row['ranked_first']}"
+              + ("" if row["acts_on"] is None else
+                 f", {'first' if row['ranked_first_in_part'] else 'not first'} in the {row['acts_on']} part"))
     _print_power(report["power"])
     for row in report["power_check"]:
         print(f"power check, {row['twin']} at {row['true_strength']:.4g}: {row['verdict']} "
               f"({'named' if row['correct'] else 'not named'}), gap index {row['gap_calibration']:.2f}")
     if report["ranked_first_fraction"] is not None:
-        print(f"registered effects ranked first: {100 * report['ranked_first_fraction']:.0f} %")
+        print(f"registered effects ranked first: {100 * report['ranked_first_fraction']:.0f} %; first in the part "
+              f"of the curve they act on: {100 * report['ranked_first_in_part_fraction']:.0f} %; named or first "
+              f"in their part: {report['named_or_first_in_part']} of {report['registered_twins']}")
     print(f"accuracy {100 * report['accuracy']:.0f} %, median held-out shrinkage "
           f"{report['median_holdout_shrinkage']:.2f}, {report['wall_seconds']:.0f} s; "
           f"confusion matrix in {args.out}/confusion.csv")

@@ -14,7 +14,8 @@
    confirmed effect.
 4. By part: each effect's share of the gap in each part of the curve and normal stress at
    its strength (tidem/gap/parts.py), and the verdict's sentence read from it for the
-   leading effect ("<effect> explains the peak gap (0.8); the pre-peak gap stays unexplained").
+   leading effect ("<effect> explains the peak gap (0.8); the pre-peak gap stays unexplained");
+   and where each effect acts (`acts_on`): the part its own signature moves most.
 5. Pairs: when no single effect explains MIN_EXPLAINED, the two candidates (candidates_of:
    below the overall threshold, only effects that passed their own tests) with the largest
    predicted shares are fitted jointly and confirmed by one run with both on; the verdict names the
@@ -56,7 +57,7 @@ from tidem.gap.evidence import consistent_verdict, matched_tests, null_exceedanc
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
-from tidem.gap.parts import by_part, verdict_sentence
+from tidem.gap.parts import acting_parts, by_part, verdict_sentence
 from tidem.gap.power import power_table
 from tidem.gap.probes import probe_signature, probes_for
 from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
@@ -295,7 +296,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                and verdict not in (NO_GAP, UNEXPLAINED) else before_hold)
     gap_after = gap_index(after_z)
     diagnosis = {
-        "verdict": verdict, "verdict_text": sentence, "by_part": parts, "nuisance": fitted, "specimens": states,
+        "verdict": verdict, "verdict_text": sentence, "by_part": parts,
+        "acts_on": acting_parts(signatures, cal["scale"], obs["calibration"]), "nuisance": fitted, "specimens": states,
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
         "power": power_table(signatures, cal["scale"], threshold, tests),
         "tests": tests, "null_exceedances": null_exceedances(tests), "separation": separated,

@@ -9,6 +9,10 @@ A part whose own gap index is below PART_GAP (within the model's scatter) has no
 explain: its shares are None. The sentence of a verdict reads from the shares summed over
 the normal stresses: the parts an effect explains (share >= the verdict's MIN_EXPLAINED)
 and the parts whose gap stays unexplained.
+
+Where an effect acts (:func:`acting_parts`) is read from its own signature: the gap index,
+in scatter units, that its change at the top of its range makes in each part over all
+normal stresses; the part where that is largest is the part it acts on.
 """
 from __future__ import annotations
 
@@ -53,6 +57,21 @@ def by_part(gap: dict, scale: dict, observed: dict, signatures: dict[str, Signat
                      "explained": shares})
     rows.sort(key=lambda r: (PART_ORDER.index(r["part"]), r["sigma_kpa"] is not None, r["sigma_kpa"] or 0.0))
     return rows
+
+
+def acting_parts(signatures: dict[str, Signature], scale: dict, observed: dict) -> dict[str, dict]:
+    """{effect: {"part": the part its signature moves most, "index_at_top": {part: gap index of
+    its change at the top of its range, in scatter units}}} (module docstring); the parts
+    are classified by the observed curve, as the by-part rows are."""
+    out = {}
+    for name, signature in signatures.items():
+        top = signature.changes[-1]
+        keys = [k for k in top if np.isfinite(top[k]) and np.isfinite(scale.get(k, np.nan)) and scale[k] > 0]
+        index = {part: gap_index({k: top[k] / scale[k] for k in members})
+                 for (part, sigma), members in _groups(keys, observed).items() if sigma is None}
+        ordered = {part: index[part] for part in PART_ORDER if part in index}
+        out[name] = {"part": max(ordered, key=ordered.get) if ordered else None, "index_at_top": ordered}
+    return out
 
 
 def verdict_sentence(effect: str | None, rows: list[dict], min_explained: float) -> str:

@@ -5,7 +5,10 @@ grains, a finer grading, a denser sample; the first two not the diagnosis's own 
 another packing seed with measurement noise, diagnosed blind. Scores: the confusion matrix (true effect x verdict;
 the null twin is right with "no significant gap", an unregistered one with any verdict but
 a registered effect's name: "unexplained" or, if its gap is inside the scatter, "no
-significant gap"), the strength errors (a fraction of
+significant gap"), for each registered twin whether its effect explains the largest share
+of the gap in the part of the curve it acts on (`ranked_first_in_part`: the part its own
+signature moves most, tidem/gap/parts.py; false when that part has no gap above the
+scatter), the strength errors (a fraction of
 the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make.
@@ -70,13 +73,23 @@ def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unre
     significant = verdict != NO_GAP
     consistent = verdict.removeprefix("consistent with ").split(",")[0] if verdict.startswith("consistent with ") \
         else None
+    part = None if unregistered or label == NULL else diagnosis["acts_on"][label]["part"]
     return {"twin": label, "expected": expected, "verdict": verdict, "consistent_with": consistent,
             "correct": not named if unregistered else verdict == expected,
             "ranked_first": diagnosis["ranking"][0]["effect"] if significant and diagnosis["ranking"] else None,
+            "acts_on": part, "ranked_first_in_part": None if part is None else first_in_part(label, part, diagnosis),
             "true_strength": truth.get("strength"), "fitted_strength": fitted["strength"] if fitted is not None else None,
             "strength_error_of_range": error, "gap_calibration": diagnosis["gap_calibration"],
             "gap_before": diagnosis["gap_before"], "gap_after": diagnosis["gap_after"],
             "shrinkage": diagnosis["shrinkage"], "by_part": whole_curve_parts(diagnosis)}
+
+
+def first_in_part(effect: str, part: str, diagnosis: dict) -> bool:
+    """True when `effect` explains the largest share of the gap in `part` over all normal
+    stresses, among the registered effects (false when that part has no gap)."""
+    shares = (whole_curve_parts(diagnosis).get(part) or {"explained": {}})["explained"]
+    share = shares.get(effect)
+    return share is not None and all(share >= v for v in shares.values() if v is not None)
 
 
 def whole_curve_parts(diagnosis: dict) -> dict:
@@ -149,11 +162,14 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                             dropna=False, rownames=["twin"], colnames=["verdict"])
     named = table[table["twin"].isin(list(effects))]
     ranked = float((named["ranked_first"] == named["twin"]).mean()) if len(named) else None
+    in_part = float(named["ranked_first_in_part"].astype(bool).mean()) if len(named) else None
+    named_or_in_part = int((named["correct"] | named["ranked_first_in_part"].astype(bool)).sum())
     report = {"case": case.name, "engine": engine, "twins": rows, "accuracy": float(table["correct"].mean()), "power": power,
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
-              "ranked_first_fraction": ranked, "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+              "ranked_first_fraction": ranked, "ranked_first_in_part_fraction": in_part,
+              "named_or_first_in_part": named_or_in_part, "registered_twins": len(named), "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
