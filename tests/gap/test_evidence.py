@@ -3,7 +3,8 @@ the seeds' measured scatter along the signature (correlated features: the analyt
 of a common factor), its critical value keeps the stated false-alarm rate for a heavy-tailed
 scatter where a Gaussian value does not; an effect that moves a few features passes its
 test while the overall gap index misses it; an alternative with nearly the same signature
-is not separable, one of another shape is; a fit at the top of its range is flagged; below
+is not separable, one of another shape is, and one that differs from the lead along the
+packing's common factor is weighed by the seeds' spread there; a fit at the top of its range is flagged; below
 the overall threshold only effects that passed their tests are candidates for confirmation
 and for the pair."""
 import numpy as np
@@ -125,3 +126,30 @@ def test_an_effect_seen_by_its_own_test_alone_is_not_told_from_the_packing_scatt
         ["the packing scatter (overall gap index 1.78 below 2.89)"]
     assert consistent_verdict("wall_friction", unresolved_alternatives(None, False, 1.2, 2.0)) == \
         "consistent with wall_friction, not separable from the packing scatter (overall gap index 1.20 below 2.00)"
+
+
+def test_a_separation_along_the_packings_common_factor_is_weighed_by_the_seeds_spread_there():
+    """The gap is 8 scatter units along u = 1 / sqrt(m) (every feature up alike, as a strong
+    packing makes); the lead reaches it, the alternative only half of it (4 units, its top):
+    the two fits are 4 units apart, a loss difference of 16. Seeds whose features share a
+    common factor of variance 0.1 spread by sqrt(1 + 40 x 0.1) = 2.24 along u, so the
+    difference counts as 16 / 5 = 3.2, below 3.84: not separable. Independent seeds (spread
+    about 1, floored at 1) keep it separable."""
+    rng = np.random.default_rng(5)
+    ones = np.ones(len(FEATURES))
+    signatures = {"lead": linear(ones), "short (not registered)": linear(ones, reach=4.0)}
+    gap = dict(zip(FEATURES, 8.0 * ones / np.sqrt(len(FEATURES))))
+    fits = {name: {**fit_strength(s, gap, UNIT), "range": [0.0, 1.0]} for name, s in signatures.items()}
+    kinds = {"lead": "registered", "short (not registered)": "unregistered"}
+    seeds, v = 400, 0.1
+    common = np.sqrt(v) * rng.standard_normal((seeds, 1)) + rng.standard_normal((seeds, len(FEATURES)))
+    independent = rng.standard_normal((seeds, len(FEATURES)))
+    row = separation("lead", fits, kinds, as_features(common), UNIT)["alternatives"][0]
+    assert row["loss_difference"] == pytest.approx(16.0, rel=0.01)
+    assert row["spread"] == pytest.approx(np.sqrt((1 + len(FEATURES) * v) * (1 + 1 / seeds)), rel=0.1)
+    assert row["scaled_loss_difference"] == pytest.approx(16.0 / row["spread"] ** 2)
+    assert row["scaled_loss_difference"] < SEPARATION and not row["separable"]
+    alone = separation("lead", fits, kinds, as_features(independent), UNIT)["alternatives"][0]
+    assert alone["spread"] == pytest.approx(1.0, abs=0.1) and alone["separable"]
+    # without the seeds the loss difference counts as it is
+    assert separation("lead", fits, kinds)["alternatives"][0]["separable"]

@@ -64,8 +64,10 @@ def _diagnose(args) -> int:
               f"{t['statistic']:.1f} against {t['critical']:.1f}: {'passed' if t['passed'] else 'not passed'}")
     if d["separation"]:
         sep = d["separation"]
-        told = ", ".join(f"{a['alternative']} ({a['loss_difference']:+.1f})" for a in sep["alternatives"])
-        print(f"  {sep['effect']} told from (loss difference, separable from {sep['separation']:.2f}): {told}"
+        told = ", ".join(f"{a['alternative']} ({a['loss_difference']:+.1f} / {a['spread']:.2f}^2 = "
+                         f"{a['scaled_loss_difference']:+.1f})" for a in sep["alternatives"])
+        print(f"  {sep['effect']} told from (loss difference / the seeds' spread along it squared, separable "
+              f"from {sep['separation']:.2f}): {told}"
               + ("; its fit is at the top of its range" if sep["at_edge"] else ""))
     if d["pair"]:
         p = d["pair"]

@@ -282,7 +282,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         fits[label] = {**fit_strength(probe_signature(seed_features, *sides), gap_cal, cal["scale"]),
                        "range": [-1.0, 1.0]}
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
-    separated = separation(lead, fits, kinds) if lead is not None else None
+    separated = separation(lead, fits, kinds, noisy, cal["scale"]) if lead is not None else None
     unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)
     if verdict in effects and unresolved:
         verdict = consistent_verdict(verdict, unresolved)

@@ -38,9 +38,13 @@ Separation. An unregistered change of the sample (tidem/gap/probes.py: softer gr
 coarser grading, a looser or denser sample) may leave nearly the signature of a registered effect.
 For the leading effect e every alternative a (the other registered effects and the
 probes, each fitted alone to the same gap) gives the Huber loss difference L_a - L_e at
-their best strengths (tidem/gap/which.py): below SEPARATION (the chi-square value of one
-degree of freedom at 5 %) the observation does not tell e from a, and the verdict reads
-"consistent with e, not separable from a". A fit within EDGE of its range's top is flagged:
+their best strengths (tidem/gap/which.py). With independent unit-scatter features that
+difference is about |d_e - d_a|^2, the two fitted changes' distance squared, and the
+chi-square rule asks for a distance of 1.96 scatter units; but one packing moves its
+features together, so along the direction w = (d_e - d_a) / |d_e - d_a| the seeds spread by
+S_w (measured as S above, at least 1), and the difference counts as (L_a - L_e) / S_w^2.
+Below SEPARATION (the chi-square value of one degree of freedom at 5 %) the observation does
+not tell e from a, and the verdict reads "consistent with e, not separable from a". A fit within EDGE of its range's top is flagged:
 the truth may lie beyond the range, and the strength is then a lower bound.
 """
 from __future__ import annotations
@@ -67,6 +71,17 @@ def along(z: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.clip(z, -Z_CAP, Z_CAP) @ u
 
 
+def spread_along(u: np.ndarray, keys: list[str], seeds: list[dict], scale: dict) -> float:
+    """S of the module docstring: the spread of the seeds' features (their deviations from
+    the seeds' mean, in scatter units) along the unit direction u over `keys`, widened by
+    sqrt(1 + 1/n) for the mean's own uncertainty."""
+    n = len(seeds)
+    deviations = np.array([[s[k] for k in keys] for s in seeds])
+    deviations = (deviations - deviations.mean(axis=0)) / np.array([scale[k] for k in keys])
+    seed_along = along(deviations, u)
+    return float(np.sqrt(np.sum(seed_along ** 2) / (n - 1) * (1 + 1 / n)))
+
+
 def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict]) -> dict:
     """t of the module docstring for one gap (observed - model mean, per feature), its scale
     and the seeds' features the mean was taken over (noise added as in an observation):
@@ -80,11 +95,7 @@ def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict]) -
         return {"statistic": 0.0, "along": 0.0, "spread": 0.0, "features_used": len(keys)}
     u /= norm
     observed = float(along(np.array([gap[k] / scale[k] for k in keys]), u))
-    n = len(seeds)
-    deviations = np.array([[s[k] for k in keys] for s in seeds])
-    deviations = (deviations - deviations.mean(axis=0)) / np.array([scale[k] for k in keys])
-    seed_along = along(deviations, u)
-    spread = float(np.sqrt(np.sum(seed_along ** 2) / (n - 1) * (1 + 1 / n)))
+    spread = spread_along(u, keys, seeds, scale)
     return {"statistic": observed / max(1.0, spread), "along": observed, "spread": spread,
             "features_used": len(keys)}
 
@@ -114,21 +125,40 @@ def null_exceedances(tests: dict[str, dict]) -> dict:
     return {"exceeding": over, "of": count, "stated_rate_per_test": stated}
 
 
-def separation(lead: str, fits: dict[str, dict], kinds: dict[str, str]) -> dict:
+def difference_spread(lead_change: dict, other_change: dict, seeds: list[dict], scale: dict) -> float:
+    """The seeds' spread S along the direction that tells two fitted changes apart (their
+    difference in scatter units; spread_along), at least 1; 1 when they do not differ."""
+    keys = [k for k in lead_change if np.isfinite(lead_change[k]) and np.isfinite(other_change.get(k, np.nan))
+            and np.isfinite(scale.get(k, np.nan)) and all(np.isfinite(s.get(k, np.nan)) for s in seeds)]
+    w = np.array([(lead_change[k] - other_change[k]) / scale[k] for k in keys])
+    norm = float(np.linalg.norm(w))
+    return 1.0 if norm == 0.0 or len(seeds) < 2 else max(1.0, spread_along(w / norm, keys, seeds, scale))
+
+
+def separation(lead: str, fits: dict[str, dict], kinds: dict[str, str], seeds: list[dict] | None = None,
+               scale: dict | None = None) -> dict:
     """How well the observation tells `lead` from every other fitted alternative. fits: per
-    name, fit_strength's result and its "range" [off, high]; kinds: "registered" or
-    "unregistered" per name. Returns the alternatives (largest loss difference last), the
-    names not separable from the lead, and whether the lead's fit sits at its range's edge."""
+    name, fit_strength's result (its `change` at the fitted strength) and its "range" [off,
+    high]; kinds: "registered" or "unregistered" per name; with the seeds' features `seeds`
+    and `scale`, each loss difference is divided by S^2, the seeds' spread squared along the
+    direction that tells the two apart (difference_spread): a packing's features move
+    together, so two fits differ by less, in units of that packing scatter, than the
+    independent features' loss difference says. Returns the alternatives (largest scaled
+    loss difference last), the names not separable from the lead, and whether the lead's fit
+    sits at its range's edge."""
     own = fits[lead]
     rows = []
     for name, fit in fits.items():
         if name == lead:
             continue
         difference = fit["loss_after"] - own["loss_after"]
+        spread = (difference_spread(own["change"], fit["change"], seeds, scale)
+                  if seeds is not None and scale is not None else 1.0)
         rows.append({"alternative": name, "kind": kinds[name], "strength": fit["strength"],
                      "explained_fraction": fit["explained_fraction"], "loss_difference": difference,
-                     "separable": difference >= SEPARATION})
-    rows.sort(key=lambda r: r["loss_difference"])
+                     "spread": spread, "scaled_loss_difference": difference / spread ** 2,
+                     "separable": difference / spread ** 2 >= SEPARATION})
+    rows.sort(key=lambda r: r["scaled_loss_difference"])
     off, high = own["range"]
     return {"effect": lead, "alternatives": rows, "not_separable_from": [r["alternative"] for r in rows
                                                                            if not r["separable"]],

@@ -70,9 +70,10 @@ def explained_fraction(z_gap: np.ndarray, z_effect: np.ndarray) -> float:
 
 def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
     """The strength that best explains `gap` (observed - model, per feature), its explained
-    fraction and the Huber loss of the gap before and after (sums over the features used:
-    their difference is the matched test's statistic, tidem/gap/evidence.py); only features
-    finite in the gap and at every probe count."""
+    fraction, the Huber loss of the gap before and after (sums over the features used:
+    their difference is the matched test's statistic, tidem/gap/evidence.py) and the change
+    the signature predicts there (`change`, per feature, in the features' units); only
+    features finite in the gap and at every probe count."""
     keys = [k for k in gap if np.isfinite(gap[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     g = np.array([gap[k] / scale[k] for k in keys])
     s = np.array([scale[k] for k in keys])
@@ -81,7 +82,8 @@ def fit_strength(signature: Signature, gap: dict, scale: dict) -> dict:
     misfit = np.sum(huber(g - d), axis=1)
     best = int(np.argmin(misfit))
     return {"strength": float(grid[best]), "explained_fraction": explained_fraction(g, d[best]),
-            "features_used": len(keys), "loss_before": _loss(g), "loss_after": float(misfit[best])}
+            "features_used": len(keys), "loss_before": _loss(g), "loss_after": float(misfit[best]),
+            "change": dict(zip(keys, d[best] * s))}
 
 
 PAIR_GRID_POINTS = 81
