@@ -146,9 +146,11 @@ def results_table() -> str:
         named = [t["twin"] for t in v["twins"] if t["correct"] and t["twin"] == t["verdict"]]
         wrong = sum(not t["correct"] and t["verdict"] not in ("no significant gap", "unexplained") for t in v["twins"])
         score = (f"ranking only: {_ranked_first(v)} registered effects ranked first" if _ranking_only(v) else
-                 f"{right} of {len(v['twins'])} right (named: {', '.join(named) or 'none'}; given a wrong name: {wrong})")
+                 f"{right} of {len(v['twins'])} right (named: {', '.join(named) or 'none'}; given a wrong name: {wrong})"
+                 + (f"; registered effects named or first in the part they act on: {v['named_or_first_in_part']} "
+                    f"of {v['registered_twins']}" if "named_or_first_in_part" in v else ""))
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
-                    f"({v['case']}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
+                    f"({v['case']}, {_registered(v)}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
                     f"size can show at all: the power table in docs/gap-diagnosis.md |")
     return "\n".join(rows)
 
@@ -377,7 +379,7 @@ def validation_table() -> str:
                      + (f"; registered effects named or first in the part of the curve they act on: "
                         f"**{v['named_or_first_in_part']} of {v['registered_twins']}**"
                         if "named_or_first_in_part" in v else ""))
-        rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {v['seeds']} seeds, noise "
+        rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {_registered(v)}, {v['seeds']} seeds, noise "
                 f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min (runs found in its cache not "
                 f"counted): {score}.", "",
                 "| twin | hidden strength | verdict | right | ranked first | first in the part it acts on | "
@@ -457,6 +459,12 @@ def by_part_table() -> str:
                         + " | ".join(cells) + " |")
         parts.append("\n".join(rows))
     return "\n\n".join(parts) or "No validation with its gap by part yet."
+
+
+def _registered(v: dict) -> str:
+    """'2 registered effects': how many effects the validation's diagnoses weighed."""
+    count = len(v.get("power") or {}) or sum(t["expected"] == t["twin"] for t in v["twins"])
+    return f"{count} registered effects"
 
 
 def _ranking_only(v: dict) -> bool:
