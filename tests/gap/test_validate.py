@@ -51,7 +51,7 @@ def test_a_case_deposited_without_friction_has_its_density_probe_mirrored_and_no
 def _diagnosis(verdict, gap=3.0, peak_shares=None, acts_on="peak"):
     return {"verdict": verdict, "ranking": [{"effect": "cohesion", "strength": 30.0}], "significance_threshold": 2.0,
             "gap_calibration": gap, "gap_before": 2.0, "gap_after": 1.0, "shrinkage": 0.5,
-            "acts_on": {"cohesion": {"part": acts_on}},
+            "acts_on": {"cohesion": {"part": acts_on}, "wall_friction": {"part": "dilation"}},
             "by_part": [{"part": "peak", "sigma_kpa": None, "features": 4, "gap_index": 3.0,
                          "explained": peak_shares or {"cohesion": 0.8}},
                         {"part": "peak", "sigma_kpa": 20.0, "features": 2, "gap_index": 2.5,
@@ -84,6 +84,7 @@ def test_a_registered_twin_is_first_in_its_part_only_where_its_effect_explains_t
     row = scored("cohesion", effect, _diagnosis(NO_GAP, peak_shares={"cohesion": 0.3, "wall_friction": 0.1}),
                  registered, False)
     assert row["acts_on"] == "peak" and row["ranked_first_in_part"] and not row["correct"]
+    assert row["effects_first_in_their_part"] == ["cohesion"]  # wall friction has no part in this diagnosis
     beaten = _diagnosis(UNEXPLAINED, peak_shares={"cohesion": 0.3, "wall_friction": 0.5})
     assert scored("cohesion", effect, beaten, registered, False)["ranked_first_in_part"] is False
     # the part it acts on holds no gap above the scatter (the shares are None there): not first
@@ -91,7 +92,8 @@ def test_a_registered_twin_is_first_in_its_part_only_where_its_effect_explains_t
     assert scored("cohesion", effect, no_gap, registered, False)["ranked_first_in_part"] is False
     assert scored("cohesion", effect, _diagnosis(UNEXPLAINED, acts_on="dilation"), registered,
                   False)["ranked_first_in_part"] is False  # no dilation row at all
-    assert scored(NULL, {"effect": NULL}, _diagnosis(NO_GAP), registered, False)["ranked_first_in_part"] is None
+    null = scored(NULL, {"effect": NULL}, _diagnosis(NO_GAP), registered, False)
+    assert null["ranked_first_in_part"] is None and null["effects_first_in_their_part"] == ["cohesion"]
 
 
 def test_power_check_twins_sit_just_above_each_detectable_strength():

@@ -8,7 +8,8 @@ a registered effect's name: "unexplained" or, if its gap is inside the scatter, 
 significant gap"), for each registered twin whether its effect explains the largest share
 of the gap in the part of the curve it acts on (`ranked_first_in_part`: the part its own
 signature moves most, tidem/gap/parts.py; false when that part has no gap above the
-scatter), the strength errors (a fraction of
+scatter) and, as the rate at which that happens by chance, the share of the registered
+effects that come out first in their part on the null twin (`chance_first_in_part`), the strength errors (a fraction of
 the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make.
@@ -73,11 +74,13 @@ def scored(label: str, truth: dict, diagnosis: dict, registered: list[str], unre
     significant = verdict != NO_GAP
     consistent = verdict.removeprefix("consistent with ").split(",")[0] if verdict.startswith("consistent with ") \
         else None
+    firsts = [e for e in registered if first_in_part(e, diagnosis["acts_on"][e]["part"], diagnosis)]
     part = None if unregistered or label == NULL else diagnosis["acts_on"][label]["part"]
     return {"twin": label, "expected": expected, "verdict": verdict, "consistent_with": consistent,
             "correct": not named if unregistered else verdict == expected,
             "ranked_first": diagnosis["ranking"][0]["effect"] if significant and diagnosis["ranking"] else None,
-            "acts_on": part, "ranked_first_in_part": None if part is None else first_in_part(label, part, diagnosis),
+            "acts_on": part, "ranked_first_in_part": None if part is None else label in firsts,
+            "effects_first_in_their_part": firsts,
             "true_strength": truth.get("strength"), "fitted_strength": fitted["strength"] if fitted is not None else None,
             "strength_error_of_range": error, "gap_calibration": diagnosis["gap_calibration"],
             "gap_before": diagnosis["gap_before"], "gap_after": diagnosis["gap_after"],
@@ -164,12 +167,14 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     ranked = float((named["ranked_first"] == named["twin"]).mean()) if len(named) else None
     in_part = float(named["ranked_first_in_part"].astype(bool).mean()) if len(named) else None
     named_or_in_part = int((named["correct"] | named["ranked_first_in_part"].astype(bool)).sum())
+    null_firsts = next(len(r["effects_first_in_their_part"]) for r in rows if r["twin"] == NULL)
     report = {"case": case.name, "engine": engine, "twins": rows, "accuracy": float(table["correct"].mean()), "power": power,
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
               "ranked_first_fraction": ranked, "ranked_first_in_part_fraction": in_part,
-              "named_or_first_in_part": named_or_in_part, "registered_twins": len(named), "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+              "named_or_first_in_part": named_or_in_part, "registered_twins": len(named),
+              "chance_first_in_part": null_firsts / len(effects) if effects else None, "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
