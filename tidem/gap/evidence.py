@@ -44,8 +44,9 @@ chi-square rule asks for a distance of 1.96 scatter units; but one packing moves
 features together, so along the direction w = (d_e - d_a) / |d_e - d_a| the seeds spread by
 S_w (measured as S above, at least 1), and the difference counts as (L_a - L_e) / S_w^2.
 Below SEPARATION (the chi-square value of one degree of freedom at 5 %) the observation does
-not tell e from a, and the verdict reads "consistent with e, not separable from a". A fit within EDGE of its range's top is flagged:
-the truth may lie beyond the range, and the strength is then a lower bound.
+not tell e from a, and the verdict reads "consistent with e, not separable from a". A fit
+within EDGE of its range's top is flagged: the truth may lie beyond the range, and the
+strength is then a lower bound.
 """
 from __future__ import annotations
 

@@ -9,8 +9,8 @@ significant gap"), for each registered twin whether its effect explains the larg
 of the gap in the part of the curve it acts on (`ranked_first_in_part`: the part its own
 signature moves most, tidem/gap/parts.py; false when that part has no gap above the
 scatter) and, as the rate at which that happens by chance, the share of the registered
-effects that come out first in their part on the null twin (`chance_first_in_part`), the strength errors (a fraction of
-the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
+effects that come out first in their part on the null twin (`chance_first_in_part`), the
+strength errors (a fraction of the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make.
 With `confirm` 0 the diagnoses rank the effects by their predicted shares and confirm
