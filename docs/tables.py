@@ -148,8 +148,9 @@ def results_table() -> str:
         score = (f"ranking only: {_ranked_first(v)} registered effects ranked first" if _ranking_only(v) else
                  f"{right} of {len(v['twins'])} right (named: {', '.join(named) or 'none'}; given a wrong name: {wrong})"
                  + (f"; registered effects named or first in the part they act on: {v['named_or_first_in_part']} "
-                    f"of {v['registered_twins']} (by chance, on the null twin: {_share(v['chance_first_in_part'])} "
-                    f"of the effects)" if "chance_first_in_part" in v else ""))
+                    f"of {v['registered_twins']} (by chance: an effect is first in its part on "
+                    f"{_share(v['chance_first_in_part'])} of the twins without it)"
+                    if v.get("first_in_part_when_absent") else ""))
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
                     f"({v['case']}, {_registered(v)}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
                     f"size can show at all: the power table in docs/gap-diagnosis.md |")
@@ -378,9 +379,11 @@ def validation_table() -> str:
                      f"{_number(v['median_holdout_shrinkage'])}, median strength error "
                      f"{_number(v['median_strength_error_of_range'])} of the range"
                      + (f"; registered effects named or first in the part of the curve they act on: "
-                        f"**{v['named_or_first_in_part']} of {v['registered_twins']}** (on the null twin "
-                        f"{_share(v['chance_first_in_part'])} of the effects come out first in their part: the "
-                        f"rate by chance)" if "chance_first_in_part" in v else ""))
+                        f"**{v['named_or_first_in_part']} of {v['registered_twins']}**; the rate by chance: an "
+                        f"effect comes out first in its part on {_share(v['chance_first_in_part'])} of the twins "
+                        f"that do not carry it ("
+                        + ", ".join(f"{e} {_share(x)}" for e, x in v["first_in_part_when_absent"].items()) + ")"
+                        if v.get("first_in_part_when_absent") else ""))
         rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {_registered(v)}, {v['seeds']} seeds, noise "
                 f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min (runs found in its cache not "
                 f"counted): {score}.", "",

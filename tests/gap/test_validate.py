@@ -12,7 +12,7 @@ from tidem.gap.diagnose import NO_GAP, UNEXPLAINED
 from tidem.gap.effects import effects_for
 from tidem.gap.probes import (COARSER, DENSEST_PREPARATION_DEG, FINER, LOOSER, UNREGISTERED, probe_signature,
                                probes_for, unregistered_changes, unregistered_twins)
-from tidem.gap.validate import NULL, POWER_MARGIN, power_twins, scored
+from tidem.gap.validate import NULL, POWER_MARGIN, first_in_part_when_absent, power_twins, scored
 from tidem.gap.which import fit_strength
 from tidem.sweep.spec import RunSpec
 
@@ -94,6 +94,17 @@ def test_a_registered_twin_is_first_in_its_part_only_where_its_effect_explains_t
                   False)["ranked_first_in_part"] is False  # no dilation row at all
     null = scored(NULL, {"effect": NULL}, _diagnosis(NO_GAP), registered, False)
     assert null["ranked_first_in_part"] is None and null["effects_first_in_their_part"] == ["cohesion"]
+
+
+def test_the_chance_of_coming_out_first_in_ones_part_is_counted_on_the_twins_without_the_effect():
+    rows = [{"twin": "cohesion", "effects_first_in_their_part": ["cohesion", "wall_friction"]},
+            {"twin": "wall_friction", "effects_first_in_their_part": ["wall_friction"]},
+            {"twin": NULL, "effects_first_in_their_part": ["wall_friction"]},
+            {"twin": "grading (not registered)", "effects_first_in_their_part": ["cohesion"]}]
+    chance = first_in_part_when_absent(rows, ["cohesion", "wall_friction"])
+    # cohesion: first on 1 of the 3 twins without it; wall friction: on 2 of its 3; pooled 3 of 6
+    assert chance["per_effect"] == {"cohesion": pytest.approx(1 / 3), "wall_friction": pytest.approx(2 / 3)}
+    assert chance["all"] == 0.5
 
 
 def test_power_check_twins_sit_just_above_each_detectable_strength():

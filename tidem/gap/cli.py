@@ -116,8 +116,8 @@ def _validate(args) -> int:
     if report["ranked_first_fraction"] is not None:
         print(f"registered effects ranked first: {100 * report['ranked_first_fraction']:.0f} %; first in the part "
               f"of the curve they act on: {100 * report['ranked_first_in_part_fraction']:.0f} %; named or first "
-              f"in their part: {report['named_or_first_in_part']} of {report['registered_twins']} (on the null "
-              f"twin {100 * report['chance_first_in_part']:.0f} % of the effects are first in their part)")
+              f"in their part: {report['named_or_first_in_part']} of {report['registered_twins']} (an effect is "
+              f"first in its part on {100 * report['chance_first_in_part']:.0f} % of the twins without it)")
     print(f"accuracy {100 * report['accuracy']:.0f} %, median held-out shrinkage "
           f"{report['median_holdout_shrinkage']:.2f}, {report['wall_seconds']:.0f} s; "
           f"confusion matrix in {args.out}/confusion.csv")

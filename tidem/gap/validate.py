@@ -8,9 +8,10 @@ a registered effect's name: "unexplained" or, if its gap is inside the scatter, 
 significant gap"), for each registered twin whether its effect explains the largest share
 of the gap in the part of the curve it acts on (`ranked_first_in_part`: the part its own
 signature moves most, tidem/gap/parts.py; false when that part has no gap above the
-scatter) and, as the rate at which that happens by chance, the share of the registered
-effects that come out first in their part on the null twin (`chance_first_in_part`), the
-strength errors (a fraction of the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
+scatter) and, as the rate at which that happens by chance, how often an effect comes out
+first in its part on the twins that do not carry it (the null twin, the unregistered ones and
+the other effects' twins: `first_in_part_when_absent` per effect, `chance_first_in_part` over
+all), the strength errors (a fraction of the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make.
 With `confirm` 0 the diagnoses rank the effects by their predicted shares and confirm
@@ -95,6 +96,16 @@ def first_in_part(effect: str, part: str, diagnosis: dict) -> bool:
     return share is not None and all(share >= v for v in shares.values() if v is not None)
 
 
+def first_in_part_when_absent(rows: list[dict], effects: list[str]) -> dict:
+    """How often each effect comes out first in its part on the twins that do not carry it
+    ("per_effect": {effect: share of those twins}; "all": the share over every such pair of
+    twin and effect; None without such twins)."""
+    absent = {e: [e in r["effects_first_in_their_part"] for r in rows if r["twin"] != e] for e in effects}
+    pooled = [hit for hits in absent.values() for hit in hits]
+    return {"per_effect": {e: float(np.mean(hits)) if hits else None for e, hits in absent.items()},
+            "all": float(np.mean(pooled)) if pooled else None}
+
+
 def whole_curve_parts(diagnosis: dict) -> dict:
     """The diagnosis's by-part rows over all normal stresses (tidem/gap/parts.py):
     {part: {"gap_index": ..., "explained": {effect: share of the part's gap, None: no gap}}}."""
@@ -167,14 +178,14 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     ranked = float((named["ranked_first"] == named["twin"]).mean()) if len(named) else None
     in_part = float(named["ranked_first_in_part"].astype(bool).mean()) if len(named) else None
     named_or_in_part = int((named["correct"] | named["ranked_first_in_part"].astype(bool)).sum())
-    null_firsts = next(len(r["effects_first_in_their_part"]) for r in rows if r["twin"] == NULL)
+    absent = first_in_part_when_absent(rows, list(effects))
     report = {"case": case.name, "engine": engine, "twins": rows, "accuracy": float(table["correct"].mean()), "power": power,
               "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
               "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
               "ranked_first_fraction": ranked, "ranked_first_in_part_fraction": in_part,
               "named_or_first_in_part": named_or_in_part, "registered_twins": len(named),
-              "chance_first_in_part": null_firsts / len(effects) if effects else None, "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+              "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"], "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
