@@ -16,9 +16,14 @@ and the case's void ratio is (1 - c - f) / f; without rock it is e itself, or
 rho_soil / rho_d - 1. A stated height (m) becomes ``box.height`` (the sample fills the box;
 the shear plane stays at half height).
 
-The preparation reaches a void ratio only from its densest state upwards (the sample's
-report says which it reached): a state denser than that is built as dense as it goes, and
-the diagnosis's report sets the stated state beside the one reached.
+The preparation reaches a void ratio only from its densest state upwards, and that state is
+denser the lower the preparation friction (soil.preparation_friction_deg): a stated void
+ratio looser than the case's densest is reached at the case's own preparation friction; a
+denser one (reachable_specimens) by lowering that friction, bisected between 0 and the case's
+value on the case's own packing seed (PREPARATION_BUILDS sample builds at most, each cached
+for the runs), to the largest friction that reaches it within the build's own tolerance
+(PREPARATION_TOLERANCE); past the densest the preparation makes at 0, the sample is built as
+dense as it goes. The diagnosis's report sets the stated state beside the one reached.
 """
 from __future__ import annotations
 
@@ -32,7 +37,9 @@ from tidem.observed import Observed
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
-STATE_OVERRIDES = ("soil.void_ratio", "box.height")
+STATE_OVERRIDES = ("soil.void_ratio", "box.height", "soil.preparation_friction_deg")
+PREPARATION_TOLERANCE = 0.02   # of the void ratio, as geometry/sample.py's void_ratio_reached
+PREPARATION_BUILDS = 6         # sample builds at most per stated state denser than the case's densest
 
 
 def case_void_ratio(case: Case, state: dict) -> float:
@@ -68,6 +75,46 @@ def specimen_overrides(case: Case, observed: Observed) -> dict[float, dict]:
                                 f"outside the allowed range [{low}, {high}]")
         overrides[sigma] = wanted
     return overrides
+
+
+def _reaches(case_data: dict, state: dict, friction_deg: float | None) -> tuple[bool, float]:
+    """Whether the case's sample with `state` (and the preparation friction, if given) is built
+    to the state's void ratio within PREPARATION_TOLERANCE, and the soil void ratio it reached."""
+    from geometry.sample import cached_sample
+    from tidem.engine import backend
+    overrides = state if friction_deg is None else {**state, "soil.preparation_friction_deg": friction_deg}
+    backend.init("cpu")
+    sample, _, _ = cached_sample(RunSpec(case_data, overrides).case())
+    reached = sample.report["soil_matrix_void_ratio"]
+    return reached <= state["soil.void_ratio"] + PREPARATION_TOLERANCE, reached
+
+
+def reachable_specimens(case_data: dict, specimens: dict[float, dict]) -> dict[float, dict]:
+    """`specimens` (specimen_overrides) with, for each stated void ratio denser than the case's
+    preparation reaches, the preparation friction that reaches it (module docstring)."""
+    found: dict[str, dict] = {}
+    out = {}
+    for sigma, state in specimens.items():
+        key = json.dumps(state, sort_keys=True)
+        if key not in found:
+            found[key] = dict(state)
+            if "soil.void_ratio" in state and not _reaches(case_data, state, None)[0]:
+                found[key]["soil.preparation_friction_deg"] = denser_preparation(case_data, state)
+        out[sigma] = found[key]
+    return out
+
+
+def denser_preparation(case_data: dict, state: dict) -> float:
+    """The largest preparation friction (deg) in [0, the case's] that reaches the state's void
+    ratio, by bisection (PREPARATION_BUILDS builds with the case's own); 0 when even that does
+    not (as dense as the preparation goes)."""
+    low, high = 0.0, RunSpec(case_data, state).case().soil.preparation_friction_deg
+    if not _reaches(case_data, state, low)[0]:
+        return low
+    for _ in range(PREPARATION_BUILDS - 2):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if _reaches(case_data, state, middle)[0] else (low, middle)
+    return low
 
 
 def specimen_specs(case_data: dict, overrides: dict, sigmas, specimens: dict) -> list[RunSpec]:

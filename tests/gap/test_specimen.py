@@ -1,6 +1,7 @@
 """The observed specimens' state (tidem/observed.py, tidem/specimen.py): read from the index
 and checked, converted to the case's void ratio (analytic, with and without rock), the runs
-grouped by state, and a twin's stated state built by the model's runs on a tiny sample."""
+grouped by state, a stated state denser than the preparation's densest reached by lowering
+its friction, and a twin's stated state built by the model's runs on a tiny sample."""
 import json
 
 import pytest
@@ -9,7 +10,8 @@ from tidem.case import CaseError
 from tidem.gap.model import ModelRuns
 from tidem.gap.twin import make_twin
 from tidem.observed import Observed, read_observed
-from tidem.specimen import case_void_ratio, specimen_overrides, specimen_specs, state_rows
+from tidem.specimen import (PREPARATION_TOLERANCE, case_void_ratio, reachable_specimens, specimen_overrides,
+                            specimen_specs, state_rows)
 from tidem.sweep.spec import RunSpec
 
 from tests.geometry.test_sample import TINY_SRM
@@ -85,3 +87,49 @@ def test_a_looser_twins_stated_state_is_what_the_models_sample_reaches(tmp_path)
     rows = state_rows(observed, {20.0: [reached]})
     assert rows[0]["stated_void_ratio"] == stated["void_ratio"] and rows[0]["model_void_ratio"] == reached["void_ratio"]
     assert json.loads(json.dumps(rows))  # diagnosis.json keeps them
+
+
+def test_the_preparation_friction_is_bisected_to_the_largest_that_reaches_a_denser_state(monkeypatch):
+    """A preparation whose densest void ratio is 0.70 + 0.01 / deg of friction (the case's 5 deg:
+    0.75), each build reaching max(target, densest): a stated 0.72 is reached from 4.0 deg down;
+    four bisection steps after the case's build and the frictionless one land on 3.75 deg,
+    whose 0.7375 is within 0.02; 0.60 is past the frictionless 0.70 (0 deg, as dense as it goes);
+    0.80 needs no change; two stresses of one state share one search."""
+    import tidem.specimen as specimen
+    builds = []
+
+    def reaches(case_data, state, friction_deg):
+        friction = RunSpec(case_data).case().soil.preparation_friction_deg if friction_deg is None else friction_deg
+        builds.append(friction)
+        e = max(state["soil.void_ratio"], 0.70 + 0.01 * friction)
+        return e <= state["soil.void_ratio"] + PREPARATION_TOLERANCE, e
+
+    monkeypatch.setattr(specimen, "_reaches", reaches)
+    denser, past, looser = ({"soil.void_ratio": e} for e in (0.72, 0.60, 0.80))
+    built = reachable_specimens(TINY, {20.0: denser, 30.0: dict(denser), 40.0: past, 50.0: looser,
+                                       60.0: {"box.height": 0.12}})
+    assert built[20.0] == built[30.0] == {**denser, "soil.preparation_friction_deg": 3.75}
+    assert builds[:6] == [5.0, 0.0, 2.5, 3.75, 4.375, 4.0625] and len(builds) == 6 + 2 + 1
+    assert built[40.0] == {**past, "soil.preparation_friction_deg": 0.0}
+    assert built[50.0] == looser and built[60.0] == {"box.height": 0.12}
+
+
+@pytest.mark.slow  # up to seven builds of a tiny sample: about 4 min on one thread
+def test_a_stated_void_ratio_denser_than_the_preparation_reaches_is_built_with_less_preparation_friction():
+    """The tiny sample prepared with 30 deg of friction stops at its densest state e30, a
+    frictionless preparation at e0 < e30. A state halfway between is reached by lowering the
+    preparation friction (bisected), within the build's tolerance."""
+    from geometry.sample import cached_sample
+    from tidem.engine import backend
+    backend.init("cpu")
+    rough = {**TINY, "soil": {**TINY["soil"], "preparation_friction_deg": 30.0}}
+
+    def reached(overrides):
+        return cached_sample(RunSpec(rough, overrides).case())[0].report["soil_matrix_void_ratio"]
+
+    e30, e0 = reached({}), reached({"soil.preparation_friction_deg": 0.0})
+    assert e0 < e30 - 2 * PREPARATION_TOLERANCE, (e0, e30)
+    middle = {"soil.void_ratio": 0.5 * (e0 + e30)}
+    built = reachable_specimens(rough, {20.0: middle})[20.0]
+    assert 0.0 < built["soil.preparation_friction_deg"] < 30.0
+    assert abs(reached(built) - middle["soil.void_ratio"]) <= PREPARATION_TOLERANCE

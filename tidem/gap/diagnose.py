@@ -65,7 +65,7 @@ from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary
 from tidem.gap.which import feature_change, fit_pair, fit_strength, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import check_same_box, read_observed
-from tidem.specimen import specimen_overrides, state_rows
+from tidem.specimen import reachable_specimens, specimen_overrides, state_rows
 from tidem.sweep.spec import RunSpec
 
 SEEDS = 5
@@ -160,7 +160,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     observed = read_observed(observed_path)
     fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
     cache = Path(cache or out / "runs")
-    specimens = specimen_overrides(RunSpec(case_data).case(), observed)
+    specimens = reachable_specimens(case_data, specimen_overrides(RunSpec(case_data).case(), observed))
     plain = ModelRuns(case_data, sorted(observed.curves), cache, jobs, scheduler, progress=progress, fields=fields,
                       specimens=specimens)
     check_same_box(plain.case, observed)

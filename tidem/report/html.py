@@ -135,7 +135,9 @@ def specimen_section(rows: list[dict]) -> list[str]:
             apart.append(f"{r['sigma_kpa']:g}")
     note = (f"<p>The model's specimens differ from the stated state at {', '.join(apart)} kPa (void ratio by more "
             f"than {STATE_TOLERANCE['void_ratio']}, height by more than {100 * STATE_TOLERANCE['height']:g} %): a void "
-            "ratio below the densest the preparation reaches cannot be built.</p>" if apart else "")
+            "ratio below the densest the preparation reaches even without friction cannot be built, and the "
+            "other packing seeds reach a state found on the case's own seed within their scatter.</p>"
+            if apart else "")
     return ["<h3>Specimen state: stated and modelled</h3>",
             html_table(table, ["normal stress (kPa)", "stated void ratio", "stated dry density (kg/m3)",
                                "stated height (m)", "model built to (soil void ratio)", "model void ratio reached",

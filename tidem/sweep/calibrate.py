@@ -28,7 +28,7 @@ from scipy.optimize import least_squares
 from tidem.case import CaseError
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import Observed, check_same_box, read_observed
-from tidem.specimen import specimen_overrides, sweep_curves
+from tidem.specimen import reachable_specimens, specimen_overrides, sweep_curves
 from tidem.sweep.spec import RunSpec
 
 
@@ -91,6 +91,10 @@ class Calibration:
         stated = sorted({k for state in self.specimens.values() for k in state} & set(bounds))
         if stated:
             raise CaseError(f"{stated}: the observed specimens state it; it cannot also be fitted")
+        if "soil.preparation_friction_deg" in bounds and any("soil.void_ratio" in v for v in self.specimens.values()):
+            raise CaseError("soil.preparation_friction_deg: the observed specimens' void ratios set it; "
+                            "it cannot also be fitted")
+        self.specimens = reachable_specimens(case_data, self.specimens)
 
     def values(self, u: np.ndarray) -> dict:
         return {n: float(v) for n, v in zip(self.names, self.low + np.clip(u, 0, 1) * self.span)}
