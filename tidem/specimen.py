@@ -37,7 +37,6 @@ from tidem.observed import Observed
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
-STATE_OVERRIDES = ("soil.void_ratio", "box.height", "soil.preparation_friction_deg")
 PREPARATION_TOLERANCE = 0.02   # of the void ratio, as geometry/sample.py's void_ratio_reached
 PREPARATION_BUILDS = 6         # sample builds at most per stated state denser than the case's densest
 
