@@ -11,7 +11,8 @@ signature moves most, tidem/gap/parts.py; false when that part has no gap above 
 scatter) and, as the rate at which that happens by chance, how often an effect comes out
 first in its part on the twins that do not carry it (the null twin, the unregistered ones and
 the other effects' twins: `first_in_part_when_absent` per effect, `chance_first_in_part` over
-all), the strength errors (a fraction of the effect's range) and the held-out shrinkage. All runs share one cache, so the model's seed and signature runs are
+all), the strength errors (a fraction of the effect's range) and the held-out shrinkage. All
+runs share one cache, so the model's seed and signature runs are
 done once for all twins. With engine "yade" the twins are made by YADE (tidem/gap/twin.py),
 one after another, so that the diagnosis is validated on curves the model did not make.
 With `confirm` 0 the diagnoses rank the effects by their predicted shares and confirm
