@@ -144,9 +144,12 @@ def results_table() -> str:
         v = load(path)
         right = sum(t["correct"] for t in v["twins"])
         named = [t["twin"] for t in v["twins"] if t["correct"] and t["twin"] == t["verdict"]]
-        wrong = sum(not t["correct"] and t["verdict"] not in ("no significant gap", "unexplained") for t in v["twins"])
+        hedged = [t["twin"] for t in v["twins"] if t.get("consistent_with")]
+        wrong = sum(not t["correct"] and not t.get("consistent_with")
+                    and t["verdict"] not in ("no significant gap", "unexplained") for t in v["twins"])
         score = (f"ranking only: {_ranked_first(v)} registered effects ranked first" if _ranking_only(v) else
-                 f"{right} of {len(v['twins'])} right (named: {', '.join(named) or 'none'}; given a wrong name: {wrong})"
+                 f"{right} of {len(v['twins'])} right (named: {', '.join(named) or 'none'}; "
+                 f"a name not separable from others: {', '.join(hedged) or 'none'}; given a wrong name: {wrong})"
                  + (f"; registered effects named or first in the part they act on: {v['named_or_first_in_part']} "
                     f"of {v['registered_twins']} (by chance: an effect is first in its part on "
                     f"{_share(v['chance_first_in_part'])} of the twins without it)"

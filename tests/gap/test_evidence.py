@@ -153,3 +153,49 @@ def test_a_separation_along_the_packings_common_factor_is_weighed_by_the_seeds_s
     assert alone["spread"] == pytest.approx(1.0, abs=0.1) and alone["separable"]
     # without the seeds the loss difference counts as it is
     assert separation("lead", fits, kinds)["alternatives"][0]["separable"]
+
+
+def test_an_alternative_whose_own_packings_the_lead_explains_as_well_is_not_separable():
+    """A probe's change is 2 units along v, but each packing it re-draws also moves a x u
+    along the lead's signature (a ~ N(0, 4^2)), which the base seeds do not. On one draw of
+    that probe (a = 5) the lead, which reaches 10 units along u, leaves about 2^2 of loss and
+    the probe about 5^2: a scaled loss difference of 15, which the chi-square rule calls
+    separable. The probe's six runs, each taken as the observation against the other seeds
+    (probe_truth_fits), show the lead beating the true probe by up to 38 (critical 80), so
+    the lead is not told from it. An observation that is the lead's own signature stays
+    separable."""
+    from tidem.gap.evidence import truth_critical
+    from tidem.gap.probes import probe_signature, probe_truth_fits
+    rng = np.random.default_rng(7)
+    u, v = np.linalg.qr(rng.standard_normal((len(FEATURES), 2)))[0].T
+    seeds = 6
+    base = as_features(rng.standard_normal((seeds, len(FEATURES))))
+    a = 4.0 * rng.standard_normal(seeds)
+    sides = [as_features(2.0 * v + a[:, None] * u + rng.standard_normal((seeds, len(FEATURES))))]
+    lead = linear(u)
+    truth = probe_truth_fits(lead, base, sides, sides, UNIT)
+    assert len(truth) == seeds
+    probe = probe_signature(base, *sides)
+    mean = np.mean([[b[k] for k in FEATURES] for b in base], axis=0)
+    kinds = {"lead": "registered", "probe (not registered)": "unregistered"}
+
+    def row(observed, truths):
+        gap = dict(zip(FEATURES, observed - mean))
+        fits = {"lead": {**fit_strength(lead, gap, UNIT), "range": [0.0, 1.0]},
+                "probe (not registered)": {**fit_strength(probe, gap, UNIT), "range": [-1.0, 1.0]}}
+        return separation("lead", fits, kinds, base, UNIT, truths)["alternatives"][0]
+
+    drawn = 2.0 * v + 5.0 * u + rng.standard_normal(len(FEATURES))
+    assert row(drawn, None)["scaled_loss_difference"] > SEPARATION and row(drawn, None)["separable"]
+    weighed = row(drawn, {"probe (not registered)": truth})
+    assert weighed["when_true_critical"] == pytest.approx(truth_critical(weighed["when_true"]))
+    assert max(weighed["when_true"]) > 0.0 and not weighed["separable"]
+    own = row(10.0 * u + rng.standard_normal(len(FEATURES)), {"probe (not registered)": truth})
+    assert own["scaled_loss_difference"] > own["when_true_critical"] and own["separable"]
+
+
+def test_the_critical_difference_is_the_mean_plus_cantellis_k_standard_deviations_at_least_the_largest():
+    from tidem.gap.evidence import truth_critical
+    assert truth_critical([1.0, 2.0, 3.0]) == pytest.approx(2.0 + np.sqrt(19.0))
+    assert truth_critical([5.0, 5.0]) == 5.0
+    assert truth_critical([4.0]) == -np.inf

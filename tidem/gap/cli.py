@@ -65,9 +65,11 @@ def _diagnose(args) -> int:
     if d["separation"]:
         sep = d["separation"]
         told = ", ".join(f"{a['alternative']} ({a['loss_difference']:+.1f} / {a['spread']:.2f}^2 = "
-                         f"{a['scaled_loss_difference']:+.1f})" for a in sep["alternatives"])
+                         f"{a['scaled_loss_difference']:+.1f}"
+                         + (f", {a['when_true_critical']:.1f} when it is the truth" if "when_true" in a else "")
+                         + ")" for a in sep["alternatives"])
         print(f"  {sep['effect']} told from (loss difference / the seeds' spread along it squared, separable "
-              f"from {sep['separation']:.2f}): {told}"
+              f"from {sep['separation']:.2f} and, for a probe, beyond what its own runs give): {told}"
               + ("; its fit is at the top of its range" if sep["at_edge"] else ""))
     if d["pair"]:
         p = d["pair"]

@@ -38,7 +38,8 @@ MIN_EXPLAINED and the effect passed its test (below the overall threshold only e
 passed are confirmed); else "unexplained". A named effect that the observation does not
 tell from another registered effect or an unregistered change of the sample (each side a
 run on every seed, its change averaged over them: the change re-draws the packing,
-tidem/gap/probes.py), or whose gap passed its own test while the overall gap index stays
+tidem/gap/probes.py; each of those runs is also taken as an observation of that change, to
+see how far the effect beats the probe when the probe is the truth), or whose gap passed its own test while the overall gap index stays
 inside the packing scatter, reads "consistent with <effect>, not separable from
 <alternatives>" (the packing scatter among them): a confident name needs both tests;
 `separation` gives each alternative's loss difference and flags a fit at its range's edge.
@@ -59,7 +60,7 @@ from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import acting_parts, by_part, verdict_sentence
 from tidem.gap.power import power_table
-from tidem.gap.probes import probe_signature, probes_for
+from tidem.gap.probes import probe_signature, probe_truth_fits, probes_for
 from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import feature_change, fit_pair, fit_strength, signature_of
@@ -277,12 +278,18 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     fits = {name: {**fit_strength(signatures[name], gap_cal, cal["scale"]), "range": list(spans[name])}
             for name in effects}
     seed_features = [model.features(c, calibration) for c in per_seed]
+    truths = {}
     for label, probe in changes.items():  # a probe re-draws the packing: its change averaged over the seeds
-        sides = [[model.features(next(change_curves), calibration) for _ in seed_list] for _ in probe.settings()]
+        side_curves = [[next(change_curves) for _ in seed_list] for _ in probe.settings()]
+        sides = [[model.features(c, calibration) for c in side] for side in side_curves]
         fits[label] = {**fit_strength(probe_signature(seed_features, *sides), gap_cal, cal["scale"]),
                        "range": [-1.0, 1.0]}
+        if lead is not None:  # each side's run on each seed observed, as the probe's own truth
+            observed_sides = [noisy_seed_features(side, calibration, noise, length, seed=1 + j)
+                              for j, side in enumerate(side_curves)]
+            truths[label] = probe_truth_fits(signatures[lead], seed_features, sides, observed_sides, cal["scale"])
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
-    separated = separation(lead, fits, kinds, noisy, cal["scale"]) if lead is not None else None
+    separated = separation(lead, fits, kinds, noisy, cal["scale"], truths) if lead is not None else None
     unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)
     if verdict in effects and unresolved:
         verdict = consistent_verdict(verdict, unresolved)

@@ -44,7 +44,18 @@ chi-square rule asks for a distance of 1.96 scatter units; but one packing moves
 features together, so along the direction w = (d_e - d_a) / |d_e - d_a| the seeds spread by
 S_w (measured as S above, at least 1), and the difference counts as (L_a - L_e) / S_w^2.
 Below SEPARATION (the chi-square value of one degree of freedom at 5 %) the observation does
-not tell e from a, and the verdict reads "consistent with e, not separable from a". A fit
+not tell e from a, and the verdict reads "consistent with e, not separable from a".
+
+A probe's runs on every seed also show how far e beats a when a is the truth: each run taken
+as the observation against the other seeds, with a's signature made without that seed and
+the observation's noise (tidem/gap/probes.py probe_truth_fits), gives a scaled difference
+d_k; e is told from a only beyond truth_critical, the mean of the d_k plus Cantelli's k for
+one test at FALSE_ALARM (4.36) times their standard deviation, and at least their largest.
+A probe re-draws the packing, and one packing's change can lie along e's signature: on the
+585-sphere quick case, 4 seeds, the denser sample's twin gave 9.1 against the density probe
+while that probe's own eight runs gave up to 38.8 (critical 80.4). Made from one seed fewer,
+the probe's signature in d_k is noisier than in the observation's fit, so the rule errs
+towards "not separable". A fit
 within EDGE of its range's top is flagged: the truth may lie beyond the range, and the
 strength is then a lower bound.
 """
@@ -136,29 +147,51 @@ def difference_spread(lead_change: dict, other_change: dict, seeds: list[dict], 
     return 1.0 if norm == 0.0 or len(seeds) < 2 else max(1.0, spread_along(w / norm, keys, seeds, scale))
 
 
+def _scaled_difference(lead_fit: dict, other_fit: dict, seeds: list[dict] | None, scale: dict | None) -> tuple:
+    """(loss difference L_a - L_e, S_w, the difference over S_w^2) of two fits to one gap."""
+    difference = other_fit["loss_after"] - lead_fit["loss_after"]
+    spread = (difference_spread(lead_fit["change"], other_fit["change"], seeds, scale)
+              if seeds is not None and scale is not None else 1.0)
+    return difference, spread, difference / spread ** 2
+
+
+def truth_critical(differences: list[float], false_alarm: float = FALSE_ALARM) -> float:
+    """The scaled loss difference the lead must beat for an alternative whose own runs gave
+    `differences` when it was the truth: their mean plus Cantelli's k (one test) times their
+    standard deviation (ddof 1), at least their largest; -inf without two of them."""
+    if len(differences) < 2:
+        return -np.inf
+    d = np.asarray(differences, float)
+    return float(max(d.max(), d.mean() + cantelli_critical(false_alarm, 1) * d.std(ddof=1)))
+
+
 def separation(lead: str, fits: dict[str, dict], kinds: dict[str, str], seeds: list[dict] | None = None,
-               scale: dict | None = None) -> dict:
+               scale: dict | None = None, truths: dict[str, list[tuple[dict, dict]]] | None = None) -> dict:
     """How well the observation tells `lead` from every other fitted alternative. fits: per
     name, fit_strength's result (its `change` at the fitted strength) and its "range" [off,
     high]; kinds: "registered" or "unregistered" per name; with the seeds' features `seeds`
     and `scale`, each loss difference is divided by S^2, the seeds' spread squared along the
     direction that tells the two apart (difference_spread): a packing's features move
     together, so two fits differ by less, in units of that packing scatter, than the
-    independent features' loss difference says. Returns the alternatives (largest scaled
-    loss difference last), the names not separable from the lead, and whether the lead's fit
-    sits at its range's edge."""
-    own = fits[lead]
+    independent features' loss difference says. truths: per alternative, (lead's fit, its
+    fit) on observations that are that alternative itself (tidem/gap/probes.py
+    probe_truth_fits): the lead is separable from it only beyond truth_critical of their
+    scaled differences. Returns the alternatives (largest scaled loss difference last), the
+    names not separable from the lead, and whether the lead's fit sits at its range's edge."""
+    own, truths = fits[lead], truths or {}
     rows = []
     for name, fit in fits.items():
         if name == lead:
             continue
-        difference = fit["loss_after"] - own["loss_after"]
-        spread = (difference_spread(own["change"], fit["change"], seeds, scale)
-                  if seeds is not None and scale is not None else 1.0)
-        rows.append({"alternative": name, "kind": kinds[name], "strength": fit["strength"],
-                     "explained_fraction": fit["explained_fraction"], "loss_difference": difference,
-                     "spread": spread, "scaled_loss_difference": difference / spread ** 2,
-                     "separable": difference / spread ** 2 >= SEPARATION})
+        difference, spread, scaled = _scaled_difference(own, fit, seeds, scale)
+        row = {"alternative": name, "kind": kinds[name], "strength": fit["strength"],
+               "explained_fraction": fit["explained_fraction"], "loss_difference": difference,
+               "spread": spread, "scaled_loss_difference": scaled, "separable": scaled >= SEPARATION}
+        if name in truths:
+            when_true = [_scaled_difference(e, a, seeds, scale)[2] for e, a in truths[name]]
+            row.update(when_true=when_true, when_true_critical=truth_critical(when_true))
+            row["separable"] = row["separable"] and scaled > row["when_true_critical"]
+        rows.append(row)
     rows.sort(key=lambda r: r["scaled_loss_difference"])
     off, high = own["range"]
     return {"effect": lead, "alternatives": rows, "not_separable_from": [r["alternative"] for r in rows

@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 from tidem.case import CaseError
 from tidem.gap.scatter import seed_statistics
-from tidem.gap.which import Signature, feature_change
+from tidem.gap.which import Signature, feature_change, fit_strength
 from tidem.sweep.spec import RunSpec
 
 UNREGISTERED = "(not registered)"
@@ -79,6 +79,25 @@ def probe_signature(base: list[dict], changed: list[dict], opposite: list[dict] 
     below = ({k: -v for k, v in change.items()} if opposite is None
              else {k: v for k, v in feature_change(seed_statistics(opposite)[0], mean_base).items() if k in change})
     return Signature([-1.0, 0.0, 1.0], [below, dict.fromkeys(change, 0.0), change])
+
+
+def probe_truth_fits(lead: Signature, base: list[dict], sides: list[list[dict]], observed_sides: list[list[dict]],
+                     scale: dict) -> list[tuple[dict, dict]]:
+    """The lead effect and a probe fitted to observations that are the probe itself: each
+    side's run on each seed k (`observed_sides`, the features as an observation gives them,
+    with its noise) against the other seeds' mean, the probe's signature made without seed k
+    (`base`: the seeds' own features, `sides`: each side's noise-free features per seed, the
+    layout of probe_signature). Returns (lead's fit, probe's fit) per observation
+    (fit_strength), sides in order, seeds in order: how far the lead can beat the probe when
+    the probe is the truth (tidem/gap/evidence.py)."""
+    fits = []
+    for side in observed_sides:
+        for k, observed in enumerate(side):
+            others = [f for j, f in enumerate(base) if j != k]
+            signature = probe_signature(others, *[[f for j, f in enumerate(s) if j != k] for s in sides])
+            gap = feature_change(observed, seed_statistics(others)[0])
+            fits.append((fit_strength(lead, gap, scale), fit_strength(signature, gap, scale)))
+    return fits
 
 
 def probes_for(case_data: dict, base_overrides: dict, taken: set[str]) -> tuple[dict[str, Probe], dict[str, str]]:

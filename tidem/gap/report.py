@@ -100,14 +100,18 @@ def evidence_section(diagnosis: dict) -> list[str]:
     if sep:
         rows = [[a["alternative"], a["kind"], f"{a['strength']:.4g}", f"{a['explained_fraction']:.2f}",
                  f"{a['loss_difference']:+.2f}", f"{a['spread']:.2f}", f"{a['scaled_loss_difference']:+.2f}",
+                 f"{a['when_true_critical']:.2f} ({len(a['when_true'])} runs)" if "when_true" in a else "-",
                  "yes" if a["separable"] else "no"] for a in sep["alternatives"]]
         edge = " Its fit sits at the top of its range: the strength is a lower bound." if sep["at_edge"] else ""
         parts.append(f"<h2>Told apart from the alternatives? ({html.escape(sep['effect'])})</h2>"
                      + html_table(rows, ["alternative", "kind", "fitted strength", "share", "loss difference",
-                                         "seeds' spread S along it", "difference / S^2", "separable"])
+                                         "seeds' spread S along it", "difference / S^2",
+                                         "critical when it is the truth", "separable"])
                      + f"<p>Separable when the alternative's loss exceeds the effect's by {sep['separation']:.2f} "
                        f"or more, in units of the seeds' scatter along the direction that tells the two "
-                       f"apart.{edge}</p>")
+                       f"apart, and, for a probe, by more than the critical value of the differences its own "
+                       f"runs give when each is taken as the observation (their mean plus Cantelli's k "
+                       f"standard deviations, at least their largest).{edge}</p>")
     return parts
 
 
