@@ -402,13 +402,18 @@ def validation_table() -> str:
         if power:
             rows += ["", "| effect | told from the packing scatter from | of its range | gap index at the "
                          "range's top (threshold) | its own test sees it from | of its range | its statistic at "
-                         "the range's top (critical) |", "|---|---|---|---|---|---|---|"]
+                         "the range's top (critical) | named with confidence from | of its range | at the range's "
+                         "top not told from (scaled difference < needed) |", "|---|---|---|---|---|---|---|---|---|---|"]
             for name, p in power.items():
                 rows.append(f"| {name} | {_number(p['detectable_strength'])} | {_share(p['fraction_of_range'])} | "
                             f"{p['gap_index_at_top']:.2f} ({p['threshold']:.2f}) | "
                             + (f"{_number(p['test_detectable_strength'])} | {_share(p['test_fraction_of_range'])} | "
-                               f"{p['test_statistic_at_top']:.2f} ({p['test_critical']:.2f}) |"
-                               if "test_critical" in p else "- | - | - |"))
+                               f"{p['test_statistic_at_top']:.2f} ({p['test_critical']:.2f}) | "
+                               if "test_critical" in p else "- | - | - | ")
+                            + (f"{_number(p['nameable_strength'])} | {_share(p['nameable_fraction_of_range'])} | "
+                               + (", ".join(f"{b['alternative']} ({b['scaled_loss_difference']:.1f} < {b['needed']:.1f})"
+                                            for b in p["not_separable_at_top"]) or "none") + " |"
+                               if "nameable_strength" in p else "- | - | - |"))
         parts.append("\n".join(rows))
     return "\n\n".join(parts)
 

@@ -32,3 +32,25 @@ def test_the_effects_own_test_sees_it_from_where_the_gap_along_it_reaches_the_cr
     assert power["test_statistic_at_top"] == pytest.approx(4 * 2 ** 0.5 / 2)
     unseen = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 6.24})
     assert unseen["test_detectable_strength"] is None and unseen["test_fraction_of_range"] is None
+
+
+def test_an_effect_is_named_with_confidence_only_where_it_is_told_from_its_alternatives():
+    """z = 10 s on both peaks (scatter 1 kPa). An alternative that moves them the opposite
+    ways explains none of it (fitted at 0), so it is told from the effect by the effect's own
+    Huber loss, 2 huber(10 s) = 160 s - 32 past the cap of 4: a needed difference of 50 is
+    reached at s = 82 / 160 = 0.5125 (named at the next strength tried, every 0.025), one of
+    200 nowhere in the range (128 at its top). An alternative of the same shape is never told
+    from it."""
+    zero = {"peak@10": 0.0, "peak@20": 0.0}
+    signature = Signature([0.0, 1.0], [zero, {"peak@10": 10e3, "peak@20": 10e3}])
+    opposite = Signature([0.0, 1.0], [zero, {"peak@10": 10e3, "peak@20": -10e3}])
+    named = detectable_strength(signature, SCALE, threshold=2.0, alternatives={"opposite": (opposite, 50.0)})
+    assert 0.5125 <= named["nameable_strength"] < 0.5125 + 0.025 + 1e-12
+    assert named["nameable_fraction_of_range"] == pytest.approx(named["nameable_strength"])
+    assert named["not_separable_at_top"] == []
+    far = detectable_strength(signature, SCALE, threshold=2.0, alternatives={"opposite": (opposite, 200.0)})
+    assert far["nameable_strength"] is None
+    assert far["not_separable_at_top"] == [{"alternative": "opposite", "scaled_loss_difference": pytest.approx(128.0),
+                                            "needed": 200.0}]
+    same = detectable_strength(signature, SCALE, threshold=2.0, alternatives={"same": (signature, 3.84)})
+    assert same["nameable_strength"] is None and same["not_separable_at_top"][0]["alternative"] == "same"

@@ -94,6 +94,17 @@ def _print_power(power: dict) -> None:
                 f"from {p['test_detectable_strength']:.4g} ({100 * p['test_fraction_of_range']:.0f} % of its range)"
             print(f"         by its own test {own} (statistic at the range's top {p['test_statistic_at_top']:.2f}, "
                   f"critical {p['test_critical']:.2f})")
+        if "nameable_strength" in p:
+            print(f"         named with confidence {_nameable(p)}")
+
+
+def _nameable(p: dict) -> str:
+    """Where the power table says an effect can be named, and what blocks it at the range's top."""
+    where = "not within its range" if p["nameable_strength"] is None else \
+        f"from {p['nameable_strength']:.4g} ({100 * p['nameable_fraction_of_range']:.0f} % of its range)"
+    blocked = ", ".join(f"{b['alternative']} ({b['scaled_loss_difference']:.1f} < {b['needed']:.1f})"
+                        for b in p["not_separable_at_top"])
+    return where + (f"; at the range's top not told from {blocked}" if blocked else "")
 
 
 def _validate(args) -> int:

@@ -54,7 +54,8 @@ import pandas as pd
 
 from tidem.case import CaseError
 from tidem.gap.effects import effects_for
-from tidem.gap.evidence import consistent_verdict, matched_tests, null_exceedances, separation
+from tidem.gap.evidence import (SEPARATION, consistent_verdict, matched_tests, null_exceedances, separation,
+                                truth_critical, when_true_differences)
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
@@ -140,6 +141,16 @@ def _pair(model: ModelRuns, effects: dict, signatures: dict, candidates: list, g
     return {"effects": names, "strengths": fit["strengths"], "units": [first.unit, second.unit],
             "predicted_explained_fraction": fit["explained_fraction"], "gap_after_calibration": after,
             "explained_fraction": 1.0 - after ** 2 / before ** 2 if before else 0.0, "curves": curves}
+
+
+def _name_alternatives(signatures: dict, probe_signatures: dict, truths: dict, seeds: list[dict], scale: dict) -> dict:
+    """Per effect, what a confident name must tell it from (tidem/gap/power.py): every other
+    registered effect at SEPARATION and every probe beyond what its own runs give."""
+    return {name: {**{other: (signatures[other], SEPARATION) for other in signatures if other != name},
+                   **{label: (sig, max(SEPARATION, truth_critical(when_true_differences(truths[name][label], seeds,
+                                                                                         scale))))
+                      for label, sig in probe_signatures.items()}}
+            for name in signatures}
 
 
 def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdout_kpa=None,
@@ -278,18 +289,20 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     fits = {name: {**fit_strength(signatures[name], gap_cal, cal["scale"]), "range": list(spans[name])}
             for name in effects}
     seed_features = [model.features(c, calibration) for c in per_seed]
-    truths = {}
+    probe_signatures, truths = {}, {name: {} for name in effects}
     for label, probe in changes.items():  # a probe re-draws the packing: its change averaged over the seeds
         side_curves = [[next(change_curves) for _ in seed_list] for _ in probe.settings()]
         sides = [[model.features(c, calibration) for c in side] for side in side_curves]
-        fits[label] = {**fit_strength(probe_signature(seed_features, *sides), gap_cal, cal["scale"]),
-                       "range": [-1.0, 1.0]}
-        if lead is not None:  # each side's run on each seed observed, as the probe's own truth
-            observed_sides = [noisy_seed_features(side, calibration, noise, length, seed=1 + j)
-                              for j, side in enumerate(side_curves)]
-            truths[label] = probe_truth_fits(signatures[lead], seed_features, sides, observed_sides, cal["scale"])
+        probe_signatures[label] = probe_signature(seed_features, *sides)
+        fits[label] = {**fit_strength(probe_signatures[label], gap_cal, cal["scale"]), "range": [-1.0, 1.0]}
+        # each side's run on each seed observed, as the probe's own truth, against every effect
+        observed_sides = [noisy_seed_features(side, calibration, noise, length, seed=1 + j)
+                          for j, side in enumerate(side_curves)]
+        for name in effects:
+            truths[name][label] = probe_truth_fits(signatures[name], seed_features, sides, observed_sides,
+                                                   cal["scale"])
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
-    separated = separation(lead, fits, kinds, noisy, cal["scale"], truths) if lead is not None else None
+    separated = separation(lead, fits, kinds, noisy, cal["scale"], truths[lead]) if lead is not None else None
     unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)
     if verdict in effects and unresolved:
         verdict = consistent_verdict(verdict, unresolved)
@@ -306,7 +319,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "verdict": verdict, "verdict_text": sentence, "by_part": parts,
         "acts_on": acting_parts(signatures, cal["scale"], obs["calibration"]), "nuisance": fitted, "specimens": states,
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
-        "power": power_table(signatures, cal["scale"], threshold, tests),
+        "power": power_table(signatures, cal["scale"], threshold, tests,
+                             _name_alternatives(signatures, probe_signatures, truths, noisy, cal["scale"]), noisy),
         "tests": tests, "null_exceedances": null_exceedances(tests), "separation": separated,
         "probes": {label: probe._asdict() for label, probe in changes.items()}, "probes_left_out": left_out,
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],

@@ -147,7 +147,7 @@ def difference_spread(lead_change: dict, other_change: dict, seeds: list[dict], 
     return 1.0 if norm == 0.0 or len(seeds) < 2 else max(1.0, spread_along(w / norm, keys, seeds, scale))
 
 
-def _scaled_difference(lead_fit: dict, other_fit: dict, seeds: list[dict] | None, scale: dict | None) -> tuple:
+def scaled_difference(lead_fit: dict, other_fit: dict, seeds: list[dict] | None, scale: dict | None) -> tuple:
     """(loss difference L_a - L_e, S_w, the difference over S_w^2) of two fits to one gap."""
     difference = other_fit["loss_after"] - lead_fit["loss_after"]
     spread = (difference_spread(lead_fit["change"], other_fit["change"], seeds, scale)
@@ -163,6 +163,12 @@ def truth_critical(differences: list[float], false_alarm: float = FALSE_ALARM) -
         return -np.inf
     d = np.asarray(differences, float)
     return float(max(d.max(), d.mean() + cantelli_critical(false_alarm, 1) * d.std(ddof=1)))
+
+
+def when_true_differences(truths: list[tuple[dict, dict]], seeds: list[dict] | None, scale: dict | None) -> list:
+    """The scaled loss differences of (lead's fit, alternative's fit) pairs on observations
+    that are the alternative itself (tidem/gap/probes.py probe_truth_fits)."""
+    return [scaled_difference(e, a, seeds, scale)[2] for e, a in truths]
 
 
 def separation(lead: str, fits: dict[str, dict], kinds: dict[str, str], seeds: list[dict] | None = None,
@@ -183,15 +189,16 @@ def separation(lead: str, fits: dict[str, dict], kinds: dict[str, str], seeds: l
     for name, fit in fits.items():
         if name == lead:
             continue
-        difference, spread, scaled = _scaled_difference(own, fit, seeds, scale)
+        difference, spread, scaled = scaled_difference(own, fit, seeds, scale)
         row = {"alternative": name, "kind": kinds[name], "strength": fit["strength"],
                "explained_fraction": fit["explained_fraction"], "loss_difference": difference,
-               "spread": spread, "scaled_loss_difference": scaled, "separable": scaled >= SEPARATION}
+               "spread": spread, "scaled_loss_difference": scaled}
+        needed = SEPARATION
         if name in truths:
-            when_true = [_scaled_difference(e, a, seeds, scale)[2] for e, a in truths[name]]
+            when_true = when_true_differences(truths[name], seeds, scale)
             row.update(when_true=when_true, when_true_critical=truth_critical(when_true))
-            row["separable"] = row["separable"] and scaled > row["when_true_critical"]
-        rows.append(row)
+            needed = max(needed, row["when_true_critical"])
+        rows.append({**row, "separable": scaled >= needed})
     rows.sort(key=lambda r: r["scaled_loss_difference"])
     off, high = own["range"]
     return {"effect": lead, "alternatives": rows, "not_separable_from": [r["alternative"] for r in rows

@@ -13,7 +13,15 @@ misses it: its test-detectable strength is the smallest s whose signature, taken
 gives the test's statistic psi(d(s) / scale) . u / max(1, S) at or above the critical value,
 with the seeds' spread S that the diagnosis measured along the signature.
 
-It is read from the signatures the diagnosis simulated anyway: no extra runs. A twin at
+A confident name needs more (tidem/gap/diagnose.py): the overall index at the threshold,
+the matched test passed and the observation told from every alternative (tidem/gap/evidence.py
+separation: the other registered effects and the probes, each probe weighed by its own runs
+taken as observations). The nameable strength is the smallest s, tried at every NAME_STEP-th
+strength of the grid, where the signature d(s), taken as the gap, meets all three; the
+alternatives not told from it at the range's top are listed (None: no confident name within
+the range, whatever the effect's strength there).
+
+It is read from the signatures and probes the diagnosis simulated anyway: no extra runs. A twin at
 that strength (`gap twin --strength`) checks it; the scatter falls with the sphere count
 as the features average over more contacts, so the same effect needs a smaller strength
 in a larger sample.
@@ -22,11 +30,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from tidem.gap.evidence import along
+from tidem.gap.evidence import along, scaled_difference
 from tidem.gap.where import gap_index
-from tidem.gap.which import Signature
+from tidem.gap.which import Signature, fit_strength
 
 GRID_POINTS = 401
+NAME_STEP = 10   # every tenth strength of the grid is tried for a confident name
 
 
 def _first_above(grid: np.ndarray, values: np.ndarray, level: float) -> float | None:
@@ -34,10 +43,43 @@ def _first_above(grid: np.ndarray, values: np.ndarray, level: float) -> float | 
     return float(grid[above[0]]) if len(above) else None
 
 
-def detectable_strength(signature: Signature, scale: dict, threshold: float, test: dict | None = None) -> dict:
+def _blocking(signature: Signature, change: dict, scale: dict, alternatives: dict[str, tuple[Signature, float]],
+              seeds: list[dict] | None) -> list[dict]:
+    """The alternatives (name: (signature, scaled loss difference needed)) not told from
+    the effect when `change` (per feature) is the gap."""
+    own = fit_strength(signature, change, scale)
+    rows = []
+    for name, (other, needed) in alternatives.items():
+        scaled = scaled_difference(own, fit_strength(other, change, scale), seeds, scale)[2]
+        if scaled < needed:
+            rows.append({"alternative": name, "scaled_loss_difference": scaled, "needed": needed})
+    return rows
+
+
+def _nameable(grid: np.ndarray, z: np.ndarray, keys: list[str], passes: np.ndarray, signature: Signature,
+              scale: dict, alternatives: dict, seeds: list[dict] | None) -> dict:
+    """The nameable strength of the module docstring, its fraction of the range, and what
+    blocks a name at the range's top."""
+    s = np.array([scale[k] for k in keys])
+    off, high = grid[0], grid[-1]
+    named = None
+    for i in list(range(0, len(grid) - 1, NAME_STEP)) + [len(grid) - 1]:
+        if passes[i] and not _blocking(signature, dict(zip(keys, z[i] * s)), scale, alternatives, seeds):
+            named = float(grid[i])
+            break
+    return {"nameable_strength": named, "nameable_fraction_of_range": None if named is None else
+            (named - off) / (high - off),
+            "not_separable_at_top": _blocking(signature, dict(zip(keys, z[-1] * s)), scale, alternatives, seeds)}
+
+
+def detectable_strength(signature: Signature, scale: dict, threshold: float, test: dict | None = None,
+                        alternatives: dict[str, tuple[Signature, float]] | None = None,
+                        seeds: list[dict] | None = None) -> dict:
     """The detectable strength (module docstring), its fraction of the range above the off
     strength and the gap index the effect makes at the top of its range; with the effect's
-    matched test (its "spread" and "critical"), also the test-detectable strength."""
+    matched test (its "spread" and "critical"), also the test-detectable strength; with the
+    alternatives (name: (signature, scaled loss difference needed), the seeds' noisy
+    features for the spread along each difference), also the nameable strength."""
     keys = [k for k in scale if np.isfinite(scale[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     s = np.array([scale[k] for k in keys])
     off, high = signature.strengths[0], signature.strengths[-1]
@@ -54,11 +96,19 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
         row.update(test_detectable_strength=seen,
                    test_fraction_of_range=None if seen is None else (seen - off) / (high - off),
                    test_statistic_at_top=float(statistic[-1]), test_critical=test["critical"])
+    if alternatives is not None and np.linalg.norm(z[-1]) > 0:
+        passes = index >= threshold
+        if test is not None:
+            passes &= statistic >= test["critical"]
+        row.update(_nameable(grid, z, keys, passes, signature, scale, alternatives, seeds))
     return row
 
 
 def power_table(signatures: dict[str, Signature], scale: dict, threshold: float,
-                tests: dict[str, dict] | None = None) -> dict[str, dict]:
-    """detectable_strength for every effect's signature (and its matched test, when given)."""
-    return {name: detectable_strength(signature, scale, threshold, (tests or {}).get(name))
+                tests: dict[str, dict] | None = None, alternatives: dict[str, dict] | None = None,
+                seeds: list[dict] | None = None) -> dict[str, dict]:
+    """detectable_strength for every effect's signature (and its matched test, when given;
+    with alternatives, per effect {name: (signature, needed difference)}, the nameable strength)."""
+    return {name: detectable_strength(signature, scale, threshold, (tests or {}).get(name),
+                                      None if alternatives is None else alternatives[name], seeds)
             for name, signature in signatures.items()}
