@@ -39,10 +39,11 @@ passed are confirmed); else "unexplained". A named effect that the observation d
 tell from another registered effect or an unregistered change of the sample (each side a
 run on every seed, its change averaged over them: the change re-draws the packing,
 tidem/gap/probes.py; each of those runs is also taken as an observation of that change, to
-see how far the effect beats the probe when the probe is the truth), or whose gap passed its own test while the overall gap index stays
-inside the packing scatter, reads "consistent with <effect>, not separable from
-<alternatives>" (the packing scatter among them): a confident name needs both tests;
-`separation` gives each alternative's loss difference and flags a fit at its range's edge.
+see how far the effect beats the probe when the probe is the truth), or whose gap passed its
+own test while the overall gap index stays inside the packing scatter, reads "consistent
+with <effect>, not separable from <alternatives>" (the packing scatter among them): a
+confident name needs both tests; `separation` gives each alternative's loss difference and
+flags a fit at its range's edge.
 """
 from __future__ import annotations
 
@@ -54,8 +55,8 @@ import pandas as pd
 
 from tidem.case import CaseError
 from tidem.gap.effects import effects_for
-from tidem.gap.evidence import (SEPARATION, consistent_verdict, matched_tests, null_exceedances, separation,
-                                truth_critical, when_true_differences)
+from tidem.gap.evidence import (SEPARATION, consistent_verdict, matched_tests, needed_difference, null_exceedances,
+                                separation, when_true_differences)
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
@@ -147,8 +148,7 @@ def _name_alternatives(signatures: dict, probe_signatures: dict, truths: dict, s
     """Per effect, what a confident name must tell it from (tidem/gap/power.py): every other
     registered effect at SEPARATION and every probe beyond what its own runs give."""
     return {name: {**{other: (signatures[other], SEPARATION) for other in signatures if other != name},
-                   **{label: (sig, max(SEPARATION, truth_critical(when_true_differences(truths[name][label], seeds,
-                                                                                         scale))))
+                   **{label: (sig, needed_difference(when_true_differences(truths[name][label], seeds, scale)))
                       for label, sig in probe_signatures.items()}}
             for name in signatures}
 

@@ -165,6 +165,13 @@ def truth_critical(differences: list[float], false_alarm: float = FALSE_ALARM) -
     return float(max(d.max(), d.mean() + cantelli_critical(false_alarm, 1) * d.std(ddof=1)))
 
 
+def needed_difference(when_true: list[float]) -> float:
+    """The scaled loss difference at or above which the lead is told from an alternative:
+    SEPARATION, and beyond truth_critical of the differences on observations that are the
+    alternative itself (empty: none simulated, a registered effect)."""
+    return max(SEPARATION, truth_critical(when_true))
+
+
 def when_true_differences(truths: list[tuple[dict, dict]], seeds: list[dict] | None, scale: dict | None) -> list:
     """The scaled loss differences of (lead's fit, alternative's fit) pairs on observations
     that are the alternative itself (tidem/gap/probes.py probe_truth_fits)."""
@@ -193,12 +200,10 @@ def separation(lead: str, fits: dict[str, dict], kinds: dict[str, str], seeds: l
         row = {"alternative": name, "kind": kinds[name], "strength": fit["strength"],
                "explained_fraction": fit["explained_fraction"], "loss_difference": difference,
                "spread": spread, "scaled_loss_difference": scaled}
-        needed = SEPARATION
+        when_true = when_true_differences(truths.get(name, []), seeds, scale)
         if name in truths:
-            when_true = when_true_differences(truths[name], seeds, scale)
             row.update(when_true=when_true, when_true_critical=truth_critical(when_true))
-            needed = max(needed, row["when_true_critical"])
-        rows.append({**row, "separable": scaled >= needed})
+        rows.append({**row, "separable": scaled >= needed_difference(when_true)})
     rows.sort(key=lambda r: r["scaled_loss_difference"])
     off, high = own["range"]
     return {"effect": lead, "alternatives": rows, "not_separable_from": [r["alternative"] for r in rows
