@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from tidem.gap.parts import PART_ORDER
+from tidem.gap.power import blocking_text
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -411,8 +412,7 @@ def validation_table() -> str:
                                f"{p['test_statistic_at_top']:.2f} ({p['test_critical']:.2f}) | "
                                if "test_critical" in p else "- | - | - | ")
                             + (f"{_number(p['nameable_strength'])} | {_share(p['nameable_fraction_of_range'])} | "
-                               + (", ".join(f"{b['alternative']} ({b['scaled_loss_difference']:.1f} < {b['needed']:.1f})"
-                                            for b in p["not_separable_at_top"]) or "none") + " |"
+                               + (blocking_text(p["not_separable_at_top"]) or "none") + " |"
                                if "nameable_strength" in p else "- | - | - |"))
         parts.append("\n".join(rows))
     return "\n\n".join(parts)

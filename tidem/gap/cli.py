@@ -84,6 +84,7 @@ def _diagnose(args) -> int:
 
 def _print_power(power: dict) -> None:
     """The power table: per effect, the smallest strength told from the packing scatter."""
+    from tidem.gap.power import nameable_text
     for name, p in power.items():
         seen = "not within its range" if p["detectable_strength"] is None else \
             f"from {p['detectable_strength']:.4g} ({100 * p['fraction_of_range']:.0f} % of its range)"
@@ -95,16 +96,7 @@ def _print_power(power: dict) -> None:
             print(f"         by its own test {own} (statistic at the range's top {p['test_statistic_at_top']:.2f}, "
                   f"critical {p['test_critical']:.2f})")
         if "nameable_strength" in p:
-            print(f"         named with confidence {_nameable(p)}")
-
-
-def _nameable(p: dict) -> str:
-    """Where the power table says an effect can be named, and what blocks it at the range's top."""
-    where = "not within its range" if p["nameable_strength"] is None else \
-        f"from {p['nameable_strength']:.4g} ({100 * p['nameable_fraction_of_range']:.0f} % of its range)"
-    blocked = ", ".join(f"{b['alternative']} ({b['scaled_loss_difference']:.1f} < {b['needed']:.1f})"
-                        for b in p["not_separable_at_top"])
-    return where + (f"; at the range's top not told from {blocked}" if blocked else "")
+            print(f"         named with confidence {nameable_text(p)}")
 
 
 def _validate(args) -> int:

@@ -112,3 +112,16 @@ def power_table(signatures: dict[str, Signature], scale: dict, threshold: float,
     return {name: detectable_strength(signature, scale, threshold, (tests or {}).get(name),
                                       None if alternatives is None else alternatives[name], seeds)
             for name, signature in signatures.items()}
+
+
+def blocking_text(rows: list[dict]) -> str:
+    """The alternatives of `not_separable_at_top` as "name (reached < needed), ..."."""
+    return ", ".join(f"{b['alternative']} ({b['scaled_loss_difference']:.1f} < {b['needed']:.1f})" for b in rows)
+
+
+def nameable_text(row: dict) -> str:
+    """A power row's nameable strength in words, with what blocks a name at the range's top."""
+    if row["nameable_strength"] is not None:
+        return f"from {row['nameable_strength']:.4g} ({100 * row['nameable_fraction_of_range']:.0f} % of its range)"
+    blocked = blocking_text(row["not_separable_at_top"])
+    return "not within its range" + (f"; at the range's top not told from {blocked}" if blocked else "")
