@@ -4,6 +4,7 @@ as the module states."""
 import json
 
 import numpy as np
+import pandas as pd
 
 import pytest
 
@@ -176,3 +177,26 @@ def test_a_probe_that_redraws_the_packing_is_averaged_over_the_seeds_and_explain
     assert np.mean(errors[1]) == pytest.approx(2.0, rel=0.15)
     assert np.mean(errors[8]) == pytest.approx(2.0 / 8, rel=0.15)
     assert np.mean(explained[8]) > np.mean(explained[1]) + 0.05
+
+
+def test_a_twin_read_back_from_the_run_cache_states_its_specimens_only_when_asked(tmp_path):
+    """A twin run found in the cache (a finished record) gives the observed curves; with
+    `state` each curve also states the void ratio and height the run's sample reached, which
+    the diagnosis then builds the model's samples to."""
+    from tidem.gap.twin import tidem_twin, twin_spec
+    from tidem.observed import read_observed
+    spec = twin_spec(case_data(None), {}, 1000)
+    run = tmp_path / "runs" / spec.key() / "run"
+    (run / "sigma_13.9").mkdir(parents=True)
+    (run.parent / "record.json").write_text(json.dumps({"key": spec.key(), "status": "done"}))
+    (run / "case.json").write_text(json.dumps({"box": {"length": 0.2, "width": 0.2}}))
+    (run / "summary.json").write_text(json.dumps({"sample": {"void_ratio": 0.731, "sample_height": 0.1987}}))
+    strain = np.linspace(0.0, 0.25, 11)
+    pd.DataFrame({"shear_strain": strain, "shear_stress": 3e4 * np.tanh(20 * strain),
+                  "normal_disp": 1e-4 * strain}).to_csv(run / "sigma_13.9" / "shear.csv", index=False)
+    stated = read_observed(tidem_twin(spec, tmp_path / "runs", tmp_path / "stated", {"effect": NULL}, 0.0,
+                                      state=True))
+    assert stated.specimens == {13.9: {"void_ratio": 0.731, "height": 0.1987}}
+    assert np.allclose(stated.curves[13.9]["shear_stress"], 3e4 * np.tanh(20 * strain))
+    plain = read_observed(tidem_twin(spec, tmp_path / "runs", tmp_path / "plain", {"effect": NULL}, 0.0))
+    assert plain.specimens == {} and json.loads((tmp_path / "plain" / "truth.json").read_text())["effect"] == NULL

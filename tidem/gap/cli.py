@@ -106,7 +106,8 @@ def _validate(args) -> int:
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
                       progress=_progress(args.quiet), fields=args.fields, nuisance=args.nuisance,
                       nuisance_evaluations=args.nuisance_evaluations, engine=args.engine,
-                      power_check=args.power_check, confirm=args.confirm, probes=not args.no_probes)
+                      power_check=args.power_check, confirm=args.confirm, probes=not args.no_probes,
+                      state=args.state)
     for row in report["twins"]:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
@@ -167,6 +168,8 @@ def add_gap_parser(sub) -> None:
                      help="the engine that makes the twins (yade: YADE 2023.02a on the same samples)")
     val.add_argument("--confirm", type=int, default=2, metavar="N",
                      help="effects confirmed by a run per twin (default 2; 0: ranking only, no confirming runs)")
+    val.add_argument("--state", action="store_true", help="each twin states its specimens' void ratio and "
+                     "height, and the diagnosis builds the model's samples to them (no twin shares the model's runs)")
     val.add_argument("--power-check", action="store_true", help="also a twin just above each effect's "
                      "detectable strength (1.2 x it), to check the power table")
     _common(val)

@@ -82,9 +82,17 @@ def make_twin(case_data: dict, overrides: dict, out: str | Path, truth: dict, se
     spec.case()  # a bad override fails before the run
     if engine == "yade":
         return make_yade_twin(spec, out, truth, noise, state=state)
+    return tidem_twin(spec, cache, out, truth, noise, jobs=jobs, scheduler=scheduler, state=state)
+
+
+def tidem_twin(spec: RunSpec, cache: Path, out: Path, truth: dict, noise: float = NOISE, noise_seed: int = 0,
+               jobs: int | None = None, scheduler: str | None = None, state: bool = False) -> Path:
+    """The twin's run by the sweep executor (read back from `cache` when it is there) and its
+    observed data in OUT (with `state`, each specimen's void ratio and height from the run's
+    sample report); returns the index."""
     record = run_sweep([spec], cache, jobs, scheduler)[0]
     if record["status"] != "done":
         raise RuntimeError(f"the twin run failed: {record['error']}")
     run_dir = cache / spec.key() / "run"
     report = json.loads((run_dir / "summary.json").read_text())["sample"] if state else None
-    return write_twin(spec, run_dir, out, truth, noise, sample_report=report)
+    return write_twin(spec, run_dir, out, truth, noise, noise_seed, report)

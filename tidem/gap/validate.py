@@ -34,7 +34,7 @@ from tidem.gap.diagnose import CONFIRM, NO_GAP, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.nuisance import EVALUATIONS
 from tidem.gap.probes import unregistered_twins
-from tidem.gap.twin import ENGINES, NOISE, TWIN_SEED, make_yade_twin, twin_spec, write_twin
+from tidem.gap.twin import ENGINES, NOISE, TWIN_SEED, make_yade_twin, tidem_twin, twin_spec
 from tidem.io_atomic import atomic_write_text
 from tidem.stamp import measured
 from tidem.sweep.executor import run_sweep
@@ -119,14 +119,16 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
              jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False,
              nuisance: list[str] | None = None, nuisance_evaluations: int = EVALUATIONS,
              engine: str = "tidem", power_check: bool = False, confirm: int = CONFIRM,
-             probes: bool = True) -> dict:
+             probes: bool = True, state: bool = False) -> dict:
     """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
     diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
     OUT/<twin>/; with `power_check`, also a twin just above each effect's detectable strength
     (power_twins; "power_check" in the report, outside the confusion matrix); `probes`: the
     diagnoses simulate the unregistered changes they tell a named effect from
-    (tidem/gap/diagnose.py); returns the validation report."""
+    (tidem/gap/diagnose.py); `state`: each twin states its specimens' void ratio and height,
+    which the diagnosis builds the model's samples to (tidem/specimen.py: no twin then shares
+    the model's runs with another); returns the validation report."""
     started = time.perf_counter()
     out = Path(out)
     cache = out / "runs"
@@ -151,12 +153,9 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         """Twin k's observed data (made by the engine) diagnosed blind."""
         folder = out / f"twin_{k}_{label.split()[0]}"
         if engine == "yade":
-            index = make_yade_twin(spec, folder, truth, noise, noise_seed=k)
-        else:
-            record = run_sweep([spec], cache, jobs, scheduler)[0]  # found in the cache unless a power-check twin
-            if record["status"] != "done":
-                raise RuntimeError(f"twin {label} failed: {record['error']}")
-            index = write_twin(spec, cache / spec.key() / "run", folder, truth, noise, noise_seed=k)
+            index = make_yade_twin(spec, folder, truth, noise, noise_seed=k, state=state)
+        else:  # found in the cache unless a power-check twin
+            index = tidem_twin(spec, cache, folder, truth, noise, k, jobs, scheduler, state)
         return diagnose(case_data, index, folder, holdout_kpa, effect_names, seeds, noise, jobs, scheduler, cache,
                         confirm=confirm, progress=progress, nuisance=nuisance,
                         nuisance_evaluations=nuisance_evaluations, probes=probes)
@@ -186,7 +185,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
               "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
               "ranked_first_fraction": ranked, "ranked_first_in_part_fraction": in_part,
               "named_or_first_in_part": named_or_in_part, "registered_twins": len(named),
-              "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"], "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+              "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"], "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "stated_state": state, "wall_seconds": time.perf_counter() - started, "measured": measured()}
     atomic_write_text(out / "validation.csv", table.to_csv(index=False))
     atomic_write_text(out / "confusion.csv", confusion.to_csv())
     atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
