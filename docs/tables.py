@@ -519,6 +519,33 @@ def box_size_table() -> str:
     return "\n\n".join(parts) or "(no box-size study measured yet)"
 
 
+def power_by_size_table() -> str:
+    """docs/gap-diagnosis.md: each power-at-size measurement beside the mid-size validation's power
+    (the same five effects and seed count)."""
+    mid = load(RESULTS / "validate-tidem-soil-validation-all-effects.json")
+    parts = []
+    for path in sorted(RESULTS.glob("power-*.json")):
+        b = load(path)
+        rows = [f"{b['case']} ({b['spheres'][0]:,}-{b['spheres'][1]:,} spheres, e {b['model_void_ratio']:.3f}, "
+                f"{len(b['seeds'])} seeds; {b['what']}), measured {stamp(b)}, {b['simulations']} simulations, "
+                f"{(b['wall_seconds']['twin'] + b['wall_seconds']['diagnosis']) / 60:.0f} min, beside "
+                f"{mid['case']} ({len(mid['power'])} effects, {mid['seeds']} seeds, measured {stamp(mid)}):", "",
+                "| effect | gap index at the range's top (threshold), mid / large | ratio | its test's statistic at the "
+                "top (critical), mid / large | seeds' spread along it, large | large: told from the scatter from | "
+                "of its range | its own test from | named with confidence from (registered alternatives) |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        for name, p in b["power"].items():
+            m = mid["power"][name]
+            rows.append(f"| {name} | {m['gap_index_at_top']:.2f} ({m['threshold']:.2f}) / {p['gap_index_at_top']:.2f} "
+                        f"({p['threshold']:.2f}) | {p['gap_index_at_top'] / m['gap_index_at_top']:.2f} | "
+                        f"{m['test_statistic_at_top']:.2f} ({m['test_critical']:.2f}) / "
+                        f"{p['test_statistic_at_top']:.2f} ({p['test_critical']:.2f}) | {b['test_spreads'][name]:.2f} | "
+                        f"{_number(p['detectable_strength'])} | {_share(p['fraction_of_range'])} | "
+                        f"{_number(p['test_detectable_strength'])} | {_number(p['nameable_strength'])} |")
+        parts.append("\n".join(rows))
+    return "\n\n".join(parts) or "(no power-at-size measurement yet)"
+
+
 def _number(value) -> str:
     return "-" if value is None else f"{value:.3g}"
 
@@ -530,7 +557,7 @@ TABLES = {  # file -> {table name: its maker}
     "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
     "docs/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table,
-                              "false-alarm": false_alarm_table},
+                              "false-alarm": false_alarm_table, "power-by-size": power_by_size_table},
     "docs/samples.md": {"sample-builds": sample_builds_table},
 }
 
