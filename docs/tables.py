@@ -158,6 +158,16 @@ def results_table() -> str:
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
                     f"({v['case']}, {_registered(v)}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
                     f"size can show at all: the power table in docs/gap-diagnosis.md |")
+    for path in sorted(RESULTS.glob("power-*.json")):
+        b = load(path)
+        seen = [n for n, p in b["power"].items() if p["detectable_strength"] is not None]
+        tested = [n for n, p in b["power"].items() if p["detectable_strength"] is None and p.get("test_detectable_strength")]
+        named = [n for n, p in b["power"].items() if p.get("nameable_strength") is not None]
+        rows.append(f"| gap diagnosis, the power at {b['spheres'][0]:,}-{b['spheres'][1]:,} spheres ({b['case']}, "
+                    f"{len(b['power'])} effects, {len(b['seeds'])} seeds) | {stamp(b)} | told from the packing scatter "
+                    f"within their ranges: {', '.join(seen) or 'none'}; by their own test only: "
+                    f"{', '.join(tested) or 'none'}; named with confidence (registered alternatives): "
+                    f"{', '.join(named) or 'none'} (docs/gap-diagnosis.md) |")
     return "\n".join(rows)
 
 
