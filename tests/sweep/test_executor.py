@@ -108,3 +108,9 @@ def test_two_sweeps_sharing_one_cache_run_each_spec_once(tmp_path):
         assert ra["status"] == rb["status"] == "done"
         assert sorted([ra["cached"], rb["cached"]]) == [False, True]  # one ran it, the other read its record
         assert ra["tests"] == rb["tests"]
+
+
+def test_the_cores_are_shared_out_among_the_runs_left():
+    from tidem.sweep.executor import worker_threads
+    # one confirming run on two cores gets both; two runs one each; never fewer than one
+    assert [worker_threads(2, 1), worker_threads(2, 2), worker_threads(16, 3), worker_threads(2, 4)] == [2, 1, 5, 1]

@@ -49,6 +49,14 @@ def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None
 POOL_RESTARTS = 3
 
 
+def worker_threads(cpus: int, workers: int) -> int:
+    """Threads for each of `workers` local processes on `cpus` cores: the cores shared out, so
+    that a sweep with fewer runs left than jobs (a diagnosis's one confirming run) steps each on
+    several threads (the engine's state does not depend on its thread count, tests/engine/
+    test_stepping.py)."""
+    return max(1, cpus // max(1, workers))
+
+
 def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None, folder: str) -> dict:
     """Run the spec under its lock (folder: CACHE/<key>) and write its record or error there;
     a record another sweep wrote meanwhile is returned as cached."""
@@ -115,11 +123,11 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
         todo = [spec for spec in todo if spec.key() not in records]
         if not todo or scheduler:
             break
-        jobs = jobs or os.cpu_count() or 1
-        threads = max(1, (os.cpu_count() or 1) // jobs)
+        workers = min(jobs or os.cpu_count() or 1, len(todo))
+        threads = worker_threads(os.cpu_count() or 1, workers)
         context = multiprocessing.get_context("spawn")
         try:
-            with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
                 futures = [pool.submit(_safe_run, *arguments(spec, threads)) for spec in todo]
                 for future in as_completed(futures):
                     finished(future.result())
