@@ -200,3 +200,30 @@ def test_a_twin_read_back_from_the_run_cache_states_its_specimens_only_when_aske
     assert np.allclose(stated.curves[13.9]["shear_stress"], 3e4 * np.tanh(20 * strain))
     plain = read_observed(tidem_twin(spec, tmp_path / "runs", tmp_path / "plain", {"effect": NULL}, 0.0))
     assert plain.specimens == {} and json.loads((tmp_path / "plain" / "truth.json").read_text())["effect"] == NULL
+
+
+def test_a_validation_cut_short_keeps_the_twins_it_diagnosed(tmp_path, monkeypatch):
+    """The report is rewritten after each twin: when the third twin's diagnosis fails (a run
+    killed, the machine's time spent), validation.json holds the two diagnosed, marked
+    incomplete; a whole validation is marked complete. The twins' runs and diagnoses are
+    stood in for (their own tests are tests/gap/test_diagnose.py)."""
+    import tidem.gap.validate as validation
+    calls = []
+
+    def diagnosed(case_data, index, folder, *args, **kwargs):
+        calls.append(folder.name)
+        if len(calls) == 3 and kwargs.get("progress") == "fail":
+            raise RuntimeError("the run was killed")
+        return {**_diagnosis(UNEXPLAINED), "power": {"cohesion": {}}}
+    monkeypatch.setattr(validation, "run_sweep", lambda *args, **kwargs: [])
+    monkeypatch.setattr(validation, "tidem_twin", lambda spec, cache, folder, *args: folder / "observed.toml")
+    monkeypatch.setattr(validation, "diagnose", diagnosed)
+    with pytest.raises(RuntimeError, match="killed"):
+        validation.validate(case_data(None), tmp_path / "cut", ["cohesion", "wall_friction"], progress="fail")
+    cut = json.loads((tmp_path / "cut" / "validation.json").read_text())
+    assert not cut["complete"] and cut["twins_diagnosed"] == 2 and cut["twins_planned"] == 2 + 1 + 3
+    assert [r["twin"] for r in cut["twins"]] == ["cohesion", "wall_friction"]
+    assert sum(map(sum, cut["confusion"]["counts"])) == 2
+    whole = validation.validate(case_data(None), tmp_path / "whole", ["cohesion", "wall_friction"])
+    assert whole["complete"] and whole["twins_diagnosed"] == whole["twins_planned"] == len(whole["twins"])
+    assert (tmp_path / "whole" / "confusion.png").exists() and not (tmp_path / "cut" / "confusion.png").exists()

@@ -128,9 +128,12 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     diagnoses simulate the unregistered changes they tell a named effect from
     (tidem/gap/diagnose.py); `state`: each twin states its specimens' void ratio and height,
     which the diagnosis builds the model's samples to (tidem/specimen.py: no twin then shares
-    the model's runs with another); returns the validation report."""
+    the model's runs with another); the report is rewritten after each twin ("complete"
+    false until the last), so a validation cut short keeps the twins it diagnosed; returns the
+    validation report."""
     started = time.perf_counter()
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     cache = out / "runs"
     case = RunSpec(case_data).case()
     effects = effects_for(case, effect_names)
@@ -160,36 +163,54 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                         confirm=confirm, progress=progress, nuisance=nuisance,
                         nuisance_evaluations=nuisance_evaluations, probes=probes)
 
+    def write_report(rows: list[dict], checks: list[dict], power: dict | None, complete: bool) -> dict:
+        """The report of the twins diagnosed so far, written atomically (`complete` false
+        while twins are left: a validation cut short keeps what it had; the same command
+        continues from the cache)."""
+        table = pd.DataFrame(rows)
+        labels_true = list(twins)
+        labels_verdict = list(effects) + [NO_GAP, UNEXPLAINED]
+        confusion = pd.crosstab(pd.Categorical(table["twin"], labels_true),
+                                pd.Categorical(table["verdict"], labels_verdict),
+                                dropna=False, rownames=["twin"], colnames=["verdict"])
+        named = table[table["twin"].isin(list(effects))]
+        ranked = float((named["ranked_first"] == named["twin"]).mean()) if len(named) else None
+        in_part = float(named["ranked_first_in_part"].astype(bool).mean()) if len(named) else None
+        named_or_in_part = int((named["correct"] | named["ranked_first_in_part"].astype(bool)).sum())
+        absent = first_in_part_when_absent(rows, list(effects))
+        report = {"case": case.name, "engine": engine, "complete": complete, "twins_diagnosed": len(rows),
+                  "twins_planned": len(twins), "twins": rows, "accuracy": float(table["correct"].mean()),
+                  "power": power,
+                  "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
+                  "median_strength_error_of_range": float(named["strength_error_of_range"].median())
+                  if len(named) else None,
+                  "confusion": {"rows": labels_true, "columns": labels_verdict,
+                                "counts": confusion.to_numpy().tolist()},
+                  "ranked_first_fraction": ranked, "ranked_first_in_part_fraction": in_part,
+                  "named_or_first_in_part": named_or_in_part, "registered_twins": len(named),
+                  "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"],
+                  "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed,
+                  "observed_fields": fields, "stated_state": state, "probes": probes,
+                  "wall_seconds": time.perf_counter() - started, "measured": measured()}
+        atomic_write_text(out / "validation.csv", table.to_csv(index=False))
+        atomic_write_text(out / "confusion.csv", confusion.to_csv())
+        atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
+        if complete:
+            _confusion_figure(confusion, out / "confusion.png")
+        return report
+
     rows, power = [], None
     for k, (label, (truth, _)) in enumerate(twins.items()):
         d = diagnosed(k, label, truth, specs[label])
         power = power or d["power"]  # the same signatures and threshold for every twin
         rows.append(scored(label, truth, d, list(effects), label in unregistered))
+        write_report(rows, [], power, complete=False)
     checks = []
     for k, (name, truth, overrides) in enumerate(power_twins(effects, case, power) if power_check else []):
         d = diagnosed(len(twins) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
         checks.append(scored(name, truth, d, list(effects), False))
-    table = pd.DataFrame(rows)
-    labels_true = list(twins)
-    labels_verdict = list(effects) + [NO_GAP, UNEXPLAINED]
-    confusion = pd.crosstab(pd.Categorical(table["twin"], labels_true), pd.Categorical(table["verdict"], labels_verdict),
-                            dropna=False, rownames=["twin"], colnames=["verdict"])
-    named = table[table["twin"].isin(list(effects))]
-    ranked = float((named["ranked_first"] == named["twin"]).mean()) if len(named) else None
-    in_part = float(named["ranked_first_in_part"].astype(bool).mean()) if len(named) else None
-    named_or_in_part = int((named["correct"] | named["ranked_first_in_part"].astype(bool)).sum())
-    absent = first_in_part_when_absent(rows, list(effects))
-    report = {"case": case.name, "engine": engine, "twins": rows, "accuracy": float(table["correct"].mean()), "power": power,
-              "median_holdout_shrinkage": float(named["shrinkage"].median()) if len(named) else None,
-              "median_strength_error_of_range": float(named["strength_error_of_range"].median()) if len(named) else None,
-              "confusion": {"rows": labels_true, "columns": labels_verdict, "counts": confusion.to_numpy().tolist()},
-              "ranked_first_fraction": ranked, "ranked_first_in_part_fraction": in_part,
-              "named_or_first_in_part": named_or_in_part, "registered_twins": len(named),
-              "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"], "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed, "observed_fields": fields, "stated_state": state, "wall_seconds": time.perf_counter() - started, "measured": measured()}
-    atomic_write_text(out / "validation.csv", table.to_csv(index=False))
-    atomic_write_text(out / "confusion.csv", confusion.to_csv())
-    atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
-    _confusion_figure(confusion, out / "confusion.png")
+        write_report(rows, checks, power, complete=False)
+    report = write_report(rows, checks, power, complete=True)
     return report
 
 
