@@ -111,7 +111,9 @@ def test_a_stiffness_mismatch_is_fitted_as_a_nuisance_not_named_as_an_effect(cac
                  jobs=2, confirm=1, nuisance=["soil.young_mpa=20:200"], nuisance_evaluations=2)
     fitted = d["nuisance"]["parameters"]["soil.young_mpa"]
     assert fitted["value"] > 80.0, d["nuisance"]  # more than half way from 40 towards 120
-    assert d["verdict"] in (NO_GAP, "unexplained"), (d["verdict"], d["ranking"])
+    # no confident name: at most one hedged by what it is not told from
+    assert d["verdict"] in (NO_GAP, "unexplained") or d["verdict"].startswith("consistent with "), \
+        (d["verdict"], d["ranking"])
     assert set(d["power"]) == set(EFFECTS)
 
 

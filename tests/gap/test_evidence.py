@@ -128,6 +128,17 @@ def test_an_effect_seen_by_its_own_test_alone_is_not_told_from_the_packing_scatt
         "consistent with wall_friction, not separable from the packing scatter (overall gap index 1.20 below 2.00)"
 
 
+def test_an_effect_that_explains_a_gap_but_fails_its_own_test_is_not_named_with_confidence():
+    """The overall gap is above the scatter and the effect explains it, but the seeds'
+    packings move the curves along its signature as far (its matched test does not pass):
+    the packing scatter is an alternative it is not told from; a passed test adds none."""
+    from tidem.gap.diagnose import unresolved_alternatives
+    failed = {"statistic": 4.674, "critical": 9.95, "passed": False}
+    assert unresolved_alternatives({"not_separable_from": []}, True, 6.78, 2.82, failed) == \
+        ["the packing scatter (its own test 4.67 below 9.95)"]
+    assert unresolved_alternatives({"not_separable_from": ["b"]}, True, 6.78, 2.82, {**failed, "passed": True}) == ["b"]
+
+
 def test_a_separation_along_the_packings_common_factor_is_weighed_by_the_seeds_spread_there():
     """The gap is 8 scatter units along u = 1 / sqrt(m) (every feature up alike, as a strong
     packing makes); the lead reaches it, the alternative only half of it (4 units, its top):

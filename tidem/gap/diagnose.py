@@ -34,15 +34,15 @@ larger, each seed taken as the observation against the others, tidem/gap/scatter
 no effect passes its own matched test (tidem/gap/evidence.py: the gap along its signature
 over the seeds' own spread there, against Cantelli's bound at a stated false-alarm rate);
 else the confirmed effect explaining the largest share, if that share is at least
-MIN_EXPLAINED and the effect passed its test (below the overall threshold only effects that
-passed are confirmed); else "unexplained". A named effect that the observation does not
+MIN_EXPLAINED (below the overall threshold only effects that passed their test are
+confirmed); else "unexplained" (or a pair, step 5). A named effect that the observation does not
 tell from another registered effect or an unregistered change of the sample (each side a
 run on every seed, its change averaged over them: the change re-draws the packing,
 tidem/gap/probes.py; each of those runs is also taken as an observation of that change, to
 see how far the effect beats the probe when the probe is the truth), or whose gap passed its
-own test while the overall gap index stays inside the packing scatter, reads "consistent
-with <effect>, not separable from <alternatives>" (the packing scatter among them): a
-confident name needs both tests; `separation` gives each alternative's loss difference and
+own test while the overall gap index stays inside the packing scatter, or whose gap passed
+the overall threshold but not its own test, reads "consistent with <effect>, not separable
+from <alternatives>" (the packing scatter among them): a confident name needs both tests; `separation` gives each alternative's loss difference and
 flags a fit at its range's edge.
 """
 from __future__ import annotations
@@ -89,11 +89,16 @@ def candidates_of(ranking: list[dict], any_gap: bool) -> list[dict]:
     return [r for r in ranking if r["predicted_explained_fraction"] > 0 and (any_gap or r["test_passed"])]
 
 
-def unresolved_alternatives(separated: dict | None, any_gap: bool, gap: float, threshold: float) -> list[str]:
+def unresolved_alternatives(separated: dict | None, any_gap: bool, gap: float, threshold: float,
+                            test: dict | None = None) -> list[str]:
     """What the leading effect is not told apart from: the alternatives its separation could
-    not exclude and, when the overall gap index is below its threshold, the packing scatter
-    (the effect's own test alone gives no confident name)."""
+    not exclude and the packing scatter, when the overall gap index is below its threshold
+    (the effect's own test alone gives no confident name) or when the effect's own matched
+    test (`test`, tidem/gap/evidence.py) does not pass (the seeds' packings move the curves
+    along its signature as far: a gap it explains gives no confident name either)."""
     scatter = [] if any_gap else [f"the packing scatter (overall gap index {gap:.2f} below {threshold:.2f})"]
+    if test is not None and not test["passed"]:
+        scatter.append(f"the packing scatter (its own test {test['statistic']:.2f} below {test['critical']:.2f})")
     return (separated["not_separable_from"] if separated else []) + scatter
 
 
@@ -271,11 +276,12 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     best = ranking[0] if ranking and ranking[0]["confirmed"] else None
     if not significant:
         verdict = NO_GAP
-    elif best is not None and best["explained_fraction"] >= MIN_EXPLAINED and best["test_passed"]:
-        verdict = best["effect"]
+    elif best is not None and best["explained_fraction"] >= MIN_EXPLAINED:
+        verdict = best["effect"]  # hedged below unless its own test passed
     else:
         verdict = UNEXPLAINED
-    # the pair from the candidates only: below the overall threshold, effects that passed their tests
+    # a pair only when no single effect explains half, from the candidates only: below the
+    # overall threshold, effects that passed their tests
     pair = (_pair(model, effects, signatures, candidates, gap_cal, cal, base_cal, before_cal, calibration, seed0)
             if verdict == UNEXPLAINED and confirm > 0 else None)  # confirm 0: a ranking, no confirming runs
     if pair is not None:
@@ -303,7 +309,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                                                    cal["scale"])
     kinds = {name: "registered" if name in effects else "unregistered" for name in fits}
     separated = separation(lead, fits, kinds, noisy, cal["scale"], truths[lead]) if lead is not None else None
-    unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold)
+    unresolved = unresolved_alternatives(separated, any_gap, before_cal, threshold,
+                                         tests[lead] if lead is not None else None)
     if verdict in effects and unresolved:
         verdict = consistent_verdict(verdict, unresolved)
     if lead is not None and unresolved:
