@@ -208,18 +208,19 @@ def test_a_validation_cut_short_keeps_the_twins_it_diagnosed(tmp_path, monkeypat
     incomplete; a whole validation is marked complete. The twins' runs and diagnoses are
     stood in for (their own tests are tests/gap/test_diagnose.py)."""
     import tidem.gap.validate as validation
-    calls = []
+    failing = {"twin": 3, "seen": 0}  # the diagnosis of the third twin fails, then none
 
-    def diagnosed(case_data, index, folder, *args, **kwargs):
-        calls.append(folder.name)
-        if len(calls) == 3 and kwargs.get("progress") == "fail":
+    def diagnosed(*args, **kwargs):
+        failing["seen"] += 1
+        if failing["seen"] == failing["twin"]:
             raise RuntimeError("the run was killed")
         return {**_diagnosis(UNEXPLAINED), "power": {"cohesion": {}}}
     monkeypatch.setattr(validation, "run_sweep", lambda *args, **kwargs: [])
     monkeypatch.setattr(validation, "tidem_twin", lambda spec, cache, folder, *args: folder / "observed.toml")
     monkeypatch.setattr(validation, "diagnose", diagnosed)
     with pytest.raises(RuntimeError, match="killed"):
-        validation.validate(case_data(None), tmp_path / "cut", ["cohesion", "wall_friction"], progress="fail")
+        validation.validate(case_data(None), tmp_path / "cut", ["cohesion", "wall_friction"])
+    failing["twin"] = None
     cut = json.loads((tmp_path / "cut" / "validation.json").read_text())
     assert not cut["complete"] and cut["twins_diagnosed"] == 2 and cut["twins_planned"] == 2 + 1 + 3
     assert [r["twin"] for r in cut["twins"]] == ["cohesion", "wall_friction"]

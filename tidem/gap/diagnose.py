@@ -42,8 +42,8 @@ tidem/gap/probes.py; each of those runs is also taken as an observation of that 
 see how far the effect beats the probe when the probe is the truth), or whose gap passed its
 own test while the overall gap index stays inside the packing scatter, or whose gap passed
 the overall threshold but not its own test, reads "consistent with <effect>, not separable
-from <alternatives>" (the packing scatter among them): a confident name needs both tests; `separation` gives each alternative's loss difference and
-flags a fit at its range's edge.
+from <alternatives>" (the packing scatter among them): a confident name needs both tests;
+`separation` gives each alternative's loss difference and flags a fit at its range's edge.
 """
 from __future__ import annotations
 
