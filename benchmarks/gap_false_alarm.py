@@ -2,7 +2,8 @@
 
     python benchmarks/gap_false_alarm.py [--case CASE] --cache DIR --packings 1 2 ... 1000
         [--seeds 3 4 5 8] [--effects wall_friction cohesion] [--twin wall_friction=27.4 ...]
-        [--subsets 40] [--noise 0.02] [--out docs/results/false-alarm-<case>.json]
+        [--subsets 40] [--noise 0.02] [--along-signature] [--critical student|cantelli]
+        [--out docs/results/false-alarm-<case>.json]
 
 Each packing (the case at that packing seed, no effect) is taken in turn as the observation
 against `--subsets` random sets of n of the other packings (n from --seeds): the rate at
@@ -14,6 +15,11 @@ those of a diagnosis: the effect at PROBES of its range on the case's own seed. 
 `--noise` x each curve's peak is added to every observation and seed, a fresh draw for each
 of three repeats. Runs come from the sweep cache `--cache` (a validation's OUT/runs), run there
 if missing.
+
+The test is the diagnosis's own: along each signature's part orthogonal to the nuisance
+change (tidem/gap/diagnose.py NUISANCE_CHANGE, one run on the case's seed) against Student's
+t. --along-signature measures the test along the whole signature instead, and --critical
+cantelli against Cantelli's bound: both together are the previous test, for comparison.
 """
 from __future__ import annotations
 
@@ -25,20 +31,41 @@ from pathlib import Path
 import numpy as np
 
 from tidem.case import case_data
-from tidem.gap.diagnose import PROBES
+from tidem.gap.diagnose import PROBES, nuisance_change
 from tidem.gap.effects import effects_for
-from tidem.gap.evidence import FALSE_ALARM, cantelli_critical, statistic
+from tidem.gap.evidence import FALSE_ALARM, cantelli_critical, statistic, matched_critical
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.scatter import mean_and_scale
 from tidem.gap.twin import TWIN_SEED
-from tidem.gap.which import signature_of
+from tidem.gap.which import feature_change, signature_of
 from tidem.io_atomic import atomic_write_text
 from tidem.observed import with_noise
 from tidem.stamp import measured
 from tidem.sweep.spec import RunSpec
 
 REPEATS = 3
+
+
+def critical_of(law: str, tests: int, seeds: int) -> float:
+    """The critical value: the diagnosis's Student's t for `seeds`, or Cantelli's bound."""
+    return cantelli_critical(FALSE_ALARM, tests) if law == "cantelli" else matched_critical(FALSE_ALARM, tests, seeds)
+
+
+def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dict:
+    """One effect's rates at one seed count: passes on the gap-free observations (and of any
+    effect's test: the family's rate), on each twin, the largest gap-free statistic and each
+    twin's median statistic."""
+    null = [r for r in rows if r["seeds"] == seeds and r["kind"] == "null"]
+    twins = [r for r in rows if r["seeds"] == seeds and r["kind"] == "twin"]
+    count = sum(r["subsets"] for r in null)
+    family = sum(int(np.any(np.array(list(r["statistics"].values())) > critical, axis=0).sum()) for r in null)
+    return {"seeds": seeds, "effect": name, "critical": critical,
+            "false_alarm": sum(int(np.sum(np.array(r["statistics"][name]) > critical)) for r in null) / count,
+            "family_false_alarm": family / count,
+            "power": {r["observation"]: float(np.mean(np.array(r["statistics"][name]) > critical)) for r in twins},
+            "largest_null": max(max(r["statistics"][name]) for r in null),
+            "twin_median": {r["observation"]: float(np.median(r["statistics"][name])) for r in twins}}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -51,6 +78,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--twin", nargs="*", default=[], help="EFFECT=STRENGTH, on packing seed 1000")
     parser.add_argument("--subsets", type=int, default=40)
     parser.add_argument("--noise", type=float, default=0.02)
+    parser.add_argument("--along-signature", action="store_true",
+                        help="the test along the whole signature (no nuisance change left out)")
+    parser.add_argument("--critical", choices=["student", "cantelli"], default="student",
+                        help="the critical value's law (default the diagnosis's, Student's t)")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args(argv)
     data = case_data(args.case)
@@ -69,9 +100,10 @@ def main(argv: list[str] | None = None) -> dict:
 
     spans = {n: e.span(model.case) for n, e in effects.items()}
     strengths = {n: [min(off + p * (high - off), high) for p in PROBES] for n, (off, high) in spans.items()}
+    nuisance_runs = [] if args.along_signature else [(nuisance_change(model.case), seed0)]
     runs = model.curves([({}, s) for s in args.packings] + [(effects[n].overrides(x), seed0) for n in effects
                                                            for x in strengths[n]]
-                        + [(effects[n].overrides(x), TWIN_SEED) for n, x in twins])
+                        + [(effects[n].overrides(x), TWIN_SEED) for n, x in twins] + nuisance_runs)
     packs = dict(zip(args.packings, runs))
     probes = iter(runs[len(args.packings):])
     base = model.features(model.curves([({}, seed0)])[0], calibration)
@@ -79,13 +111,12 @@ def main(argv: list[str] | None = None) -> dict:
                                   [base, *[model.features(next(probes), calibration) for _ in strengths[n]]])
                   for n in effects}
     observations = {**{str(s): packs[s] for s in args.packings}, **{f"{n}={x:g}": next(probes) for n, x in twins}}
+    against = [feature_change(model.features(next(probes), calibration), base) for _ in nuisance_runs]
 
     rng = np.random.default_rng(0)
     noisy = {(label, r): features_of({s: with_noise(c[s], args.noise, rng) for s in calibration}, length)
              for label, c in observations.items() for r in range(REPEATS)}
-    scales = {}
-    critical = cantelli_critical(FALSE_ALARM, len(effects))
-    rows = []
+    scales, rows = {}, []
     for n in args.seeds:
         for label in observations:
             is_null = label in map(str, args.packings)
@@ -93,7 +124,7 @@ def main(argv: list[str] | None = None) -> dict:
             subsets = list(itertools.combinations(pool, n))
             if len(subsets) > args.subsets:
                 subsets = [subsets[i] for i in rng.choice(len(subsets), args.subsets, replace=False)]
-            passed = dict.fromkeys(effects, 0)
+            values = {name: [] for name in effects}
             for j, subset in enumerate(subsets):
                 if subset not in scales:
                     scales[subset] = mean_and_scale([packs[s] for s in subset], calibration, args.noise, length)
@@ -102,21 +133,21 @@ def main(argv: list[str] | None = None) -> dict:
                 gap = {f: noisy[label, r][f] - mean[f] for f in mean if f in noisy[label, r]}
                 seeds = [noisy[str(s), r] for s in subset]
                 for name, signature in signatures.items():
-                    passed[name] += statistic(signature, gap, scale, seeds)["statistic"] > critical
+                    values[name].append(statistic(signature, gap, scale, seeds, against)["statistic"])
             rows.append({"seeds": n, "observation": label, "kind": "null" if is_null else "twin",
-                         "subsets": len(subsets), "passed": passed})
-    summary = []
-    for n in args.seeds:
-        for name in effects:
-            null = [r for r in rows if r["seeds"] == n and r["kind"] == "null"]
-            rate = sum(r["passed"][name] for r in null) / sum(r["subsets"] for r in null)
-            power = {r["observation"]: r["passed"][name] / r["subsets"] for r in rows
-                     if r["seeds"] == n and r["kind"] == "twin"}
-            summary.append({"seeds": n, "effect": name, "false_alarm": rate, "power": power})
-            print(f"{n} seeds, {name}: passes on {100 * rate:.1f} % of gap-free observations (stated at most "
-                  f"{100 * FALSE_ALARM / len(effects):.1f} %); on the twins "
-                  + ", ".join(f"{k} {100 * v:.0f} %" for k, v in power.items()))
-    report = {"case": model.case.name, "packings": args.packings, "effects": list(effects), "critical": critical,
+                         "subsets": len(subsets), "statistics": values})
+    summary = [summary_row(rows, n, name, critical_of(args.critical, len(effects), n)) for n in args.seeds
+               for name in effects]
+    for row in summary:
+        print(f"{row['seeds']} seeds, {row['effect']}: passes on {100 * row['false_alarm']:.1f} % of gap-free "
+              f"observations (stated at most {100 * FALSE_ALARM / len(effects):.1f} %; any effect: "
+              f"{100 * row['family_false_alarm']:.1f} %, stated {100 * FALSE_ALARM:.0f} %); on the twins "
+              + ", ".join(f"{k} {100 * v:.0f} %" for k, v in row["power"].items())
+              + f"; largest gap-free statistic {row['largest_null']:.2f} against {row['critical']:.2f}")
+    test = ("along the signature" if args.along_signature else "orthogonal to the nuisance change") \
+        + (", Cantelli's bound" if args.critical == "cantelli" else ", Student's t")
+    report = {"case": model.case.name, "packings": args.packings, "effects": list(effects), "test": test,
+              "nuisance_change": None if args.along_signature else nuisance_runs[0][0],
               "stated_rate_per_test": FALSE_ALARM / len(effects), "noise": args.noise, "summary": summary,
               "rows": rows, "measured": measured()}
     out = args.out or Path("docs/results") / f"false-alarm-{model.case.name}.json"

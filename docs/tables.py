@@ -156,7 +156,8 @@ def results_table() -> str:
                     f"{_share(v['chance_first_in_part'])} of the twins without it)"
                     if v.get("first_in_part_when_absent") else ""))
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
-                    f"({v['case']}, {_registered(v)}, {v['seeds']} seeds) | {stamp(v)} | {score}; which effects this sample "
+                    f"({v['case']}, {_registered(v)}, {v['seeds']} seeds{_test_of(v)}) | {stamp(v)} | {score}; "
+                    f"which effects this sample "
                     f"size can show at all: the power table in docs/gap-diagnosis.md |")
     for path in sorted(RESULTS.glob("power-*.json")):
         b = load(path)
@@ -440,18 +441,31 @@ def _share(fraction) -> str:
     return "not within it" if fraction is None else f"{100 * fraction:.0f} %"
 
 
+def _test_of(v: dict) -> str:
+    """A validation's matched test in words where it was taken orthogonal to a nuisance change
+    (Student's t, from 2026-12-18); "" where none is recorded (the earlier test: the whole
+    signature, Cantelli's bound)."""
+    change = v.get("test_nuisance_change")
+    return "" if not change else ", matched test orthogonal to " + ", ".join(f"{k} = {x:g}" for k, x in change.items())
+
+
 def false_alarm_table() -> str:
     """docs/gap-diagnosis.md: the matched test's false-alarm rate and power by resampling
-    packings (benchmarks/gap_false_alarm.py), a row per case, seed count and effect."""
-    rows = ["| case (packings) | seeds | effect | passes on gap-free observations (stated at most) | passes on "
-            "the twins | measured |", "|---|---|---|---|---|---|"]
+    packings (benchmarks/gap_false_alarm.py), a row per case, test, seed count and effect."""
+    rows = ["| case (packings, effects tested) | test | seeds | effect | passes on gap-free observations (stated at "
+            "most; any effect's test) | largest gap-free statistic (critical) | passes on the twins | measured |",
+            "|---|---|---|---|---|---|---|---|"]
     for path in sorted(RESULTS.glob("false-alarm-*.json")):
         f = load(path)
         for r in f["summary"]:
             power = ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["power"].items()) or "-"
-            rows.append(f"| {f['case']} ({len(f['packings'])}) | {r['seeds']} | {r['effect']} | "
-                        f"{100 * r['false_alarm']:.1f} % ({100 * f['stated_rate_per_test']:.1f} %) | {power} | "
-                        f"{stamp(f)} |")
+            critical = r.get("critical", f.get("critical"))
+            largest = f"{r['largest_null']:.2f} ({critical:.2f})" if "largest_null" in r else f"- ({critical:.2f})"
+            family = f"; {100 * r['family_false_alarm']:.1f} %" if "family_false_alarm" in r else ""
+            rows.append(f"| {f['case']} ({len(f['packings'])}, {len(f['effects'])}) | "
+                        f"{f.get('test', 'along the signature, Cantelli bound')} | {r['seeds']} | {r['effect']} | "
+                        f"{100 * r['false_alarm']:.1f} % ({100 * f['stated_rate_per_test']:.1f} %{family}) | "
+                        f"{largest} | {power} | {stamp(f)} |")
     return "\n".join(rows)
 
 

@@ -12,7 +12,7 @@ import pytest
 from scipy import stats
 
 from tidem.gap.evidence import (SEPARATION, cantelli_critical, consistent_verdict, matched_tests, null_exceedances,
-                                separation, statistic)
+                                separation, statistic, matched_critical)
 from tidem.gap.where import gap_index
 from tidem.gap.which import Signature, fit_strength
 
@@ -42,24 +42,66 @@ def test_the_spread_along_the_signature_is_the_common_factors_analytic_scatter()
     assert t["spread"] == pytest.approx(expected, rel=0.14), t["spread"]
 
 
-def test_the_critical_value_keeps_its_rate_when_one_packing_in_five_is_strong_and_a_gaussian_one_does_not():
+def test_students_t_keeps_its_rate_orthogonal_to_the_nuisance_that_the_strong_packings_move_along():
     """Five seeds and the observation from a mixture: a fifth of the packings raise every
-    feature together by 1.75 units (the strong packings of a small sample), the rest scatter
-    by 0.5 along all of them; the signature raises all features, as wall friction does."""
+    feature together by 3.5 units (the strong packings of a small sample, along the
+    nuisance change n), the rest scatter by 1 along n, with independent noise of 2 on top
+    (twice the scale, so that the floor max(1, S) of the spread seldom acts);
+    the signature makes 60 degrees with n. Along the signature's part orthogonal to n the
+    common factor drops out and t has Student's law: the critical value keeps its rate.
+    Along the whole signature the strong packings pass it far more often; Cantelli's bound,
+    which holds for any law, keeps its rate there."""
     rng = np.random.default_rng(0)
-    signature, seeds, draws = linear(np.ones(len(FEATURES))), 5, 2000
+    m, seeds, draws = len(FEATURES), 5, 2000
+    n = np.ones(m) / np.sqrt(m)
+    side = rng.standard_normal(m)
+    side -= (side @ n) * n
+    signature = linear(0.5 * n + np.sqrt(0.75) * side / np.linalg.norm(side))
     scale = dict.fromkeys(FEATURES, float(np.sqrt(1 + 1 / seeds)))
-    critical, gaussian = cantelli_critical(0.05, 1), float(stats.t.isf(0.05, seeds - 1))
-    values = []
+    nuisance = [dict(zip(FEATURES, n))]
+    critical = matched_critical(0.05, 1, seeds)
+    orthogonal, whole = [], []
     for _ in range(draws):
-        common = np.where(rng.random(seeds + 1) < 0.2, 1.75, 0.0) + 0.5 * rng.standard_normal(seeds + 1)
-        x = common[:, None] + rng.standard_normal((seeds + 1, len(FEATURES)))
+        common = np.where(rng.random(seeds + 1) < 0.2, 3.5, 0.0) + rng.standard_normal(seeds + 1)
+        x = common[:, None] + 2.0 * rng.standard_normal((seeds + 1, m))
         gap = dict(zip(FEATURES, x[seeds] - x[:seeds].mean(axis=0)))
-        values.append(statistic(signature, gap, scale, as_features(x[:seeds]))["statistic"])
+        orthogonal.append(statistic(signature, gap, scale, as_features(x[:seeds]), against=nuisance)["statistic"])
+        whole.append(statistic(signature, gap, scale, as_features(x[:seeds]))["statistic"])
     sd = np.sqrt(0.05 * 0.95 / draws)                  # binomial, 0.0049
-    assert np.mean(np.array(values) > critical) < 0.05 + sd
-    assert np.mean(np.array(values) > gaussian) > 0.05 + 3 * sd   # Student's t at 5 %: about 8 %
-    assert critical == pytest.approx(np.sqrt(19.0)) and cantelli_critical(0.05, 5) == pytest.approx(np.sqrt(99.0))
+    assert 0.05 - 3 * sd < np.mean(np.array(orthogonal) > critical) < 0.05 + 3 * sd
+    assert np.mean(np.array(whole) > critical) > 0.05 + 3 * sd
+    assert np.mean(np.array(whole) > cantelli_critical(0.05, 1)) < 0.05 + sd
+    assert critical == pytest.approx(stats.t.isf(0.05, 4)) == pytest.approx(2.1318, abs=1e-4)
+    assert cantelli_critical(0.05, 5) == pytest.approx(np.sqrt(99.0))
+
+
+def test_along_the_signatures_part_orthogonal_to_a_nuisance_the_packings_common_factor_drops_out():
+    """The packings move every feature along a nuisance direction n (variance v of a common
+    factor there, unit independent noise elsewhere); the signature d makes the angle theta
+    with n. Along d itself the seeds spread by sqrt(1 + m v cos^2 theta); along its part
+    orthogonal to n by 1, and a gap that is only a change along n gives p = 0 there, while
+    an effect's gap a d keeps a |d| sin theta of it."""
+    rng = np.random.default_rng(4)
+    m, seeds, v, theta = len(FEATURES), 400, 0.1, np.pi / 3
+    n = np.ones(m) / np.sqrt(m)
+    side = rng.standard_normal(m)
+    side -= (side @ n) * n
+    d = np.cos(theta) * n + np.sin(theta) * side / np.linalg.norm(side)
+    x = np.sqrt(m * v) * rng.standard_normal((seeds, 1)) * n + rng.standard_normal((seeds, m))
+    nuisance = [dict(zip(FEATURES, 0.3 * n))]
+    effect = linear(d, reach=1.0)
+    plain = statistic(effect, dict(zip(FEATURES, 2.5 * n)), UNIT, as_features(x))
+    projected = statistic(effect, dict(zip(FEATURES, 2.5 * n)), UNIT, as_features(x), against=nuisance)
+    widen = np.sqrt(1 + 1 / seeds)
+    assert plain["spread"] == pytest.approx(np.sqrt(1 + m * v * np.cos(theta) ** 2) * widen, rel=0.14)
+    assert projected["spread"] == pytest.approx(widen, rel=0.14)   # 3.5 % a draw, as above
+    assert projected["kept"] == pytest.approx(np.sin(theta))
+    assert abs(np.array(list(projected["direction"].values())) @ n) < 1e-12
+    assert projected["along"] == pytest.approx(0.0, abs=1e-12) and plain["along"] == pytest.approx(2.5 * np.cos(theta))
+    gap = dict(zip(FEATURES, 3.0 * d + 2.5 * n))
+    assert statistic(effect, gap, UNIT, as_features(x), against=nuisance)["along"] == pytest.approx(3.0 * np.sin(theta))
+    along_n = statistic(linear(n), gap, UNIT, as_features(x), against=nuisance)
+    assert along_n["statistic"] == 0.0 and along_n["kept"] == 0.0   # an effect that is the nuisance: no test
 
 
 def test_three_seeds_that_agree_along_the_signature_do_not_shrink_its_spread_below_the_scale():
@@ -81,7 +123,7 @@ def test_an_effect_on_six_features_passes_its_test_though_the_overall_index_miss
     nulls = [(dict(zip(FEATURES, rng.standard_normal(len(FEATURES)))), UNIT) for _ in range(5)]
     tests = matched_tests({"effect": signature, "other": linear(1.0 - direction)}, gap, UNIT, seeds, nulls)
     t = tests["effect"]
-    assert t["passed"] and t["statistic"] > t["critical"] == pytest.approx(np.sqrt(39.0))  # two effects
+    assert t["passed"] and t["statistic"] > t["critical"] == pytest.approx(stats.t.isf(0.025, 4))  # two effects
     assert not tests["other"]["passed"] and len(t["null_statistics"]) == 5 and t["seeds"] == 5
     assert fit_strength(signature, gap, UNIT)["strength"] == pytest.approx(1.2, abs=0.15)
     counted = null_exceedances(tests)

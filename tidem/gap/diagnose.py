@@ -31,8 +31,9 @@ the one the model's samples reached.
 Verdict: "no significant gap" when the calibration gap index is below the significance
 threshold (SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
 larger, each seed taken as the observation against the others, tidem/gap/scatter.py) and
-no effect passes its own matched test (tidem/gap/evidence.py: the gap along its signature
-over the seeds' own spread there, against Cantelli's bound at a stated false-alarm rate);
+no effect passes its own matched test (tidem/gap/evidence.py: the gap along its signature's
+part that a change of the soil's friction does not make, NUISANCE_CHANGE, one more run on the
+base seed, over the seeds' own spread there, against Student's t at a stated false-alarm rate);
 else the confirmed effect explaining the largest share, if that share is at least
 MIN_EXPLAINED (below the overall threshold only effects that passed their test are
 confirmed); else "unexplained" (or a pair, step 5). A named effect that the observation does not
@@ -53,7 +54,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from tidem.case import CaseError
+from tidem.case import RANGES, CaseError
 from tidem.gap.effects import effects_for
 from tidem.gap.evidence import (SEPARATION, consistent_verdict, matched_tests, needed_difference, null_exceedances,
                                 separation, when_true_differences)
@@ -76,6 +77,7 @@ PROBES = (0.3, 1.0)       # probe strengths, as fractions of the effect's range 
 CONFIRM = 2
 REFINE = 1
 MIN_EXPLAINED = 0.5
+NUISANCE_CHANGE = ("soil.friction_deg", 1.1)   # the matched test's nuisance change: this key x this factor
 NO_GAP, UNEXPLAINED = "no significant gap", "unexplained"
 
 
@@ -87,6 +89,14 @@ def candidates_of(ranking: list[dict], any_gap: bool) -> list[dict]:
     """The ranking's rows that may be confirmed, named or paired: a positive predicted share
     and, when the overall gap index is below its threshold, a passed matched test."""
     return [r for r in ranking if r["predicted_explained_fraction"] > 0 and (any_gap or r["test_passed"])]
+
+
+def nuisance_change(case) -> dict:
+    """The override of the matched test's nuisance change (NUISANCE_CHANGE, tidem/gap/evidence.py):
+    the soil's friction raised by a tenth, within its range."""
+    key, factor = NUISANCE_CHANGE
+    section, name = key.split(".")
+    return {key: min(factor * getattr(getattr(case, section), name), RANGES[section][name][1])}
 
 
 def unresolved_alternatives(separated: dict | None, any_gap: bool, gap: float, threshold: float,
@@ -216,6 +226,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
 
     # 1. scatter, signatures and the unregistered changes: one batch of runs
     signature_runs = [(effects[n].overrides(x), seed0) for n in effects for x in probe_strengths[n]]
+    signature_runs.append((nuisance_change(model.case), seed0))
     change_runs = [(o, s) for probe in changes.values() for o in probe.settings() for s in seed_list]
     curves = model.curves([({}, s) for s in seed_list] + signature_runs + change_runs)
     per_seed, probe_curves = curves[:seeds], curves[seeds:seeds + len(signature_runs)]
@@ -252,7 +263,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                         "predicted_explained_fraction": fit["explained_fraction"],
                         "explained_fraction": fit["explained_fraction"], "confirmed": False})
     ranking.sort(key=lambda r: -r["predicted_explained_fraction"])
-    tests = matched_tests(signatures, gap_cal, cal["scale"], noisy, nulls)
+    against = [feature_change(model.features(probe_curves[-1], calibration), base_cal)]
+    tests = matched_tests(signatures, gap_cal, cal["scale"], noisy, nulls, against=against)
     significant = any_gap or any(t["passed"] for t in tests.values())
     for r in ranking:
         r["test_passed"] = tests[r["effect"]]["passed"]
@@ -328,7 +340,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "pair": None if pair is None else {k: v for k, v in pair.items() if k not in ("curves", "holdout_z_after")},
         "power": power_table(signatures, cal["scale"], threshold, tests,
                              _name_alternatives(signatures, probe_signatures, truths, noisy, cal["scale"]), noisy),
-        "tests": tests, "null_exceedances": null_exceedances(tests), "separation": separated,
+        "tests": tests, "test_nuisance_change": nuisance_change(model.case), "null_exceedances": null_exceedances(tests), "separation": separated,
         "probes": {label: probe._asdict() for label, probe in changes.items()}, "probes_left_out": left_out,
         "ranking": [{k: v for k, v in r.items() if k != "holdout_z_after"} for r in ranking],
         "gap_before": gap_before, "gap_after": gap_after,

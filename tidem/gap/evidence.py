@@ -5,34 +5,42 @@ Matched test. The overall gap index averages over some 40 features, so an effect
 a few of them is diluted by the many it does not touch. Each effect is therefore tested
 along its own signature. With z = g / scale the calibration gap in scatter units, u the
 unit vector of the effect's signature at the top of its range in the same units
-(tidem/gap/which.py: a fixed direction, not fitted to the observation) and psi the Huber
-clip of the gap index (tidem/gap/where.py: no feature counts beyond Z_CAP), the gap along
-the signature is
+(tidem/gap/which.py: a fixed direction, not fitted to the observation) with its part along
+the nuisance change removed (below), and psi the Huber clip of the gap index
+(tidem/gap/where.py: no feature counts beyond Z_CAP), the gap along the signature is
 
     p = psi(z) . u,
 
 and the statistic is p over its spread under no gap, t = p / max(1, S). S is measured, not
 assumed: the seeds' own features (noise added as in an observation) give p_k = psi(z_k) . u
 of each seed's deviation from the seeds' mean, and S = sqrt(sum p_k^2 / (n - 1)) sqrt(1 +
-1/n). The features of one packing are correlated (a strong packing raises every peak and
-window at once), so along a signature that raises them all S is about 2, where independent
-features would give 1: the 585-sphere soil case's nine packings measure 1.8-2.0; the
-loss-drop statistic with a chi-square value, which takes the features as independent,
-fired on 12-18 % of the gap-free observations at 3-5 seeds where it stated 2.5 %. The floor
-1 keeps three seeds that happen to agree along u (S 0.1 has been measured) from making a
-packing's p look large: no direction is taken as known better than the per-feature scale.
-The clip bounds p by Z_CAP sqrt(m) for an effect that moves m features, so one that moves
-fewer than three can pass only where the seeds' spread is below 1 (Z_CAP^2 m against the
-critical value's square, 39 for two effects).
+1/n), so t is the prediction statistic of one more draw against n. The features of one
+packing are correlated (a strong packing raises every peak and window at once), so along a
+signature that raises them all S is about 2, where independent features would give 1: the
+585-sphere soil case's nine packings measure 1.8-2.0; the loss-drop statistic with a
+chi-square value, which takes the features as independent, fired on 12-18 % of the gap-free
+observations at 3-5 seeds where it stated 2.5 %. The floor 1 keeps three seeds that happen
+to agree along u (S 0.1 has been measured) from making a packing's p look large: no
+direction is taken as known better than the per-feature scale. The clip bounds p by Z_CAP
+sqrt(m) for an effect that moves m features, so one that moves fewer than three can pass
+only where the seeds' spread is below 1.
 
-The packing scatter has heavy tails (two of those nine packings are 3-4 standard deviations
-strong in peak strength), so the critical value assumes no law: Cantelli's inequality
-P(X - mu >= k sigma) <= 1 / (1 + k^2) holds for any law with a finite variance, and with
-k = sqrt(1 / a - 1), a = FALSE_ALARM / (number of effects tested) (Bonferroni), the family of
-tests gives a false alarm in at most FALSE_ALARM of gap-free observations, for sigma known
-(here estimated from n seeds; the rate measured by resampling is in docs/gap-diagnosis.md).
-Each seed taken as the observation against the others gives a null statistic; how many of
-them exceed k is reported: the rate the packing scatter actually gives.
+The nuisance change n (tidem/gap/diagnose.py: the base seed's run with the soil's friction
+raised by a tenth, against the base seed's own) is what a strong packing looks like: the
+packing scatter has heavy tails (two of those nine packings are 3-4 standard deviations
+strong in peak strength), and they lie along n (the strongest packing's deviation makes
+cos 0.74 with it), while the friction is in any case a parameter a user is unsure of. Along
+u's part orthogonal to n the tails drop out: resampled on those nine packings with the five
+soil effects (docs/gap-diagnosis.md), the largest gap-free statistic fell from 9.6 to 5.0
+at 3 seeds and from 8.5 to 4.3 at 5, while the wall-friction twin's median statistic stayed
+at 6.2-6.9. So the critical value is Student's t with n - 1 degrees of freedom at a =
+FALSE_ALARM / (number of effects tested) (Bonferroni), the law of t for a Gaussian scatter:
+measured the same way, the family of tests then fired on 0.3-3.6 % of the gap-free
+observations at 3-8 seeds, against the stated FALSE_ALARM; along u itself it fired on 5-16 %.
+An effect whose signature lies along n (kept 0) has no test: it is not told from a change
+of the soil's friction. Each seed taken as the observation against the others gives a null
+statistic; how many of them exceed the critical value is reported: the rate the packing
+scatter actually gives.
 
 Separation. An unregistered change of the sample (tidem/gap/probes.py: softer grains, a
 coarser grading, a looser or denser sample) may leave nearly the signature of a registered effect.
@@ -77,6 +85,14 @@ def cantelli_critical(false_alarm: float, tests: int) -> float:
     return float(np.sqrt(max(tests, 1) / false_alarm - 1.0))
 
 
+def matched_critical(false_alarm: float, tests: int, seeds: int) -> float:
+    """The matched test's critical value (module docstring): Student's t with seeds - 1
+    degrees of freedom, one-sided at false_alarm / tests."""
+    if seeds < 2:
+        raise ValueError(f"the matched test needs 2 or more seeds, not {seeds}")
+    return float(stats.t.isf(false_alarm / max(tests, 1), seeds - 1))
+
+
 def along(z: np.ndarray, u: np.ndarray) -> np.ndarray:
     """p = psi(z) . u of the module docstring: z (..., features) in scatter units, u a unit
     direction over the same features."""
@@ -94,34 +110,56 @@ def spread_along(u: np.ndarray, keys: list[str], seeds: list[dict], scale: dict)
     return float(np.sqrt(np.sum(seed_along ** 2) / (n - 1) * (1 + 1 / n)))
 
 
-def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict]) -> dict:
+def signature_direction(change: dict, keys: list[str], scale: dict, against: list[dict] = ()) -> tuple:
+    """The unit direction of `change` over `keys` in scatter units with its parts along the
+    nuisance changes `against` (each a feature change, tidem/gap/diagnose.py) removed, and
+    the fraction of the signature's length that remains (0: it lies along them)."""
+    u = np.array([change[k] / scale[k] for k in keys])
+    length = float(np.linalg.norm(u))
+    nuisance = np.array([[c[k] / scale[k] for k in keys] for c in against]).reshape(len(against), len(keys))
+    nuisance = nuisance[np.linalg.norm(nuisance, axis=1) > 0]
+    if len(nuisance):
+        q = np.linalg.qr(nuisance.T)[0]
+        u = u - q @ (q.T @ u)
+    norm = float(np.linalg.norm(u))
+    if length == 0.0 or norm <= 1e-9 * length:
+        return np.zeros(len(keys)), 0.0
+    return u / norm, norm / length
+
+
+def statistic(signature: Signature, gap: dict, scale: dict, seeds: list[dict], against: list[dict] = ()) -> dict:
     """t of the module docstring for one gap (observed - model mean, per feature), its scale
-    and the seeds' features the mean was taken over (noise added as in an observation):
-    the statistic, the gap along the signature p, its spread S and the features used."""
+    and the seeds' features the mean was taken over (noise added as in an observation),
+    along the signature's part orthogonal to the nuisance changes `against`: the statistic,
+    the gap along that direction p, its spread S, the features used, the direction (per
+    feature) and the fraction of the signature's length it keeps."""
     top = signature.changes[-1]
     keys = [k for k in gap if np.isfinite(gap[k]) and np.isfinite(top.get(k, np.nan))
-            and all(np.isfinite(s.get(k, np.nan)) for s in seeds)]
-    u = np.array([top[k] / scale[k] for k in keys])
-    norm = float(np.linalg.norm(u))
-    if norm == 0.0:
-        return {"statistic": 0.0, "along": 0.0, "spread": 0.0, "features_used": len(keys)}
-    u /= norm
+            and all(np.isfinite(s.get(k, np.nan)) for s in seeds)
+            and all(np.isfinite(c.get(k, np.nan)) for c in against)]
+    u, kept = signature_direction(top, keys, scale, against)
+    if kept == 0.0:
+        return {"statistic": 0.0, "along": 0.0, "spread": 0.0, "features_used": len(keys), "direction": {},
+                "kept": 0.0}
     observed = float(along(np.array([gap[k] / scale[k] for k in keys]), u))
     spread = spread_along(u, keys, seeds, scale)
     return {"statistic": observed / max(1.0, spread), "along": observed, "spread": spread,
-            "features_used": len(keys)}
+            "features_used": len(keys), "direction": dict(zip(keys, u.tolist())), "kept": kept}
 
 
 def matched_tests(signatures: dict[str, Signature], gap: dict, scale: dict, seeds: list[dict],
-                  nulls: list[tuple[dict, dict]], false_alarm: float = FALSE_ALARM) -> dict[str, dict]:
-    """Per effect: its statistic on the observed gap (with the seeds' features `seeds`), the
-    statistic of each seed's null residual (`nulls`: (gap, scale) of seed k against the others,
+                  nulls: list[tuple[dict, dict]], false_alarm: float = FALSE_ALARM,
+                  against: list[dict] = ()) -> dict[str, dict]:
+    """Per effect: its statistic on the observed gap (with the seeds' features `seeds`; along
+    the signature's part orthogonal to the nuisance changes `against`), the statistic of each
+    seed's null residual (`nulls`: (gap, scale) of seed k against the others,
     tidem/gap/scatter.py), the critical value, and whether it passed; the seeds it rests on."""
-    critical = cantelli_critical(false_alarm, len(signatures))
+    critical = matched_critical(false_alarm, len(signatures), len(seeds))
     tests = {}
     for name, signature in signatures.items():
-        observed = statistic(signature, gap, scale, seeds)
-        null = [statistic(signature, g, s, seeds[:k] + seeds[k + 1:])["statistic"] for k, (g, s) in enumerate(nulls)]
+        observed = statistic(signature, gap, scale, seeds, against)
+        null = [statistic(signature, g, s, seeds[:k] + seeds[k + 1:], against)["statistic"]
+                for k, (g, s) in enumerate(nulls)]
         tests[name] = {**observed, "null_statistics": null, "critical": critical, "passed": observed["statistic"] > critical,
                        "seeds": len(seeds), "false_alarm": false_alarm}
     return tests

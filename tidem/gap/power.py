@@ -11,7 +11,8 @@ sample size and seed count to be told from the packing scatter).
 An effect is also named by its own matched test (tidem/gap/evidence.py) when the overall index
 misses it: its test-detectable strength is the smallest s whose signature, taken as the gap,
 gives the test's statistic psi(d(s) / scale) . u / max(1, S) at or above the critical value,
-with the seeds' spread S that the diagnosis measured along the signature.
+with u the direction the test measured along (the signature's part orthogonal to the
+nuisance change) and S the seeds' spread that the diagnosis measured along it.
 
 A confident name needs more (tidem/gap/diagnose.py): the overall index at the threshold,
 the matched test passed and the observation told from every alternative (tidem/gap/evidence.py
@@ -72,6 +73,17 @@ def _nameable(grid: np.ndarray, z: np.ndarray, keys: list[str], passes: np.ndarr
             "not_separable_at_top": _blocking(signature, dict(zip(keys, z[-1] * s)), scale, alternatives, seeds)}
 
 
+def test_direction(test: dict, keys: list[str], top: np.ndarray) -> np.ndarray:
+    """The unit direction the matched test measured along over `keys` (its "direction" per
+    feature: the signature's part orthogonal to the nuisance change); the signature's own top
+    `top` (scatter units) for a test that states none; zero where it kept none."""
+    if "direction" not in test:
+        return top / np.linalg.norm(top)
+    v = np.array([test["direction"].get(k, 0.0) for k in keys])
+    norm = float(np.linalg.norm(v))
+    return v / norm if norm > 0 else v
+
+
 def detectable_strength(signature: Signature, scale: dict, threshold: float, test: dict | None = None,
                         alternatives: dict[str, tuple[Signature, float]] | None = None,
                         seeds: list[dict] | None = None) -> dict:
@@ -91,7 +103,7 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
            "fraction_of_range": None if strength is None else (strength - off) / (high - off),
            "gap_index_at_top": float(index[-1]), "threshold": threshold}
     if test is not None and np.linalg.norm(z[-1]) > 0:
-        statistic = along(z, z[-1] / np.linalg.norm(z[-1])) / max(1.0, test["spread"])
+        statistic = along(z, test_direction(test, keys, z[-1])) / max(1.0, test["spread"])
         seen = _first_above(grid, statistic, test["critical"])
         row.update(test_detectable_strength=seen,
                    test_fraction_of_range=None if seen is None else (seen - off) / (high - off),
