@@ -31,12 +31,12 @@ packing scatter has heavy tails (two of those nine packings are 3-4 standard dev
 strong in peak strength), and they lie along n (the strongest packing's deviation makes
 cos 0.74 with it), while the friction is in any case a parameter a user is unsure of. Along
 u's part orthogonal to n the tails drop out: resampled on those nine packings with the five
-soil effects (docs/gap-diagnosis.md), the largest gap-free statistic fell from 9.6 to 5.0
-at 3 seeds and from 8.5 to 4.3 at 5, while the wall-friction twin's median statistic stayed
-at 6.2-6.9. So the critical value is Student's t with n - 1 degrees of freedom at a =
+soil effects (docs/gap-diagnosis.md), wall friction's largest gap-free statistic fell from
+9.6 to 5.0 at 3 seeds and from 8.5 to 4.3 at 5, while its twin's median statistic stayed at
+6.8-7.0 (6.3-7.0 along u). So the critical value is Student's t with n - 1 degrees of freedom at a =
 FALSE_ALARM / (number of effects tested) (Bonferroni), the law of t for a Gaussian scatter:
 measured the same way, the family of tests then fired on 0.3-3.6 % of the gap-free
-observations at 3-8 seeds, against the stated FALSE_ALARM; along u itself it fired on 5-16 %.
+observations at 3-8 seeds, against the stated FALSE_ALARM; along u itself it fired on 5-17 %.
 An effect whose signature lies along n (kept 0) has no test: it is not told from a change
 of the soil's friction. Each seed taken as the observation against the others gives a null
 statistic; how many of them exceed the critical value is reported: the rate the packing
