@@ -33,7 +33,7 @@ import numpy as np
 from tidem.case import case_data
 from tidem.gap.diagnose import PROBES, nuisance_change
 from tidem.gap.effects import effects_for
-from tidem.gap.evidence import FALSE_ALARM, cantelli_critical, statistic, matched_critical
+from tidem.gap.evidence import FALSE_ALARM, cantelli_critical, matched_critical, statistic
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.scatter import mean_and_scale

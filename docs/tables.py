@@ -445,8 +445,8 @@ def _test_of(v: dict) -> str:
     """A validation's matched test in words where it was taken orthogonal to a nuisance change
     (Student's t, from 2026-12-18); "" where none is recorded (the earlier test: the whole
     signature, Cantelli's bound)."""
-    change = v.get("test_nuisance_change")
-    return "" if not change else ", matched test orthogonal to " + ", ".join(f"{k} = {x:g}" for k, x in change.items())
+    change = v.get("matched_test_orthogonal_to")
+    return "" if not change else ", matched test orthogonal to " + ", ".join(f"{k} x {x:g}" for k, x in change.items())
 
 
 def false_alarm_table() -> str:

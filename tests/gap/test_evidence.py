@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tidem.gap.evidence import (SEPARATION, cantelli_critical, consistent_verdict, matched_tests, null_exceedances,
-                                separation, statistic, matched_critical)
+from tidem.gap.evidence import (SEPARATION, cantelli_critical, consistent_verdict, matched_critical, matched_tests,
+                                null_exceedances, separation, statistic)
 from tidem.gap.where import gap_index
 from tidem.gap.which import Signature, fit_strength
 

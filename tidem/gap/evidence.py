@@ -22,8 +22,9 @@ chi-square value, which takes the features as independent, fired on 12-18 % of t
 observations at 3-5 seeds where it stated 2.5 %. The floor 1 keeps three seeds that happen
 to agree along u (S 0.1 has been measured) from making a packing's p look large: no
 direction is taken as known better than the per-feature scale. The clip bounds p by Z_CAP
-sqrt(m) for an effect that moves m features, so one that moves fewer than three can pass
-only where the seeds' spread is below 1.
+sqrt(m) for an effect that moves m features, so it can pass only where Z_CAP sqrt(m) exceeds
+the critical value times max(1, S): with five effects, from m = 1 at 5 seeds (critical
+3.75) and from m = 4 at 3 seeds (6.96).
 
 The nuisance change n (tidem/gap/diagnose.py: the base seed's run with the soil's friction
 raised by a tenth, against the base seed's own) is what a strong packing looks like: the

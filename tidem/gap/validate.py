@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from tidem.gap.diagnose import CONFIRM, NO_GAP, SEEDS, UNEXPLAINED, diagnose
+from tidem.gap.diagnose import CONFIRM, NO_GAP, NUISANCE_CHANGE, SEEDS, UNEXPLAINED, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.nuisance import EVALUATIONS
 from tidem.gap.probes import unregistered_twins
@@ -163,12 +163,10 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                         confirm=confirm, progress=progress, nuisance=nuisance,
                         nuisance_evaluations=nuisance_evaluations, probes=probes)
 
-    def write_report(rows: list[dict], checks: list[dict], power: dict | None, complete: bool,
-                     nuisance_change: dict | None = None) -> dict:
+    def write_report(rows: list[dict], checks: list[dict], power: dict | None, complete: bool) -> dict:
         """The report of the twins diagnosed so far, written atomically (`complete` false
         while twins are left: a validation cut short keeps what it had; the same command
-        continues from the cache); nuisance_change: the override whose change the matched
-        test was taken orthogonal to (the diagnoses' test_nuisance_change)."""
+        continues from the cache)."""
         table = pd.DataFrame(rows)
         labels_true = list(twins)
         labels_verdict = list(effects) + [NO_GAP, UNEXPLAINED]
@@ -193,7 +191,8 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                   "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"],
                   "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed,
                   "observed_fields": fields, "stated_state": state, "probes": probes,
-                  "test_nuisance_change": nuisance_change, "wall_seconds": time.perf_counter() - started, "measured": measured()}
+                  "matched_test_orthogonal_to": dict([NUISANCE_CHANGE]), "wall_seconds": time.perf_counter() - started,
+                  "measured": measured()}
         atomic_write_text(out / "validation.csv", table.to_csv(index=False))
         atomic_write_text(out / "confusion.csv", confusion.to_csv())
         atomic_write_text(out / "validation.json", json.dumps(report, indent=2, default=float))
@@ -201,19 +200,18 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
             _confusion_figure(confusion, out / "confusion.png")
         return report
 
-    rows, power, change = [], None, None
+    rows, power = [], None
     for k, (label, (truth, _)) in enumerate(twins.items()):
         d = diagnosed(k, label, truth, specs[label])
         power = power or d["power"]  # the same signatures and threshold for every twin
-        change = d.get("test_nuisance_change")
         rows.append(scored(label, truth, d, list(effects), label in unregistered))
-        write_report(rows, [], power, complete=False, nuisance_change=change)
+        write_report(rows, [], power, complete=False)
     checks = []
     for k, (name, truth, overrides) in enumerate(power_twins(effects, case, power) if power_check else []):
         d = diagnosed(len(twins) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
         checks.append(scored(name, truth, d, list(effects), False))
-        write_report(rows, checks, power, complete=False, nuisance_change=change)
-    report = write_report(rows, checks, power, complete=True, nuisance_change=change)
+        write_report(rows, checks, power, complete=False)
+    report = write_report(rows, checks, power, complete=True)
     return report
 
 
