@@ -128,7 +128,9 @@ def test_an_effect_on_six_features_passes_its_test_though_the_overall_index_miss
     assert fit_strength(signature, gap, UNIT)["strength"] == pytest.approx(1.2, abs=0.15)
     counted = null_exceedances(tests)
     assert counted["of"] == 10 and counted["stated_rate_per_test"] == 0.025
-    assert counted["exceeding"] == sum(v > t["critical"] for x in tests.values() for v in x["null_statistics"])
+    assert t["null_critical"] == pytest.approx(stats.t.isf(0.025, 3))   # each null rests on 4 seeds
+    assert t["null_critical"] > t["critical"]
+    assert counted["exceeding"] == sum(v > t["null_critical"] for x in tests.values() for v in x["null_statistics"])
 
 
 def test_a_near_twin_of_the_effect_is_not_separable_another_shape_is_and_the_range_top_is_flagged():

@@ -40,8 +40,8 @@ measured the same way, the family of tests then fired on 0.3-3.6 % of the gap-fr
 observations at 3-8 seeds, against the stated FALSE_ALARM; along u itself it fired on 5-17 %.
 An effect whose signature lies along n (kept 0) has no test: it is not told from a change
 of the soil's friction. Each seed taken as the observation against the others gives a null
-statistic; how many of them exceed the critical value is reported: the rate the packing
-scatter actually gives.
+statistic; how many of them exceed the critical value for the n - 1 seeds each rests on is
+reported: the rate the packing scatter actually gives.
 
 Separation. An unregistered change of the sample (tidem/gap/probes.py: softer grains, a
 coarser grading, a looser or denser sample) may leave nearly the signature of a registered effect.
@@ -154,22 +154,24 @@ def matched_tests(signatures: dict[str, Signature], gap: dict, scale: dict, seed
     """Per effect: its statistic on the observed gap (with the seeds' features `seeds`; along
     the signature's part orthogonal to the nuisance changes `against`), the statistic of each
     seed's null residual (`nulls`: (gap, scale) of seed k against the others,
-    tidem/gap/scatter.py), the critical value, and whether it passed; the seeds it rests on."""
+    tidem/gap/scatter.py), the critical value, and whether it passed; the seeds it rests on;
+    and the null statistics' own critical value, for the one seed fewer each rests on."""
     critical = matched_critical(false_alarm, len(signatures), len(seeds))
+    null_critical = matched_critical(false_alarm, len(signatures), len(seeds) - 1)
     tests = {}
     for name, signature in signatures.items():
         observed = statistic(signature, gap, scale, seeds, against)
         null = [statistic(signature, g, s, seeds[:k] + seeds[k + 1:], against)["statistic"]
                 for k, (g, s) in enumerate(nulls)]
-        tests[name] = {**observed, "null_statistics": null, "critical": critical, "passed": observed["statistic"] > critical,
-                       "seeds": len(seeds), "false_alarm": false_alarm}
+        tests[name] = {**observed, "null_statistics": null, "null_critical": null_critical, "critical": critical,
+                       "passed": observed["statistic"] > critical, "seeds": len(seeds), "false_alarm": false_alarm}
     return tests
 
 
 def null_exceedances(tests: dict[str, dict]) -> dict:
-    """How many of the seeds' null statistics (over all effects) exceed the critical value,
-    of how many, against the rate that value states per test."""
-    null = [(t["null_statistics"], t["critical"]) for t in tests.values()]
+    """How many of the seeds' null statistics (over all effects) exceed their critical value
+    (for the n - 1 seeds each rests on), of how many, against the rate it states per test."""
+    null = [(t["null_statistics"], t["null_critical"]) for t in tests.values()]
     over = sum(value > critical for values, critical in null for value in values)
     count = sum(len(values) for values, _ in null)
     stated = next(iter(tests.values()))["false_alarm"] / len(tests) if tests else 0.0

@@ -94,9 +94,9 @@ def evidence_section(diagnosis: dict) -> list[str]:
                      f"there, false-alarm rate {first['false_alarm']:g} over the effects, {first['seeds']} seeds)</h2>"
                      + html_table(rows, ["effect", "gap along it", "seeds' spread", "statistic", "critical",
                                          "seeds' nulls", "passed"])
-                     + f"<p>{over['exceeding']} of the seeds' {over['of']} null statistics exceed the critical "
-                       f"value (it states at most {over['stated_rate_per_test']:.3g} per test for any law of the "
-                       f"scatter).</p>")
+                     + f"<p>{over['exceeding']} of the seeds' {over['of']} null statistics exceed their critical "
+                       f"value ({first['null_critical']:.2f}: each rests on one seed fewer; it states "
+                       f"{over['stated_rate_per_test']:.3g} per test for a Gaussian scatter).</p>")
     sep = diagnosis.get("separation")
     if sep:
         rows = [[a["alternative"], a["kind"], f"{a['strength']:.4g}", f"{a['explained_fraction']:.2f}",
