@@ -228,3 +228,30 @@ def test_a_validation_cut_short_keeps_the_twins_it_diagnosed(tmp_path, monkeypat
     whole = validation.validate(case_data(None), tmp_path / "whole", ["cohesion", "wall_friction"])
     assert whole["complete"] and whole["twins_diagnosed"] == whole["twins_planned"] == len(whole["twins"])
     assert (tmp_path / "whole" / "confusion.png").exists() and not (tmp_path / "cut" / "confusion.png").exists()
+
+
+def test_a_validation_of_some_twins_gives_them_the_folders_noise_and_strengths_of_the_whole_one(tmp_path, monkeypatch):
+    """`only` makes and diagnoses the named twins alone, each in the folder, with the noise
+    seed and the hidden strength it has in the whole validation (so a whole run on the same
+    OUT finds them); an unknown name is refused, with the names allowed, before any run."""
+    import tidem.gap.validate as validation
+    seen = []
+
+    def diagnosed(data, index, folder, *args, **kwargs):
+        seen.append(folder.name)
+        return {**_diagnosis(NO_GAP), "power": {"cohesion": {}}}
+    made = {}
+    monkeypatch.setattr(validation, "run_sweep", lambda specs, *args, **kwargs: made.update(count=len(specs)))
+    monkeypatch.setattr(validation, "tidem_twin",
+                        lambda spec, cache, folder, truth, noise, noise_seed, *args: seen.append(noise_seed) or folder)
+    monkeypatch.setattr(validation, "diagnose", diagnosed)
+    with pytest.raises(ValueError, match="--twins rough_walls: each one of cohesion, wall_friction, none, softer_grains"):
+        validation.validate(case_data(None), tmp_path / "bad", ["cohesion", "wall_friction"], only=["rough_walls"])
+    assert not (tmp_path / "bad" / "runs").exists() and made == {}
+    some = validation.validate(case_data(None), tmp_path / "some", ["cohesion", "wall_friction"],
+                               only=["none", "wall_friction"])
+    assert made["count"] == 2
+    whole = validation.validate(case_data(None), tmp_path / "whole", ["cohesion", "wall_friction"])
+    assert made["count"] == len(whole["twins"]) == 6 and seen[:4] == [1, "twin_1_wall_friction", 2, "twin_2_none"]
+    assert [r["twin"] for r in some["twins"]] == ["wall_friction", NULL] and some["twins_planned"] == 2
+    assert some["twins"][0]["true_strength"] == whole["twins"][1]["true_strength"]

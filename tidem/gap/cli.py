@@ -107,7 +107,7 @@ def _validate(args) -> int:
                       progress=_progress(args.quiet), fields=args.fields, nuisance=args.nuisance,
                       nuisance_evaluations=args.nuisance_evaluations, engine=args.engine,
                       power_check=args.power_check, confirm=args.confirm, probes=not args.no_probes,
-                      state=args.state)
+                      state=args.state, only=args.twins)
     for row in report["twins"]:
         strength = "" if row["true_strength"] is None else \
             f", strength {row['true_strength']:.4g} -> {row['fitted_strength']:.4g}"
@@ -170,6 +170,8 @@ def add_gap_parser(sub) -> None:
                      help="effects confirmed by a run per twin (default 2; 0: ranking only, no confirming runs)")
     val.add_argument("--state", action="store_true", help="each twin states its specimens' void ratio and "
                      "height, and the diagnosis builds the model's samples to them (no twin shares the model's runs)")
+    val.add_argument("--twins", nargs="+", metavar="NAME", help="only these twins, by name (an effect's, none, "
+                     "softer_grains, finer_grading, denser_sample; default all); a later whole run on OUT keeps them")
     val.add_argument("--power-check", action="store_true", help="also a twin just above each effect's "
                      "detectable strength (1.2 x it), to check the power table")
     _common(val)

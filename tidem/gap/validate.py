@@ -119,7 +119,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
              jobs: int | None = None, scheduler: str | None = None, progress=None, fields: bool = False,
              nuisance: list[str] | None = None, nuisance_evaluations: int = EVALUATIONS,
              engine: str = "tidem", power_check: bool = False, confirm: int = CONFIRM,
-             probes: bool = True, state: bool = False) -> dict:
+             probes: bool = True, state: bool = False, only: list[str] | None = None) -> dict:
     """Make the twins (with `fields`: with their end-of-shear profiles, tidem/gap/regions.py),
     diagnose each blind, score; writes OUT/validation.json,
     OUT/validation.csv, OUT/confusion.csv, OUT/confusion.png and each twin's diagnosis in
@@ -128,7 +128,10 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     diagnoses simulate the unregistered changes they tell a named effect from
     (tidem/gap/diagnose.py); `state`: each twin states its specimens' void ratio and height,
     which the diagnosis builds the model's samples to (tidem/specimen.py: no twin then shares
-    the model's runs with another); the report is rewritten after each twin ("complete"
+    the model's runs with another); `only`: the twins to make and diagnose, by the first word
+    of their label (an effect's name, "none", "softer_grains", ...), each with the hidden
+    strength, noise and folder it has in the whole validation, so that the whole one run later
+    on the same OUT finds them (a YADE twin takes 10-50 min at 2,000 spheres); the report is rewritten after each twin ("complete"
     false until the last), so a validation cut short keeps the twins it diagnosed; returns the
     validation report."""
     started = time.perf_counter()
@@ -146,6 +149,13 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     twins[NULL] = ({"effect": NULL}, {})
     unregistered = unregistered_twins(case)
     twins.update({label: ({"effect": label}, overrides) for label, overrides in unregistered.items()})
+    index = {label: k for k, label in enumerate(twins)}  # a twin's folder and noise seed, whichever are made
+    if only is not None:
+        names = {label.split()[0]: label for label in twins}
+        unknown = [name for name in only if name not in names]
+        if unknown or not only:
+            raise ValueError(f"--twins {' '.join(unknown)}: each one of {', '.join(names)}")
+        twins = {names[name]: twins[names[name]] for name in names if name in only}
     if engine not in ENGINES or (engine == "yade" and fields):
         raise ValueError(f"--engine {engine!r}: one of {', '.join(ENGINES)} (yade twins have no --fields)")
     specs = {label: twin_spec(case_data, overrides, twin_seed, fields=fields) for label, (_, overrides) in twins.items()}
@@ -153,7 +163,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         run_sweep(list(specs.values()), cache, jobs, scheduler, progress=progress)  # every twin, in parallel
 
     def diagnosed(k: int, label: str, truth: dict, spec: RunSpec) -> dict:
-        """Twin k's observed data (made by the engine) diagnosed blind."""
+        """Twin k's observed data (made by the engine, noise seed k) diagnosed blind."""
         folder = out / f"twin_{k}_{label.split()[0]}"
         if engine == "yade":
             index = make_yade_twin(spec, folder, truth, noise, noise_seed=k, state=state)
@@ -201,14 +211,14 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
         return report
 
     rows, power = [], None
-    for k, (label, (truth, _)) in enumerate(twins.items()):
-        d = diagnosed(k, label, truth, specs[label])
+    for label, (truth, _) in twins.items():
+        d = diagnosed(index[label], label, truth, specs[label])
         power = power or d["power"]  # the same signatures and threshold for every twin
         rows.append(scored(label, truth, d, list(effects), label in unregistered))
         write_report(rows, [], power, complete=False)
     checks = []
     for k, (name, truth, overrides) in enumerate(power_twins(effects, case, power) if power_check else []):
-        d = diagnosed(len(twins) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
+        d = diagnosed(len(index) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
         checks.append(scored(name, truth, d, list(effects), False))
         write_report(rows, checks, power, complete=False)
     report = write_report(rows, checks, power, complete=True)
