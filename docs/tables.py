@@ -501,11 +501,12 @@ def by_part_table() -> str:
 def _registered(v: dict) -> str:
     """'2 registered effects': how many effects the validation's diagnoses weighed, with ', no
     probes' when the named effect was told only from the other registered effects and ', 6 of
-    9 twins (cut short)' for a validation that stopped before its last twin."""
+    9 twins (cut short)' for a validation that stopped before its last twin, ', only the twins
+    none, ...' for one of some twins (`--twins`)."""
     count = len(v.get("power") or {}) or sum(t["expected"] == t["twin"] for t in v["twins"])
     return (f"{count} registered effects" + (", no probes" if v.get("probes") is False else "")
             + (f", {v['twins_diagnosed']} of {v['twins_planned']} twins (cut short)" if v.get("complete") is False
-               else ""))
+               else "") + (f", only the twins {', '.join(v['only'])}" if v.get("only") else ""))
 
 
 def _ranking_only(v: dict) -> bool:

@@ -254,4 +254,5 @@ def test_a_validation_of_some_twins_gives_them_the_folders_noise_and_strengths_o
     whole = validation.validate(case_data(None), tmp_path / "whole", ["cohesion", "wall_friction"])
     assert made["count"] == len(whole["twins"]) == 6 and seen[:4] == [1, "twin_1_wall_friction", 2, "twin_2_none"]
     assert [r["twin"] for r in some["twins"]] == ["wall_friction", NULL] and some["twins_planned"] == 2
+    assert some["only"] == ["wall_friction", NULL] and whole["only"] is None
     assert some["twins"][0]["true_strength"] == whole["twins"][1]["true_strength"]

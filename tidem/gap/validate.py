@@ -201,6 +201,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                   "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"],
                   "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed,
                   "observed_fields": fields, "stated_state": state, "probes": probes,
+                  "only": None if only is None else [label.split()[0] for label in twins],
                   "matched_test_orthogonal_to": dict([NUISANCE_CHANGE]), "wall_seconds": time.perf_counter() - started,
                   "measured": measured()}
         atomic_write_text(out / "validation.csv", table.to_csv(index=False))
