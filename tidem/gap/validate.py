@@ -131,9 +131,9 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     the model's runs with another); `only`: the twins to make and diagnose, by the first word
     of their label (an effect's name, "none", "softer_grains", ...), each with the hidden
     strength, noise and folder it has in the whole validation, so that the whole one run later
-    on the same OUT finds them (a YADE twin takes 10-50 min at 2,000 spheres); the report is rewritten after each twin ("complete"
-    false until the last), so a validation cut short keeps the twins it diagnosed; returns the
-    validation report."""
+    on the same OUT finds them (a YADE twin takes 10-50 min at 2,000 spheres); the report is
+    rewritten after each twin ("complete" false until the last), so a validation cut short
+    keeps the twins it diagnosed; returns the validation report."""
     started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -149,7 +149,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     twins[NULL] = ({"effect": NULL}, {})
     unregistered = unregistered_twins(case)
     twins.update({label: ({"effect": label}, overrides) for label, overrides in unregistered.items()})
-    index = {label: k for k, label in enumerate(twins)}  # a twin's folder and noise seed, whichever are made
+    number = {label: k for k, label in enumerate(twins)}  # a twin's folder and noise seed, whichever are made
     if only is not None:
         names = {label.split()[0]: label for label in twins}
         unknown = [name for name in only if name not in names]
@@ -213,13 +213,13 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
 
     rows, power = [], None
     for label, (truth, _) in twins.items():
-        d = diagnosed(index[label], label, truth, specs[label])
+        d = diagnosed(number[label], label, truth, specs[label])
         power = power or d["power"]  # the same signatures and threshold for every twin
         rows.append(scored(label, truth, d, list(effects), label in unregistered))
         write_report(rows, [], power, complete=False)
     checks = []
     for k, (name, truth, overrides) in enumerate(power_twins(effects, case, power) if power_check else []):
-        d = diagnosed(len(index) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
+        d = diagnosed(len(number) + k, f"{name}_power", truth, twin_spec(case_data, overrides, twin_seed, fields=fields))
         checks.append(scored(name, truth, d, list(effects), False))
         write_report(rows, checks, power, complete=False)
     report = write_report(rows, checks, power, complete=True)
