@@ -256,3 +256,15 @@ def test_a_validation_of_some_twins_gives_them_the_folders_noise_and_strengths_o
     assert [r["twin"] for r in some["twins"]] == ["wall_friction", NULL] and some["twins_planned"] == 2
     assert some["only"] == ["wall_friction", NULL] and whole["only"] is None
     assert some["twins"][0]["true_strength"] == whole["twins"][1]["true_strength"]
+
+
+def test_the_command_line_summarises_a_validation_of_the_null_twin_alone(tmp_path, monkeypatch, capsys):
+    """With no registered effect's twin there is no shrinkage or ranking to report: the summary
+    says so instead of failing after the twins' long runs."""
+    import tidem.gap.validate as validation
+    from tidem.cli import main
+    monkeypatch.setattr(validation, "run_sweep", lambda *args, **kwargs: [])
+    monkeypatch.setattr(validation, "tidem_twin", lambda spec, cache, folder, *args: folder / "observed.toml")
+    monkeypatch.setattr(validation, "diagnose", lambda *args, **kwargs: {**_diagnosis(NO_GAP), "power": {}})
+    assert main(["gap", "validate", "--effects", "cohesion", "--twins", "none", "--out", str(tmp_path)]) == 0
+    assert "accuracy 100 %, median held-out shrinkage -," in capsys.readouterr().out

@@ -120,12 +120,15 @@ def _validate(args) -> int:
         print(f"power check, {row['twin']} at {row['true_strength']:.4g}: {row['verdict']} "
               f"({'named' if row['correct'] else 'not named'}), gap index {row['gap_calibration']:.2f}")
     if report["ranked_first_fraction"] is not None:
+        chance = report["chance_first_in_part"]
         print(f"registered effects ranked first: {100 * report['ranked_first_fraction']:.0f} %; first in the part "
               f"of the curve they act on: {100 * report['ranked_first_in_part_fraction']:.0f} %; named or first "
-              f"in their part: {report['named_or_first_in_part']} of {report['registered_twins']} (an effect is "
-              f"first in its part on {100 * report['chance_first_in_part']:.0f} % of the twins without it)")
+              f"in their part: {report['named_or_first_in_part']} of {report['registered_twins']}"
+              + ("" if chance is None else f" (an effect is first in its part on {100 * chance:.0f} % of the twins "
+                                           f"without it)"))
+    shrinkage = report["median_holdout_shrinkage"]  # None without a registered effect's twin (--twins none)
     print(f"accuracy {100 * report['accuracy']:.0f} %, median held-out shrinkage "
-          f"{report['median_holdout_shrinkage']:.2f}, {report['wall_seconds']:.0f} s; "
+          f"{'-' if shrinkage is None else f'{shrinkage:.2f}'}, {report['wall_seconds']:.0f} s; "
           f"confusion matrix in {args.out}/confusion.csv")
     return 0
 
