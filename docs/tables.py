@@ -154,7 +154,7 @@ def results_table() -> str:
                  + (f"; registered effects named or first in the part they act on: {v['named_or_first_in_part']} "
                     f"of {v['registered_twins']} (by chance: an effect is first in its part on "
                     f"{_share(v['chance_first_in_part'])} of the twins without it)"
-                    if v.get("first_in_part_when_absent") else ""))
+                    if v.get("first_in_part_when_absent") and v.get("registered_twins") else ""))
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
                     f"({v['case']}, {_registered(v)}, {v['seeds']} seeds{_test_of(v)}) | {stamp(v)} | {score}; "
                     f"which effects this sample "
@@ -398,7 +398,7 @@ def validation_table() -> str:
                         f"effect comes out first in its part on {_share(v['chance_first_in_part'])} of the twins "
                         f"that do not carry it ("
                         + ", ".join(f"{e} {_share(x)}" for e, x in v["first_in_part_when_absent"].items()) + ")"
-                        if v.get("first_in_part_when_absent") else ""))
+                        if v.get("first_in_part_when_absent") and v.get("registered_twins") else ""))
         rows = [f"{v['case']}, twins made by {v.get('engine', 'tidem')}, {_registered(v)}, {v['seeds']} seeds, noise "
                 f"{v['noise']:g}, measured {stamp(v)}, {v['wall_seconds'] / 60:.0f} min (runs found in its cache not "
                 f"counted): {score}.", "",
