@@ -45,6 +45,12 @@ NULL = "none"
 POWER_MARGIN = 1.2  # a power-check twin's strength above the off strength, x the detectable one's
 
 
+def twin_name(label: str) -> str:
+    """A twin's name in folders and `--twins`: its label's first word ("softer_grains" of
+    "softer_grains (not registered)")."""
+    return label.split()[0]
+
+
 def power_twins(effects: dict, case, power: dict) -> list[tuple[str, dict, dict]]:
     """(effect, truth, overrides) of a twin just above each effect's detectable strength
     (POWER_MARGIN x its distance from the off strength, at most the range's top), for the
@@ -151,7 +157,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     twins.update({label: ({"effect": label}, overrides) for label, overrides in unregistered.items()})
     number = {label: k for k, label in enumerate(twins)}  # a twin's folder and noise seed, whichever are made
     if only is not None:
-        names = {label.split()[0]: label for label in twins}
+        names = {twin_name(label): label for label in twins}
         unknown = [name for name in only if name not in names]
         if unknown or not only:
             raise ValueError(f"--twins {' '.join(unknown)}: each one of {', '.join(names)}")
@@ -164,7 +170,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
 
     def diagnosed(k: int, label: str, truth: dict, spec: RunSpec) -> dict:
         """Twin k's observed data (made by the engine, noise seed k) diagnosed blind."""
-        folder = out / f"twin_{k}_{label.split()[0]}"
+        folder = out / f"twin_{k}_{twin_name(label)}"
         if engine == "yade":
             index = make_yade_twin(spec, folder, truth, noise, noise_seed=k, state=state)
         else:  # found in the cache unless a power-check twin
@@ -201,7 +207,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
                   "first_in_part_when_absent": absent["per_effect"], "chance_first_in_part": absent["all"],
                   "confirm": confirm, "power_check": checks, "noise": noise, "seeds": seeds, "twin_seed": twin_seed,
                   "observed_fields": fields, "stated_state": state, "probes": probes,
-                  "only": None if only is None else [label.split()[0] for label in twins],
+                  "only": None if only is None else [twin_name(label) for label in twins],
                   "matched_test_orthogonal_to": dict([NUISANCE_CHANGE]), "wall_seconds": time.perf_counter() - started,
                   "measured": measured()}
         atomic_write_text(out / "validation.csv", table.to_csv(index=False))
