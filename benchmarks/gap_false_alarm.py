@@ -2,15 +2,19 @@
 
     python benchmarks/gap_false_alarm.py [--case CASE] --cache DIR --packings 1 2 ... 1000
         [--seeds 3 4 5 8] [--effects wall_friction cohesion] [--twin wall_friction=27.4 ...]
-        [--subsets 40] [--noise 0.02] [--along-signature] [--critical student|cantelli]
+        [--twin-seeds 1000 1001 ...] [--subsets 40] [--noise 0.02] [--along-signature] [--critical student|cantelli]
         [--out docs/results/false-alarm-<case>.json]
 
 Each packing (the case at that packing seed, no effect) is taken in turn as the observation
 against `--subsets` random sets of n of the other packings (n from --seeds): the rate at
 which each effect's test (tidem/gap/evidence.py) passes is its false-alarm rate with n seeds,
-against the rate its critical value states. Each twin (the effect at that strength on the
-packing seed 1000, the validation's twin seed) is taken against sets of the packings other
-than 1000: the rate is the test's power with n seeds at that strength. The signatures are
+against the rate its critical value states. Each twin (the effect at that strength on each
+packing seed of --twin-seeds, by default 1000, the validation's twin seed) is taken against
+sets of the packings other than its own: the rate is the test's power with n seeds at that
+strength on that packing, beside the chance the power table predicts for it (tidem/gap/power.py
+pass_chance of the statistic the signature at that strength would give against the same
+seeds, averaged over the sets). Over several twin packings the twin's own packing scatter is
+drawn too, as it is for a user's sample. The signatures are
 those of a diagnosis: the effect at PROBES of its range on the case's own seed. Noise of
 `--noise` x each curve's peak is added to every observation and seed, a fresh draw for each
 of three repeats. Runs come from the sweep cache `--cache` (a validation's OUT/runs), run there
@@ -36,6 +40,7 @@ from tidem.gap.effects import effects_for
 from tidem.gap.evidence import FALSE_ALARM, cantelli_critical, matched_critical, statistic
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
+from tidem.gap.power import pass_chance
 from tidem.gap.scatter import mean_and_scale
 from tidem.gap.twin import TWIN_SEED
 from tidem.gap.which import feature_change, signature_of
@@ -54,8 +59,8 @@ def critical_of(law: str, tests: int, seeds: int) -> float:
 
 def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dict:
     """One effect's rates at one seed count: passes on the gap-free observations (and of any
-    effect's test: the family's rate), on each twin, the largest gap-free statistic and each
-    twin's median statistic."""
+    effect's test: the family's rate), on each twin with the chance predicted for it, the
+    largest gap-free statistic and each twin's median statistic."""
     null = [r for r in rows if r["seeds"] == seeds and r["kind"] == "null"]
     twins = [r for r in rows if r["seeds"] == seeds and r["kind"] == "twin"]
     count = sum(r["subsets"] for r in null)
@@ -64,6 +69,8 @@ def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dic
             "false_alarm": sum(int(np.sum(np.array(r["statistics"][name]) > critical)) for r in null) / count,
             "family_false_alarm": family / count,
             "power": {r["observation"]: float(np.mean(np.array(r["statistics"][name]) > critical)) for r in twins},
+            "predicted": {r["observation"]: float(np.mean([pass_chance(e, critical, seeds) for e in r["expected"][name]]))
+                          for r in twins},
             "largest_null": max(max(r["statistics"][name]) for r in null),
             "twin_median": {r["observation"]: float(np.median(r["statistics"][name])) for r in twins}}
 
@@ -75,7 +82,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--packings", type=int, nargs="+", required=True)
     parser.add_argument("--seeds", type=int, nargs="+", default=[3, 4, 5])
     parser.add_argument("--effects", nargs="+", default=["wall_friction", "cohesion"])
-    parser.add_argument("--twin", nargs="*", default=[], help="EFFECT=STRENGTH, on packing seed 1000")
+    parser.add_argument("--twin", nargs="*", default=[], help="EFFECT=STRENGTH, on each of --twin-seeds")
+    parser.add_argument("--twin-seeds", type=int, nargs="+", default=[TWIN_SEED],
+                        help="the twins' packing seeds (default the validation's, 1000)")
     parser.add_argument("--subsets", type=int, default=40)
     parser.add_argument("--noise", type=float, default=0.02)
     parser.add_argument("--along-signature", action="store_true",
@@ -103,14 +112,16 @@ def main(argv: list[str] | None = None) -> dict:
     nuisance_runs = [] if args.along_signature else [(nuisance_change(model.case), seed0)]
     runs = model.curves([({}, s) for s in args.packings] + [(effects[n].overrides(x), seed0) for n in effects
                                                            for x in strengths[n]]
-                        + [(effects[n].overrides(x), TWIN_SEED) for n, x in twins] + nuisance_runs)
+                        + [(effects[n].overrides(x), seed) for n, x in twins for seed in args.twin_seeds]
+                        + nuisance_runs)
     packs = dict(zip(args.packings, runs))
     probes = iter(runs[len(args.packings):])
     base = model.features(model.curves([({}, seed0)])[0], calibration)
     signatures = {n: signature_of([spans[n][0], *strengths[n]],
                                   [base, *[model.features(next(probes), calibration) for _ in strengths[n]]])
                   for n in effects}
-    observations = {**{str(s): packs[s] for s in args.packings}, **{f"{n}={x:g}": next(probes) for n, x in twins}}
+    twin_of = {f"{n}={x:g}@{seed}": (n, x, seed) for n, x in twins for seed in args.twin_seeds}
+    observations = {**{str(s): packs[s] for s in args.packings}, **{label: next(probes) for label in twin_of}}
     against = [feature_change(model.features(next(probes), calibration), base) for _ in nuisance_runs]
 
     rng = np.random.default_rng(0)
@@ -119,12 +130,12 @@ def main(argv: list[str] | None = None) -> dict:
     scales, rows = {}, []
     for n in args.seeds:
         for label in observations:
-            is_null = label in map(str, args.packings)
-            pool = [s for s in args.packings if str(s) != label and (is_null or s != TWIN_SEED)]
+            is_null = label not in twin_of
+            pool = [s for s in args.packings if str(s) != label and (is_null or s != twin_of[label][2])]
             subsets = list(itertools.combinations(pool, n))
             if len(subsets) > args.subsets:
                 subsets = [subsets[i] for i in rng.choice(len(subsets), args.subsets, replace=False)]
-            values = {name: [] for name in effects}
+            values, expected = {name: [] for name in effects}, {name: [] for name in effects}
             for j, subset in enumerate(subsets):
                 if subset not in scales:
                     scales[subset] = mean_and_scale([packs[s] for s in subset], calibration, args.noise, length)
@@ -132,21 +143,26 @@ def main(argv: list[str] | None = None) -> dict:
                 r = j % REPEATS
                 gap = {f: noisy[label, r][f] - mean[f] for f in mean if f in noisy[label, r]}
                 seeds = [noisy[str(s), r] for s in subset]
+                truth = {} if is_null else dict(zip(gap, signatures[twin_of[label][0]].at(twin_of[label][1], list(gap))))
                 for name, signature in signatures.items():
                     values[name].append(statistic(signature, gap, scale, seeds, against)["statistic"])
+                    if truth:
+                        expected[name].append(statistic(signature, truth, scale, seeds, against)["statistic"])
             rows.append({"seeds": n, "observation": label, "kind": "null" if is_null else "twin",
-                         "subsets": len(subsets), "statistics": values})
+                         "subsets": len(subsets), "statistics": values, "expected": expected})
     summary = [summary_row(rows, n, name, critical_of(args.critical, len(effects), n)) for n in args.seeds
                for name in effects]
     for row in summary:
         print(f"{row['seeds']} seeds, {row['effect']}: passes on {100 * row['false_alarm']:.1f} % of gap-free "
               f"observations (stated at most {100 * FALSE_ALARM / len(effects):.1f} %; any effect: "
               f"{100 * row['family_false_alarm']:.1f} %, stated {100 * FALSE_ALARM:.0f} %); on the twins "
-              + ", ".join(f"{k} {100 * v:.0f} %" for k, v in row["power"].items())
+              + ", ".join(f"{k} {100 * v:.0f} % (predicted {100 * row['predicted'][k]:.0f} %)"
+                          for k, v in row["power"].items())
               + f"; largest gap-free statistic {row['largest_null']:.2f} against {row['critical']:.2f}")
     test = ("along the signature" if args.along_signature else "orthogonal to the nuisance change") \
         + (", Cantelli's bound" if args.critical == "cantelli" else ", Student's t")
-    report = {"case": model.case.name, "packings": args.packings, "effects": list(effects), "test": test,
+    report = {"case": model.case.name, "packings": args.packings, "twin_seeds": args.twin_seeds,
+              "effects": list(effects), "test": test,
               "nuisance_change": None if args.along_signature else nuisance_runs[0][0],
               "stated_rate_per_test": FALSE_ALARM / len(effects), "noise": args.noise, "summary": summary,
               "rows": rows, "measured": measured()}

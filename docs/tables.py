@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 from tidem.gap.parts import PART_ORDER
-from tidem.gap.power import blocking_text
+from tidem.gap.power import POWER, blocking_text, pass_chance
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -414,19 +414,42 @@ def validation_table() -> str:
         if power:
             rows += ["", "| effect | told from the packing scatter from | of its range | gap index at the "
                          "range's top (threshold) | its own test sees it from | of its range | its statistic at "
-                         "the range's top (critical) | named with confidence from | of its range | at the range's "
-                         "top not told from (scaled difference < needed) |", "|---|---|---|---|---|---|---|---|---|---|"]
+                         "the range's top (critical) | the chance its test passes there | its test passes with "
+                         f"{100 * POWER:.0f} % chance from | named with confidence from | of its range | at the "
+                         "range's top not told from (scaled difference < needed) |",
+                     "|---|---|---|---|---|---|---|---|---|---|---|---|"]
             for name, p in power.items():
                 rows.append(f"| {name} | {_number(p['detectable_strength'])} | {_share(p['fraction_of_range'])} | "
                             f"{p['gap_index_at_top']:.2f} ({p['threshold']:.2f}) | "
                             + (f"{_number(p['test_detectable_strength'])} | {_share(p['test_fraction_of_range'])} | "
                                f"{p['test_statistic_at_top']:.2f} ({p['test_critical']:.2f}) | "
-                               if "test_critical" in p else "- | - | - | ")
+                               f"{_chance_at_top(p, v)} | {_for_power(p)} | "
+                               if "test_critical" in p else "- | - | - | - | - | ")
                             + (f"{_number(p['nameable_strength'])} | {_share(p['nameable_fraction_of_range'])} | "
                                + (blocking_text(p["not_separable_at_top"]) or "none") + " |"
                                if "nameable_strength" in p else "- | - | - |"))
         parts.append("\n".join(rows))
     return "\n\n".join(parts)
+
+
+def _chance_at_top(p: dict, v: dict) -> str:
+    """The chance an effect's own test passes at the top of its range (tidem/gap/power.py
+    pass_chance), from the power row's statistic and critical value there and the seed count;
+    '-' for a validation scored with the earlier test (the whole signature, Cantelli's bound),
+    whose statistic that law does not describe."""
+    if not v.get("matched_test_orthogonal_to"):
+        return "-"
+    return _share(pass_chance(p["test_statistic_at_top"], p["test_critical"], v["seeds"]))
+
+
+def _for_power(p: dict) -> str:
+    """The strength from which an effect's own test passes with the chance POWER; '-' for power
+    tables written before it was computed."""
+    if "test_strength_for_power" not in p:
+        return "-"
+    if p["test_strength_for_power"] is None:
+        return "not within its range"
+    return f"{_number(p['test_strength_for_power'])} ({_share(p['test_fraction_for_power'])})"
 
 
 def _in_part(t: dict) -> str:
@@ -453,12 +476,15 @@ def false_alarm_table() -> str:
     """docs/gap-diagnosis.md: the matched test's false-alarm rate and power by resampling
     packings (benchmarks/gap_false_alarm.py), a row per case, test, seed count and effect."""
     rows = ["| case (packings, effects tested) | test | seeds | effect | passes on gap-free observations (stated at "
-            "most; any effect's test) | largest gap-free statistic (critical) | passes on the twins | measured |",
+            "most; any effect's test) | largest gap-free statistic (critical) | passes on the twins (the chance the power "
+            "table predicts) | measured |",
             "|---|---|---|---|---|---|---|---|"]
     for path in sorted(RESULTS.glob("false-alarm-*.json")):
         f = load(path)
         for r in f["summary"]:
-            power = ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["power"].items()) or "-"
+            predicted = r.get("predicted", {})
+            power = ", ".join(f"{k} {100 * v:.0f} %" + (f" (predicted {100 * predicted[k]:.0f} %)" if k in predicted else "")
+                              for k, v in r["power"].items()) or "-"
             critical = r.get("critical", f.get("critical"))
             largest = f"{r['largest_null']:.2f} ({critical:.2f})" if "largest_null" in r else f"- ({critical:.2f})"
             family = f"; {100 * r['family_false_alarm']:.1f} %" if "family_false_alarm" in r else ""

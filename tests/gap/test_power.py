@@ -1,7 +1,9 @@
 """The power to see an effect (tidem/gap/power.py) on a synthetic signature with a known answer."""
+import numpy as np
 import pytest
 
-from tidem.gap.power import detectable_strength
+from tidem.gap.evidence import matched_critical, statistic
+from tidem.gap.power import POWER, detectable_strength, pass_chance, power_text, statistic_for_chance
 from tidem.gap.which import Signature
 
 SCALE = {"peak@10": 1e3, "peak@20": 1e3}
@@ -27,11 +29,57 @@ def test_the_effects_own_test_sees_it_from_where_the_gap_along_it_reaches_the_cr
     # per feature then holds it at 4 sqrt(2)); over the seeds' spread 2 the statistic is
     # 5 sqrt(2) s, at most 2.83: a critical value of 2.5 is reached at s = 2.5 / (5 sqrt(2)) = 0.354
     signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
-    power = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 2.5})
+    power = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 2.5, "seeds": 5})
     assert power["test_detectable_strength"] == pytest.approx(2.5 / (5 * 2 ** 0.5), abs=1 / 400)
     assert power["test_statistic_at_top"] == pytest.approx(4 * 2 ** 0.5 / 2)
-    unseen = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 6.24})
+    unseen = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 6.24, "seeds": 5})
     assert unseen["test_detectable_strength"] is None and unseen["test_fraction_of_range"] is None
+
+
+def test_the_chance_its_test_passes_is_the_noncentral_t_law_of_the_statistic():
+    """Gaussian packings whose 100 features move together (one factor, as a strong packing
+    raises every peak, plus a tenth as much of each feature's own), 5 seeds and an observation
+    shifted along the factor by the noncentrality that POWER needs: the matched test of
+    tidem/gap/evidence.py passes on POWER of 4,000 draws within three binomial standard
+    deviations (0.019), and on 1 % (its false-alarm rate, one test) with no shift. The features'
+    spread along the factor, 0.4 x 10 = 4, keeps the floor max(1, S) and the clip at 4 away."""
+    rng = np.random.default_rng(7)
+    features, seeds, draws, spread = 100, 5, 4000, 0.4
+    keys = [f"f{j}" for j in range(features)]
+    scale = dict.fromkeys(keys, 1.0)
+    critical = matched_critical(0.01, 1, seeds)
+    factor_sd = spread * np.sqrt(1 + 1 / seeds) * np.sqrt(features)   # sigma along u, sqrt(1 + 1/n) in
+    for chance, shift in ((POWER, statistic_for_chance(POWER, critical, seeds)), (0.01, 0.0)):
+        signature = Signature([0.0, 1.0], [dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 1.0)])
+        passed = 0
+        for _ in range(draws):
+            common = rng.normal(size=(seeds + 1, 1)) * spread
+            own = rng.normal(size=(seeds + 1, features)) * spread / 10
+            values = common + own   # seeds 0..4, then the observation
+            runs = [dict(zip(keys, row)) for row in values[:seeds]]
+            mean = values[:seeds].mean(axis=0)
+            gap = dict(zip(keys, values[seeds] + shift * factor_sd / np.sqrt(features) - mean))
+            passed += statistic(signature, gap, scale, runs)["statistic"] > critical
+        assert passed / draws == pytest.approx(chance, abs=3 * np.sqrt(chance * (1 - chance) / draws))
+    assert pass_chance(critical, critical, seeds) == pytest.approx(0.5, abs=0.1)
+
+
+def test_an_effect_is_seen_with_the_stated_chance_from_where_its_statistic_reaches_that_noncentrality():
+    # the statistic of the linear signature above: 5 sqrt(2) s up to s = 0.4, 2.83 at the top;
+    # at a critical value of 1.0 with 5 seeds, POWER needs a noncentrality below 2.83
+    signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
+    power = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 1.0, "seeds": 5})
+    needed = statistic_for_chance(POWER, 1.0, 5)
+    assert 1.0 < needed < 4 * 2 ** 0.5 / 2
+    assert power["test_strength_for_power"] == pytest.approx(needed / (5 * 2 ** 0.5), abs=1 / 400)
+    assert power["test_fraction_for_power"] == pytest.approx(power["test_strength_for_power"])
+    assert power["test_chance_at_top"] == pytest.approx(pass_chance(4 * 2 ** 0.5 / 2, 1.0, 5))
+    assert power["test_chance_at_top"] > POWER and power["power"] == POWER
+    hard = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 2.5, "seeds": 5})
+    assert hard["test_strength_for_power"] is None and hard["test_chance_at_top"] < POWER
+    top = f"the chance at the range's top {100 * hard['test_chance_at_top']:.0f} %"
+    assert power_text(hard) == f"not within its range ({top})"
+    assert power_text(power).startswith(f"from {power['test_strength_for_power']:.4g} (")
 
 
 def test_an_effect_is_named_with_confidence_only_where_it_is_told_from_its_alternatives():

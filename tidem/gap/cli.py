@@ -84,7 +84,7 @@ def _diagnose(args) -> int:
 
 def _print_power(power: dict) -> None:
     """The power table: per effect, the smallest strength told from the packing scatter."""
-    from tidem.gap.power import nameable_text
+    from tidem.gap.power import nameable_text, power_text
     for name, p in power.items():
         seen = "not within its range" if p["detectable_strength"] is None else \
             f"from {p['detectable_strength']:.4g} ({100 * p['fraction_of_range']:.0f} % of its range)"
@@ -95,6 +95,7 @@ def _print_power(power: dict) -> None:
                 f"from {p['test_detectable_strength']:.4g} ({100 * p['test_fraction_of_range']:.0f} % of its range)"
             print(f"         by its own test {own} (statistic at the range's top {p['test_statistic_at_top']:.2f}, "
                   f"critical {p['test_critical']:.2f})")
+            print(f"         by its own test with {100 * p['power']:.0f} % chance {power_text(p)}")
         if "nameable_strength" in p:
             print(f"         named with confidence {nameable_text(p)}")
 

@@ -14,6 +14,19 @@ gives the test's statistic psi(d(s) / scale) . u / max(1, S) at or above the cri
 with u the direction the test measured along (the signature's part orthogonal to the
 nuisance change) and S the seeds' spread that the diagnosis measured along it.
 
+At that strength the test passes on about half the observations: an observation's own
+packing moves its gap along u as far as a seed's does. With a Gaussian scatter of spread
+sigma along u (sqrt(1 + 1/n) included, as in S), an observation carrying the effect has p
+~ N(mu, sigma^2), the seeds' (n - 1) S^2 / sigma^2 is chi-square with n - 1 degrees of
+freedom, and t = p / S follows the noncentral Student's t with n - 1 degrees of freedom and
+noncentrality mu / sigma, for which the table's expected statistic stands in. So the chance
+that the test passes, given the expected statistic, is that law's tail beyond the critical
+value (pass_chance), and the effect is seen by its own test with the chance POWER from
+the smallest strength whose expected statistic reaches the noncentrality that gives it. Two
+things make the stated chance an upper bound: the signature is measured on one packing (its
+own scatter enters the expected statistic), and the floor max(1, S) and the clip at Z_CAP
+only lower t.
+
 A confident name needs more (tidem/gap/diagnose.py): the overall index at the threshold,
 the matched test passed and the observation told from every alternative (tidem/gap/evidence.py
 separation: the other registered effects and the probes, each probe weighed by its own runs
@@ -30,6 +43,7 @@ in a larger sample.
 from __future__ import annotations
 
 import numpy as np
+from scipy import optimize, stats
 
 from tidem.gap.evidence import along, scaled_difference
 from tidem.gap.where import gap_index
@@ -37,6 +51,20 @@ from tidem.gap.which import Signature, fit_strength
 
 GRID_POINTS = 401
 NAME_STEP = 10   # every tenth strength of the grid is tried for a confident name
+POWER = 0.8      # the chance of passing at which an effect counts as seen by its own test
+
+
+def pass_chance(expected: float, critical: float, seeds: int) -> float:
+    """The chance that an effect's own test passes on an observation whose statistic would
+    be `expected` without the packing scatter (module docstring): the noncentral Student's t
+    with seeds - 1 degrees of freedom and noncentrality `expected`, beyond `critical`."""
+    return float(stats.nct.sf(critical, seeds - 1, expected))
+
+
+def statistic_for_chance(chance: float, critical: float, seeds: int) -> float:
+    """The expected statistic at which the test passes with `chance` (0 < chance < 1)."""
+    return float(optimize.brentq(lambda d: pass_chance(d, critical, seeds) - chance,
+                                 -50.0, critical + 50.0, xtol=1e-9))
 
 
 def _first_above(grid: np.ndarray, values: np.ndarray, level: float) -> float | None:
@@ -89,9 +117,10 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
                         seeds: list[dict] | None = None) -> dict:
     """The detectable strength (module docstring), its fraction of the range above the off
     strength and the gap index the effect makes at the top of its range; with the effect's
-    matched test (its "spread" and "critical"), also the test-detectable strength; with the
-    alternatives (name: (signature, scaled loss difference needed), the seeds' noisy
-    features for the spread along each difference), also the nameable strength."""
+    matched test (its "spread", "critical" and "seeds"), also the test-detectable strength, the
+    chance its test passes at the range's top and the strength from which it passes with the
+    chance POWER; with the alternatives (name: (signature, scaled loss difference needed), the
+    seeds' noisy features for the spread along each difference), also the nameable strength."""
     keys = [k for k in scale if np.isfinite(scale[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     s = np.array([scale[k] for k in keys])
     off, high = signature.strengths[0], signature.strengths[-1]
@@ -105,9 +134,13 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
     if test is not None and np.linalg.norm(z[-1]) > 0:
         statistic = along(z, test_direction(test, keys, z[-1])) / max(1.0, test["spread"])
         seen = _first_above(grid, statistic, test["critical"])
+        sure = _first_above(grid, statistic, statistic_for_chance(POWER, test["critical"], test["seeds"]))
         row.update(test_detectable_strength=seen,
                    test_fraction_of_range=None if seen is None else (seen - off) / (high - off),
-                   test_statistic_at_top=float(statistic[-1]), test_critical=test["critical"])
+                   test_statistic_at_top=float(statistic[-1]), test_critical=test["critical"],
+                   test_chance_at_top=pass_chance(float(statistic[-1]), test["critical"], test["seeds"]),
+                   power=POWER, test_strength_for_power=sure,
+                   test_fraction_for_power=None if sure is None else (sure - off) / (high - off))
     if alternatives is not None and np.linalg.norm(z[-1]) > 0:
         passes = index >= threshold
         if test is not None:
@@ -137,3 +170,13 @@ def nameable_text(row: dict) -> str:
         return f"from {row['nameable_strength']:.4g} ({100 * row['nameable_fraction_of_range']:.0f} % of its range)"
     blocked = blocking_text(row["not_separable_at_top"])
     return "not within its range" + (f"; at the range's top not told from {blocked}" if blocked else "")
+
+
+def power_text(row: dict) -> str:
+    """A power row's strength from which the effect's own test passes with the chance POWER,
+    in words, with the chance at the range's top."""
+    at_top = f"the chance at the range's top {100 * row['test_chance_at_top']:.0f} %"
+    if row["test_strength_for_power"] is None:
+        return f"not within its range ({at_top})"
+    return (f"from {row['test_strength_for_power']:.4g} ({100 * row['test_fraction_for_power']:.0f} % of its "
+            f"range; {at_top})")

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from tidem.gap.power import nameable_text  # noqa: E402
+from tidem.gap.power import POWER, nameable_text, power_text  # noqa: E402
 from tidem.io_atomic import atomic_write_text  # noqa: E402
 from tidem.report.html import html_table, inline_image, specimen_section  # noqa: E402
 from tidem.report.plots import save_figure  # noqa: E402
@@ -136,6 +136,7 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
     power_rows = [[name, "-" if p["detectable_strength"] is None else f"{p['detectable_strength']:.4g}",
                    "not within the range" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %",
                    f"{p['gap_index_at_top']:.2f}", (diagnosis.get("acts_on", {}).get(name) or {}).get("part") or "-",
+                   power_text(p) if "test_strength_for_power" in p else "-",
                    nameable_text(p) if "nameable_strength" in p else "-"]
                   for name, p in diagnosis.get("power", {}).items()]
     extra = "".join(evidence_section(diagnosis))
@@ -168,7 +169,8 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
             + "<h2>How far (held out)</h2>" + html_table(hold_rows, ["feature", "z before", "z after"])
             + "<h2>Power: the smallest strength told from the packing scatter at this size and seed count</h2>"
             + html_table(power_rows, ["effect", "strength", "of its range", "gap index at the range's top",
-                                      "part it moves most", "named with confidence from"])
+                                      "part it moves most", f"its own test passes with {100 * POWER:.0f} % chance",
+                                      "named with confidence from"])
             + "".join(inline_image(p, p.stem) for p in images))
     page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>gap diagnosis</title></head><body>{body}</body></html>"
     atomic_write_text(out / "report.html", page)
