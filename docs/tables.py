@@ -601,6 +601,35 @@ def power_by_size_table() -> str:
     return "\n\n".join(parts) or "(no power-at-size measurement yet)"
 
 
+def power_twins_table() -> str:
+    """docs/gap-diagnosis.md: one effect's twins on several packings, made by tidem or YADE and
+    diagnosed against one model (benchmarks/gap_power_twins.py): how often its own test passes,
+    against the chance the power table states."""
+    parts = []
+    for path in sorted(RESULTS.glob("power-twins-*.json")):
+        b = load(path)
+        off, high = b["range"]
+        chance = "-" if b["predicted_chance"] is None else _share(b["predicted_chance"])
+        rows = [f"{b['case']}, twins made by {b['engine']}, {b['effect']} at {b['strength']:g} "
+                f"({_share((b['strength'] - off) / (high - off))} of its range), {len(b['effects'])} registered "
+                f"effects, {b['seeds']} seeds, no probes, measured {stamp(b)}: **its test passed on {b['passed']} of "
+                f"{b['of']} twins** (the power table's chance {chance})"
+                + (f"; null twins with any effect's test passed: {b['null_false_alarms']} of {b['null_twins']}"
+                   if b["null_twins"] else "") + ".", "",
+                f"| packing | twin | verdict | gap index (threshold) | {b['effect']}'s statistic (critical) | "
+                "largest other effect's statistic | strength fitted | held-out gap before / after |",
+                "|---|---|---|---|---|---|---|---|"]
+        for t in b["twins"]:
+            others = {k: v for k, v in t["statistics"].items() if k != b["effect"]}
+            other = max(others, key=others.get) if others else None
+            rows.append(f"| {t['seed']} | {'effect' if t['kind'] == 'twin' else 'none'} | {t['verdict']} | "
+                        f"{t['gap_calibration']:.2f} ({t['threshold']:.2f}) | {t['statistics'][b['effect']]:.2f} "
+                        f"({t['critical']:.2f}) | {'-' if other is None else f'{other} {others[other]:.2f}'} | "
+                        f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
+        parts.append("\n".join(rows))
+    return "\n\n".join(parts) or "(no power check on twins measured yet)"
+
+
 def _number(value) -> str:
     return "-" if value is None else f"{value:.3g}"
 
@@ -612,7 +641,8 @@ TABLES = {  # file -> {table name: its maker}
     "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/engine.md": {"crosscheck": crosscheck_table},
     "docs/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table,
-                              "false-alarm": false_alarm_table, "power-by-size": power_by_size_table},
+                              "false-alarm": false_alarm_table, "power-by-size": power_by_size_table,
+                              "power-twins": power_twins_table},
     "docs/samples.md": {"sample-builds": sample_builds_table},
 }
 
