@@ -13,7 +13,7 @@ passes is the test's power at that strength, set beside the chance the power tab
 at the top of the effect's range (`test_chance_at_top`, tidem/gap/power.py; stated only for a
 strength at the top), and the null twins' passes of any effect's test are false alarms.
 Twins and diagnoses found in DIR are kept, so a run that stops resumes. Written to --out
-(default docs/results/power-twins-<engine>-<case>.json).
+(default docs/results/twin-power-<engine>-<case>.json).
 """
 from __future__ import annotations
 
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> dict:
               "predicted_chance": power["test_chance_at_top"] if args.strength == high else None,
               "null_false_alarms": sum(any(r["passed"].values()) for r in nulls), "null_twins": len(nulls),
               "measured": measured()}
-    out = args.out or Path("docs/results") / f"power-twins-{args.engine}-{case.name}.json"
+    out = args.out or Path("docs/results") / f"twin-power-{args.engine}-{case.name}.json"
     atomic_write_text(out, json.dumps(report, indent=2, default=float))
     print(f"{args.effect} at {args.strength:g}: its test passed on {report['passed']} of {report['of']} twins made "
           f"by {args.engine} (the power table's chance: {report['predicted_chance']}); null twins with a test "

@@ -169,6 +169,12 @@ def results_table() -> str:
                     f"within their ranges: {', '.join(seen) or 'none'}; by their own test only: "
                     f"{', '.join(tested) or 'none'}; named with confidence (registered alternatives): "
                     f"{', '.join(named) or 'none'} (docs/gap-diagnosis.md) |")
+    for path in sorted(RESULTS.glob("twin-power-*.json")):
+        b = load(path)
+        chance = "" if b["predicted_chance"] is None else f" (the power table's chance {_share(b['predicted_chance'])})"
+        rows.append(f"| gap diagnosis, how often an effect's own test sees it ({b['case']}, {b['effect']} at "
+                    f"{b['strength']:g}, twins made by {b['engine']} on {b['of']} packings, {b['seeds']} seeds) | "
+                    f"{stamp(b)} | passed on {b['passed']} of {b['of']}{chance} (docs/gap-diagnosis.md) |")
     return "\n".join(rows)
 
 
@@ -606,7 +612,7 @@ def power_twins_table() -> str:
     diagnosed against one model (benchmarks/gap_power_twins.py): how often its own test passes,
     against the chance the power table states."""
     parts = []
-    for path in sorted(RESULTS.glob("power-twins-*.json")):
+    for path in sorted(RESULTS.glob("twin-power-*.json")):
         b = load(path)
         off, high = b["range"]
         chance = "-" if b["predicted_chance"] is None else _share(b["predicted_chance"])
