@@ -2,11 +2,12 @@
 
     python benchmarks/gap_power_twins.py [--case CASE] --effect wall_friction --strength 35
         --twin-seeds 1000 1001 ... [--null-seeds 1001 1002 ...] [--engine tidem|yade]
-        [--effects NAME ...] [--seeds 5] [--noise 0.02] --work DIR [--jobs 2] [--out FILE]
+        [--effects NAME ...] [--seeds 5] [--noise 0.02] --work DIR [--cache DIR] [--jobs 2] [--out FILE]
 
 Each twin (tidem/gap/twin.py make_twin: the effect at --strength on a packing seed of
 --twin-seeds, made by --engine) and each null twin (no effect, on a seed of --null-seeds) is
-diagnosed without probes against one cache of the model's runs (DIR/runs), so that every
+diagnosed without probes against one cache of the model's runs (--cache, default DIR/runs:
+a validation's or benchmarks/gap_false_alarm.py's cache serves), so that every
 diagnosis rests on the same seeds, signatures and power table. A twin's packing is drawn
 anew for each seed, as a user's sample is: the share of twins whose effect's own test
 passes is the test's power at that strength, set beside the chance the power table states
@@ -54,6 +55,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--noise", type=float, default=NOISE)
     parser.add_argument("--work", type=Path, required=True)
+    parser.add_argument("--cache", type=Path, help="the model's run cache (default WORK/runs)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path)
     args = parser.parse_args(argv)
@@ -65,15 +67,16 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--strength {args.strength}: {args.effect} takes {off:g} to {high:g} {effect.unit}")
     plan = [(s, "twin", effect.overrides(args.strength)) for s in args.twin_seeds]
     plan += [(s, "null", {}) for s in args.null_seeds]
+    cache = args.cache or args.work / "runs"
     rows, power = [], None
     for seed, kind, overrides in plan:
         folder = args.work / f"{kind}_{seed}"
         if not (folder / "truth.json").exists():
             truth = {"effect": args.effect, "strength": args.strength} if kind == "twin" else {"effect": None}
-            make_twin(data, overrides, folder, truth, seed=seed, noise=args.noise, cache=args.work / "runs",
+            make_twin(data, overrides, folder, truth, seed=seed, noise=args.noise, cache=cache,
                       jobs=args.jobs, engine=args.engine)
         diagnosis = diagnose(data, folder / "observed.toml", args.work / f"diagnosis_{kind}_{seed}", None, args.effects,
-                             args.seeds, args.noise, args.jobs, None, args.work / "runs", probes=False)
+                             args.seeds, args.noise, args.jobs, None, cache, probes=False)
         rows.append(twin_row(diagnosis, args.effect, seed, kind))
         power = diagnosis["power"][args.effect]
         print(f"{kind} on packing {seed}: {args.effect}'s test {rows[-1]['statistics'][args.effect]:.2f} against "
