@@ -102,3 +102,13 @@ def test_an_effect_is_named_with_confidence_only_where_it_is_told_from_its_alter
                                             "needed": 200.0}]
     same = detectable_strength(signature, SCALE, threshold=2.0, alternatives={"same": (signature, 3.84)})
     assert same["nameable_strength"] is None and same["not_separable_at_top"][0]["alternative"] == "same"
+
+
+def test_the_reports_power_table_gives_each_effect_a_full_row_with_its_chance():
+    from tidem.gap.report import POWER_COLUMNS, power_rows
+    signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
+    seen = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 1.0, "seeds": 5})
+    plain = detectable_strength(signature, SCALE, threshold=2.0)
+    rows = power_rows({"power": {"seen": seen, "plain": plain}, "acts_on": {"seen": {"part": "peak"}}})
+    assert all(len(row) == len(POWER_COLUMNS) for row in rows)
+    assert rows[0][4] == "peak" and rows[0][5] == power_text(seen) and rows[1][5] == "-"

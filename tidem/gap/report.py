@@ -116,6 +116,20 @@ def evidence_section(diagnosis: dict) -> list[str]:
     return parts
 
 
+POWER_COLUMNS = ["effect", "strength", "of its range", "gap index at the range's top", "part it moves most",
+                 f"its own test passes with {100 * POWER:.0f} % chance", "named with confidence from"]
+
+
+def power_rows(diagnosis: dict) -> list[list[str]]:
+    """The report's power table (tidem/gap/power.py), a row of POWER_COLUMNS per effect."""
+    return [[name, "-" if p["detectable_strength"] is None else f"{p['detectable_strength']:.4g}",
+             "not within the range" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %",
+             f"{p['gap_index_at_top']:.2f}", (diagnosis.get("acts_on", {}).get(name) or {}).get("part") or "-",
+             power_text(p) if "test_strength_for_power" in p else "-",
+             nameable_text(p) if "nameable_strength" in p else "-"]
+            for name, p in diagnosis.get("power", {}).items()]
+
+
 def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, observed: dict, per_seed: list[dict],
                            with_effects: dict) -> Path:
     """OUT/where.png, OUT/ranking.png, OUT/curves.png and OUT/report.html."""
@@ -133,12 +147,6 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
     part_rows = [[r["part"], "all" if r["sigma_kpa"] is None else f"{r['sigma_kpa']:g}", f"{r['gap_index']:.2f}"]
                  + ["-" if r["explained"][e] is None else f"{r['explained'][e]:.2f}" for e in effects]
                  for r in diagnosis.get("by_part", [])]
-    power_rows = [[name, "-" if p["detectable_strength"] is None else f"{p['detectable_strength']:.4g}",
-                   "not within the range" if p["fraction_of_range"] is None else f"{100 * p['fraction_of_range']:.0f} %",
-                   f"{p['gap_index_at_top']:.2f}", (diagnosis.get("acts_on", {}).get(name) or {}).get("part") or "-",
-                   power_text(p) if "test_strength_for_power" in p else "-",
-                   nameable_text(p) if "nameable_strength" in p else "-"]
-                  for name, p in diagnosis.get("power", {}).items()]
     extra = "".join(evidence_section(diagnosis))
     if diagnosis.get("nuisance"):
         n = diagnosis["nuisance"]
@@ -168,9 +176,7 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
             + "".join(specimen_section(diagnosis["specimens"]))
             + "<h2>How far (held out)</h2>" + html_table(hold_rows, ["feature", "z before", "z after"])
             + "<h2>Power: the smallest strength told from the packing scatter at this size and seed count</h2>"
-            + html_table(power_rows, ["effect", "strength", "of its range", "gap index at the range's top",
-                                      "part it moves most", f"its own test passes with {100 * POWER:.0f} % chance",
-                                      "named with confidence from"])
+            + html_table(power_rows(diagnosis), POWER_COLUMNS)
             + "".join(inline_image(p, p.stem) for p in images))
     page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>gap diagnosis</title></head><body>{body}</body></html>"
     atomic_write_text(out / "report.html", page)
