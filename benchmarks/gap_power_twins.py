@@ -2,19 +2,21 @@
 
     python benchmarks/gap_power_twins.py [--case CASE] --effect wall_friction --strength 35
         --twin-seeds 1000 1001 ... [--null-seeds 1001 1002 ...] [--engine tidem|yade]
-        [--effects NAME ...] [--seeds 5] [--noise 0.02] --work DIR [--cache DIR] [--jobs 2] [--out FILE]
+        [--effects NAME ...] [--seeds 5] [--noise 0.02] [--confirm N] --work DIR [--cache DIR] [--jobs 2]
+        [--out FILE]
 
 Each twin (tidem/gap/twin.py make_twin: the effect at --strength on a packing seed of
 --twin-seeds, made by --engine) and each null twin (no effect, on a seed of --null-seeds) is
-diagnosed without probes against one cache of the model's runs (--cache, default DIR/runs:
-a validation's or benchmarks/gap_false_alarm.py's cache serves), so that every
-diagnosis rests on the same seeds, signatures and power table. A twin's packing is drawn
-anew for each seed, as a user's sample is: the share of twins whose effect's own test
+diagnosed without probes, with --confirm confirming runs (default the diagnosis's; the
+effects' own tests do not depend on them), against one cache of the model's runs (--cache,
+default DIR/runs: a validation's or benchmarks/gap_false_alarm.py's cache serves), so that
+every diagnosis rests on the same seeds, signatures and power table. A twin's packing is
+drawn anew for each seed, as a user's sample is: the share of twins whose effect's own test
 passes is the test's power at that strength, set beside the chance the power table states
-at the top of the effect's range (`test_chance_at_top`, tidem/gap/power.py; stated only for a
-strength at the top), and the null twins' passes of any effect's test are false alarms.
-Twins and diagnoses found in DIR are kept, so a run that stops resumes. Written to --out
-(default docs/results/twin-power-<engine>-<case>.json).
+at the top of the effect's range (`test_chance_at_top`, tidem/gap/power.py; stated only for
+a strength at the top), and the null twins' passes of any effect's test are false alarms.
+Twins found in DIR are kept, and every run is in the cache, so a run that stops resumes.
+Written to --out (default docs/results/twin-power-<engine>-<case>.json).
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ import json
 from pathlib import Path
 
 from tidem.case import case_data
-from tidem.gap.diagnose import diagnose
+from tidem.gap.diagnose import CONFIRM, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.twin import NOISE, make_twin
 from tidem.io_atomic import atomic_write_text
@@ -54,6 +56,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--effects", nargs="+", help="the registered effects of the diagnosis (default all)")
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--noise", type=float, default=NOISE)
+    parser.add_argument("--confirm", type=int, default=CONFIRM, help="confirming runs per diagnosis")
     parser.add_argument("--work", type=Path, required=True)
     parser.add_argument("--cache", type=Path, help="the model's run cache (default WORK/runs)")
     parser.add_argument("--jobs", type=int, default=2)
@@ -76,7 +79,7 @@ def main(argv: list[str] | None = None) -> dict:
             make_twin(data, overrides, folder, truth, seed=seed, noise=args.noise, cache=cache,
                       jobs=args.jobs, engine=args.engine)
         diagnosis = diagnose(data, folder / "observed.toml", args.work / f"diagnosis_{kind}_{seed}", None, args.effects,
-                             args.seeds, args.noise, args.jobs, None, cache, probes=False)
+                             args.seeds, args.noise, args.jobs, None, cache, confirm=args.confirm, probes=False)
         rows.append(twin_row(diagnosis, args.effect, seed, kind))
         power = diagnosis["power"][args.effect]
         print(f"{kind} on packing {seed}: {args.effect}'s test {rows[-1]['statistics'][args.effect]:.2f} against "
@@ -85,6 +88,7 @@ def main(argv: list[str] | None = None) -> dict:
     nulls = [r for r in rows if r["kind"] == "null"]
     report = {"case": case.name, "engine": args.engine, "effect": args.effect, "strength": args.strength,
               "range": [off, high], "effects": list(rows[0]["statistics"]), "seeds": args.seeds, "noise": args.noise,
+              "confirm": args.confirm,
               "twins": rows, "power": power,
               "passed": sum(r["passed"][args.effect] for r in twins), "of": len(twins),
               "predicted_chance": power["test_chance_at_top"] if args.strength == high else None,

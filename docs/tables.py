@@ -618,7 +618,8 @@ def power_twins_table() -> str:
         chance = "-" if b["predicted_chance"] is None else _share(b["predicted_chance"])
         rows = [f"{b['case']}, twins made by {b['engine']}, {b['effect']} at {b['strength']:g} "
                 f"({_share((b['strength'] - off) / (high - off))} of its range), {len(b['effects'])} registered "
-                f"effects, {b['seeds']} seeds, no probes, measured {stamp(b)}: **its test passed on {b['passed']} of "
+                f"effects, {b['seeds']} seeds, no probes, {_confirming(b)}, measured {stamp(b)}: **its test passed on "
+                f"{b['passed']} of "
                 f"{b['of']} twins** (the power table's chance {chance})"
                 + (f"; null twins with any effect's test passed: {b['null_false_alarms']} of {b['null_twins']}"
                    if b["null_twins"] else "") + ".", "",
@@ -634,6 +635,13 @@ def power_twins_table() -> str:
                         f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         parts.append("\n".join(rows))
     return "\n\n".join(parts) or "(no power check on twins measured yet)"
+
+
+def _confirming(b: dict) -> str:
+    """A twin-power file's confirming runs in words: without them no verdict names an effect."""
+    if b["confirm"] == 0:
+        return "no confirming runs (so a verdict names no effect: its tests do not need them)"
+    return f"{b['confirm']} confirming runs"
 
 
 def _number(value) -> str:
