@@ -7,11 +7,12 @@ from tidem.gap.power import POWER, detectable_strength, pass_chance, power_text,
 from tidem.gap.which import Signature
 
 SCALE = {"peak@10": 1e3, "peak@20": 1e3}
+LINEAR = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])  # z = 10 s
 
 
 def test_a_linear_effect_is_seen_from_the_strength_where_its_gap_reaches_the_threshold():
     # +10 kPa per unit strength on both peaks, scatter 1 kPa: z = 10 s, D(s) = 10 s below the Huber cap
-    signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
+    signature = LINEAR
     power = detectable_strength(signature, SCALE, threshold=2.0)
     assert power["detectable_strength"] == pytest.approx(0.2)
     assert power["fraction_of_range"] == pytest.approx(0.2)
@@ -28,7 +29,7 @@ def test_the_effects_own_test_sees_it_from_where_the_gap_along_it_reaches_the_cr
     # z = 10 s on both peaks: along the signature p = 10 s sqrt(2) while s < 0.4 (the clip at 4
     # per feature then holds it at 4 sqrt(2)); over the seeds' spread 2 the statistic is
     # 5 sqrt(2) s, at most 2.83: a critical value of 2.5 is reached at s = 2.5 / (5 sqrt(2)) = 0.354
-    signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
+    signature = LINEAR
     power = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 2.5, "seeds": 5})
     assert power["test_detectable_strength"] == pytest.approx(2.5 / (5 * 2 ** 0.5), abs=1 / 400)
     assert power["test_statistic_at_top"] == pytest.approx(4 * 2 ** 0.5 / 2)
@@ -67,7 +68,7 @@ def test_the_chance_its_test_passes_is_the_noncentral_t_law_of_the_statistic():
 def test_an_effect_is_seen_with_the_stated_chance_from_where_its_statistic_reaches_that_noncentrality():
     # the statistic of the linear signature above: 5 sqrt(2) s up to s = 0.4, 2.83 at the top;
     # at a critical value of 1.0 with 5 seeds, POWER needs a noncentrality below 2.83
-    signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
+    signature = LINEAR
     power = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 1.0, "seeds": 5})
     needed = statistic_for_chance(POWER, 1.0, 5)
     assert 1.0 < needed < 4 * 2 ** 0.5 / 2
@@ -106,7 +107,7 @@ def test_an_effect_is_named_with_confidence_only_where_it_is_told_from_its_alter
 
 def test_the_reports_power_table_gives_each_effect_a_full_row_with_its_chance():
     from tidem.gap.report import POWER_COLUMNS, power_rows
-    signature = Signature([0.0, 1.0], [{"peak@10": 0.0, "peak@20": 0.0}, {"peak@10": 10e3, "peak@20": 10e3}])
+    signature = LINEAR
     seen = detectable_strength(signature, SCALE, threshold=2.0, test={"spread": 2.0, "critical": 1.0, "seeds": 5})
     plain = detectable_strength(signature, SCALE, threshold=2.0)
     rows = power_rows({"power": {"seen": seen, "plain": plain}, "acts_on": {"seen": {"part": "peak"}}})
