@@ -13,7 +13,12 @@ packing seed of --twin-seeds, by default 1000, the validation's twin seed) is ta
 sets of the packings other than its own: the rate is the test's power with n seeds at that
 strength on that packing, beside the chance the power table predicts for it (tidem/gap/power.py
 pass_chance of the statistic the signature at that strength would give against the same
-seeds, averaged over the sets). Over several twin packings the twin's own packing scatter is
+seeds, averaged over the sets). A twin whose packing is also among --packings gets the
+statistic of the effect's change on its own packing (twin less that packing's gap-free run):
+where it falls short of the signature's, the effect acts less on that packing than on the
+case's seed; the rest of the twin's shortfall is its packing's scatter. From the other such
+twins' packings each twin also gets the chance predicted with the effect's mean size and
+spread over packings (across_packings, tidem/gap/power.py pass_chance's effect_spread). Over several twin packings the twin's own packing scatter is
 drawn too, as it is for a user's sample. The signatures are
 those of a diagnosis: the effect at PROBES of its range on the case's own seed. Noise of
 `--noise` x each curve's peak is added to every observation and seed, a fresh draw for each
@@ -60,7 +65,11 @@ def critical_of(law: str, tests: int, seeds: int) -> float:
 def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dict:
     """One effect's rates at one seed count: passes on the gap-free observations (and of any
     effect's test: the family's rate), on each twin with the chance predicted for it, the
-    largest gap-free statistic and each twin's median statistic."""
+    largest gap-free statistic; each twin's median statistic, the median the signature
+    predicts (expected) and, for a twin whose packing is among the gap-free ones, the median
+    statistic of the effect's change on that packing alone (the twin less its packing's
+    gap-free run, no noise) with the chance that statistic predicts, and the chance predicted
+    from the other twins' packings (across_packings)."""
     null = [r for r in rows if r["seeds"] == seeds and r["kind"] == "null"]
     twins = [r for r in rows if r["seeds"] == seeds and r["kind"] == "twin"]
     count = sum(r["subsets"] for r in null)
@@ -72,7 +81,33 @@ def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dic
             "predicted": {r["observation"]: float(np.mean([pass_chance(e, critical, seeds) for e in r["expected"][name]]))
                           for r in twins},
             "largest_null": max(max(r["statistics"][name]) for r in null),
-            "twin_median": {r["observation"]: float(np.median(r["statistics"][name])) for r in twins}}
+            "twin_median": {r["observation"]: float(np.median(r["statistics"][name])) for r in twins},
+            "expected_median": {r["observation"]: float(np.median(r["expected"][name])) for r in twins},
+            "own_packing_median": {r["observation"]: float(np.median(r["own_packing"][name]))
+                                   for r in twins if "own_packing" in r},
+            "predicted_own_packing": {r["observation"]: float(np.mean([pass_chance(e, critical, seeds)
+                                                                       for e in r["own_packing"][name]]))
+                                      for r in twins if "own_packing" in r},
+            "predicted_across_packings": across_packings(twins, name, critical, seeds)}
+
+
+def across_packings(twins: list[dict], name: str, critical: float, seeds: int) -> dict:
+    """Per twin, the chance its test passes predicted from the other twins' packings (two or
+    more with their own packing's change, the twin's own left out): the signature's statistic
+    scaled by their mean own-packing statistic over their mean expected one, with the spread
+    of their own-packing statistics as the effect's spread (pass_chance)."""
+    own = {r["observation"]: (np.median(r["own_packing"][name]), np.median(r["expected"][name]))
+           for r in twins if "own_packing" in r}
+    chances = {}
+    for r in twins:
+        others = [v for k, v in own.items() if k != r["observation"]]
+        if len(others) < 2:
+            continue
+        ratio = np.mean([o for o, _ in others]) / np.mean([e for _, e in others])
+        spread = float(np.std([o for o, _ in others], ddof=1))
+        chances[r["observation"]] = float(np.mean([pass_chance(ratio * e, critical, seeds, spread)
+                                                   for e in r["expected"][name]]))
+    return chances
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -123,6 +158,9 @@ def main(argv: list[str] | None = None) -> dict:
     twin_of = {f"{n}={x:g}@{seed}": (n, x, seed) for n, x in twins for seed in args.twin_seeds}
     observations = {**{str(s): packs[s] for s in args.packings}, **{label: next(probes) for label in twin_of}}
     against = [feature_change(model.features(next(probes), calibration), base) for _ in nuisance_runs]
+    own_change = {label: feature_change(model.features(observations[label], calibration),
+                                        model.features(packs[seed], calibration))
+                  for label, (_, _, seed) in twin_of.items() if seed in packs}
 
     rng = np.random.default_rng(0)
     noisy = {(label, r): features_of({s: with_noise(c[s], args.noise, rng) for s in calibration}, length)
@@ -135,7 +173,7 @@ def main(argv: list[str] | None = None) -> dict:
             subsets = list(itertools.combinations(pool, n))
             if len(subsets) > args.subsets:
                 subsets = [subsets[i] for i in rng.choice(len(subsets), args.subsets, replace=False)]
-            values, expected = {name: [] for name in effects}, {name: [] for name in effects}
+            values, expected, own = ({name: [] for name in effects} for _ in range(3))
             for j, subset in enumerate(subsets):
                 if subset not in scales:
                     scales[subset] = mean_and_scale([packs[s] for s in subset], calibration, args.noise, length)
@@ -148,8 +186,12 @@ def main(argv: list[str] | None = None) -> dict:
                     values[name].append(statistic(signature, gap, scale, seeds, against)["statistic"])
                     if truth:
                         expected[name].append(statistic(signature, truth, scale, seeds, against)["statistic"])
+                    if label in own_change:
+                        change = {f: own_change[label][f] for f in gap if f in own_change[label]}
+                        own[name].append(statistic(signature, change, scale, seeds, against)["statistic"])
             rows.append({"seeds": n, "observation": label, "kind": "null" if is_null else "twin",
-                         "subsets": len(subsets), "statistics": values, "expected": expected})
+                         "subsets": len(subsets), "statistics": values, "expected": expected,
+                         **({"own_packing": own} if label in own_change else {})})
     summary = [summary_row(rows, n, name, critical_of(args.critical, len(effects), n)) for n in args.seeds
                for name in effects]
     for row in summary:
@@ -158,7 +200,13 @@ def main(argv: list[str] | None = None) -> dict:
               f"{100 * row['family_false_alarm']:.1f} %, stated {100 * FALSE_ALARM:.0f} %); on the twins "
               + ", ".join(f"{k} {100 * v:.0f} % (predicted {100 * row['predicted'][k]:.0f} %)"
                           for k, v in row["power"].items())
-              + f"; largest gap-free statistic {row['largest_null']:.2f} against {row['critical']:.2f}")
+              + f"; largest gap-free statistic {row['largest_null']:.2f} against {row['critical']:.2f}"
+              + "".join(f"; {k}: median {row['twin_median'][k]:.2f}, expected {e:.2f} from the signature, "
+                        f"{row['own_packing_median'][k]:.2f} from its own packing's change (predicted "
+                        f"{100 * row['predicted_own_packing'][k]:.0f} %)"
+                        + (f", from the other packings' changes {100 * row['predicted_across_packings'][k]:.0f} %"
+                           if k in row["predicted_across_packings"] else "")
+                        for k, e in row["expected_median"].items() if k in row["own_packing_median"]))
     test = ("along the signature" if args.along_signature else "orthogonal to the nuisance change") \
         + (", Cantelli's bound" if args.critical == "cantelli" else ", Student's t")
     report = {"case": model.case.name, "packings": args.packings, "twin_seeds": args.twin_seeds,

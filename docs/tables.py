@@ -488,9 +488,7 @@ def false_alarm_table() -> str:
     for path in sorted(RESULTS.glob("false-alarm-*.json")):
         f = load(path)
         for r in f["summary"]:
-            predicted = r.get("predicted", {})
-            power = ", ".join(f"{k} {100 * v:.0f} %" + (f" (predicted {100 * predicted[k]:.0f} %)" if k in predicted else "")
-                              for k, v in r["power"].items()) or "-"
+            power = ", ".join(f"{k} {100 * v:.0f} %" + _predicted(r, k) for k, v in r["power"].items()) or "-"
             critical = r.get("critical", f.get("critical"))
             largest = f"{r['largest_null']:.2f} ({critical:.2f})" if "largest_null" in r else f"- ({critical:.2f})"
             family = f"; {100 * r['family_false_alarm']:.1f} %" if "family_false_alarm" in r else ""
@@ -499,6 +497,17 @@ def false_alarm_table() -> str:
                         f"{100 * r['false_alarm']:.1f} % ({100 * f['stated_rate_per_test']:.1f} %{family}) | "
                         f"{largest} | {power} | {stamp(f)} |")
     return "\n".join(rows)
+
+
+PREDICTED = {"predicted": "predicted", "predicted_own_packing": "from its own packing's change",
+             "predicted_across_packings": "from the other packings' changes"}
+
+
+def _predicted(row: dict, twin: str) -> str:
+    """' (predicted P %; from its own packing's change Q %; from the other packings' changes
+    R %)': the chances a false-alarm file records for a twin (benchmarks/gap_false_alarm.py)."""
+    parts = [f"{words} {100 * row[key][twin]:.0f} %" for key, words in PREDICTED.items() if twin in row.get(key, {})]
+    return f" ({'; '.join(parts)})" if parts else ""
 
 
 def by_part_table() -> str:

@@ -37,32 +37,60 @@ def test_the_effects_own_test_sees_it_from_where_the_gap_along_it_reaches_the_cr
     assert unseen["test_detectable_strength"] is None and unseen["test_fraction_of_range"] is None
 
 
-def test_the_chance_its_test_passes_is_the_noncentral_t_law_of_the_statistic():
-    """Gaussian packings whose 100 features move together (one factor, as a strong packing
-    raises every peak, plus a tenth as much of each feature's own), 5 seeds and an observation
-    shifted along the factor by the noncentrality that POWER needs: the matched test of
-    tidem/gap/evidence.py passes on POWER of 4,000 draws within three binomial standard
-    deviations (0.019), and on 1 % (its false-alarm rate, one test) with no shift. The features'
-    spread along the factor, 0.4 x 10 = 4, keeps the floor max(1, S) and the clip at 4 away."""
-    rng = np.random.default_rng(7)
-    features, seeds, draws, spread = 100, 5, 4000, 0.4
+def _matched_passes(shift: float, shift_spread: float, critical: float, seeds: int, draws: int,
+                    rng: np.random.Generator) -> float:
+    """The share of `draws` Gaussian observations on which the matched test of
+    tidem/gap/evidence.py passes: 100 features that move together (one factor, as a strong
+    packing raises every peak, plus a tenth as much of each feature's own), `seeds` seeds, the
+    observation shifted along the factor by `shift` plus a normal draw of sd `shift_spread`
+    (both in units of the spread along the factor, sqrt(1 + 1/n) in: the statistic's units).
+    The features' spread along the factor, 0.4 x 10 = 4, keeps the floor max(1, S) and the
+    clip at 4 away."""
+    features, spread = 100, 0.4
     keys = [f"f{j}" for j in range(features)]
     scale = dict.fromkeys(keys, 1.0)
+    factor_sd = spread * np.sqrt(1 + 1 / seeds) * np.sqrt(features)   # sigma along u
+    signature = Signature([0.0, 1.0], [dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 1.0)])
+    passed = 0
+    for _ in range(draws):
+        common = rng.normal(size=(seeds + 1, 1)) * spread
+        own = rng.normal(size=(seeds + 1, features)) * spread / 10
+        values = common + own   # seeds 0..n-1, then the observation
+        runs = [dict(zip(keys, row)) for row in values[:seeds]]
+        mean = values[:seeds].mean(axis=0)
+        moved = (shift + shift_spread * rng.normal()) * factor_sd / np.sqrt(features)
+        gap = dict(zip(keys, values[seeds] + moved - mean))
+        passed += statistic(signature, gap, scale, runs)["statistic"] > critical
+    return passed / draws
+
+
+def test_the_chance_its_test_passes_is_the_noncentral_t_law_of_the_statistic():
+    """With 5 seeds and an observation shifted by the noncentrality that POWER needs, the
+    matched test passes on POWER of 4,000 draws within three binomial standard deviations
+    (0.019), and on 1 % (its false-alarm rate, one test) with no shift."""
+    rng = np.random.default_rng(7)
+    seeds, draws = 5, 4000
     critical = matched_critical(0.01, 1, seeds)
-    factor_sd = spread * np.sqrt(1 + 1 / seeds) * np.sqrt(features)   # sigma along u, sqrt(1 + 1/n) in
     for chance, shift in ((POWER, statistic_for_chance(POWER, critical, seeds)), (0.01, 0.0)):
-        signature = Signature([0.0, 1.0], [dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 1.0)])
-        passed = 0
-        for _ in range(draws):
-            common = rng.normal(size=(seeds + 1, 1)) * spread
-            own = rng.normal(size=(seeds + 1, features)) * spread / 10
-            values = common + own   # seeds 0..4, then the observation
-            runs = [dict(zip(keys, row)) for row in values[:seeds]]
-            mean = values[:seeds].mean(axis=0)
-            gap = dict(zip(keys, values[seeds] + shift * factor_sd / np.sqrt(features) - mean))
-            passed += statistic(signature, gap, scale, runs)["statistic"] > critical
-        assert passed / draws == pytest.approx(chance, abs=3 * np.sqrt(chance * (1 - chance) / draws))
+        passed = _matched_passes(shift, 0.0, critical, seeds, draws, rng)
+        assert passed == pytest.approx(chance, abs=3 * np.sqrt(chance * (1 - chance) / draws))
     assert pass_chance(critical, critical, seeds) == pytest.approx(0.5, abs=0.1)
+
+
+def test_an_effect_that_varies_from_packing_to_packing_is_seen_less_often_as_the_law_says():
+    """The effect's own change drawn anew for each observation, with a spread of twice the
+    seeds' (in the statistic's units), at the noncentrality that gives POWER with no spread:
+    the test passes on pass_chance(..., effect_spread=2) of 4,000 draws (0.70) within three
+    binomial standard deviations (0.022), below POWER; with no spread the law is the plain one."""
+    rng = np.random.default_rng(11)
+    seeds, draws, spread = 5, 4000, 2.0
+    critical = matched_critical(0.01, 1, seeds)
+    shift = statistic_for_chance(POWER, critical, seeds)
+    chance = pass_chance(shift, critical, seeds, effect_spread=spread)
+    assert chance < POWER - 0.08
+    assert pass_chance(shift, critical, seeds, effect_spread=0.0) == pytest.approx(POWER)
+    passed = _matched_passes(shift, spread, critical, seeds, draws, rng)
+    assert passed == pytest.approx(chance, abs=3 * np.sqrt(chance * (1 - chance) / draws))
 
 
 def test_an_effect_is_seen_with_the_stated_chance_from_where_its_statistic_reaches_that_noncentrality():

@@ -54,11 +54,18 @@ NAME_STEP = 10   # every tenth strength of the grid is tried for a confident nam
 POWER = 0.8      # the chance of passing at which an effect counts as seen by its own test
 
 
-def pass_chance(expected: float, critical: float, seeds: int) -> float:
+def pass_chance(expected: float, critical: float, seeds: int, effect_spread: float = 0.0) -> float:
     """The chance that an effect's own test passes on an observation whose statistic would
     be `expected` without the packing scatter (module docstring): the noncentral Student's t
-    with seeds - 1 degrees of freedom and noncentrality `expected`, beyond `critical`."""
-    return float(stats.nct.sf(critical, seeds - 1, expected))
+    with seeds - 1 degrees of freedom and noncentrality `expected`, beyond `critical`.
+
+    effect_spread: how far the effect's own change along the test's direction varies from
+    packing to packing, in the statistic's units (the effect acts more on some packings than
+    on others; 0: as on the signature's packing). With r = sqrt(1 + effect_spread^2) the
+    gap along it has r times the seeds' spread, which S does not see: t / r follows the
+    noncentral t with noncentrality expected / r."""
+    ratio = float(np.hypot(1.0, effect_spread))
+    return float(stats.nct.sf(critical / ratio, seeds - 1, expected / ratio))
 
 
 def statistic_for_chance(chance: float, critical: float, seeds: int) -> float:
