@@ -2,8 +2,8 @@
 
     python benchmarks/gap_power_twins.py [--case CASE] --effect wall_friction --strength 35
         --twin-seeds 1000 1001 ... [--null-seeds 1001 1002 ...] [--engine tidem|yade]
-        [--effects NAME ...] [--seeds 5] [--noise 0.02] [--confirm N] --work DIR [--cache DIR] [--jobs 2]
-        [--out FILE]
+        [--effects NAME ...] [--seeds 5] [--noise 0.02] [--confirm N] [--effect-seeds K] --work DIR
+        [--cache DIR] [--jobs 2] [--out FILE]
 
 Each twin (tidem/gap/twin.py make_twin: the effect at --strength on a packing seed of
 --twin-seeds, made by --engine) and each null twin (no effect, on a seed of --null-seeds) is
@@ -14,7 +14,8 @@ every diagnosis rests on the same seeds, signatures and power table. A twin's pa
 drawn anew for each seed, as a user's sample is: the share of twins whose effect's own test
 passes is the test's power at that strength, set beside the chance the power table states
 at the top of the effect's range (`test_chance_at_top`, tidem/gap/power.py; stated only for
-a strength at the top), and the null twins' passes of any effect's test are false alarms.
+a strength at the top; with --effect-seeds K, from the effect's size on K packings), and the
+null twins' passes of any effect's test are false alarms.
 Twins found in DIR are kept, and every run is in the cache, so a run that stops resumes.
 Written to --out (default docs/results/twin-power-<engine>-<case>.json).
 """
@@ -57,6 +58,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--noise", type=float, default=NOISE)
     parser.add_argument("--confirm", type=int, default=CONFIRM, help="confirming runs per diagnosis")
+    parser.add_argument("--effect-seeds", type=int, default=1,
+                        help="each effect's top run on this many of the seeds, for its size across packings")
     parser.add_argument("--work", type=Path, required=True)
     parser.add_argument("--cache", type=Path, help="the model's run cache (default WORK/runs)")
     parser.add_argument("--jobs", type=int, default=2)
@@ -79,7 +82,8 @@ def main(argv: list[str] | None = None) -> dict:
             make_twin(data, overrides, folder, truth, seed=seed, noise=args.noise, cache=cache,
                       jobs=args.jobs, engine=args.engine)
         diagnosis = diagnose(data, folder / "observed.toml", args.work / f"diagnosis_{kind}_{seed}", None, args.effects,
-                             args.seeds, args.noise, args.jobs, None, cache, confirm=args.confirm, probes=False)
+                             args.seeds, args.noise, args.jobs, None, cache, confirm=args.confirm, probes=False,
+                             effect_seeds=args.effect_seeds)
         rows.append(twin_row(diagnosis, args.effect, seed, kind))
         power = diagnosis["power"][args.effect]
         print(f"{kind} on packing {seed}: {args.effect}'s test {rows[-1]['statistics'][args.effect]:.2f} against "
@@ -88,7 +92,7 @@ def main(argv: list[str] | None = None) -> dict:
     nulls = [r for r in rows if r["kind"] == "null"]
     report = {"case": case.name, "engine": args.engine, "effect": args.effect, "strength": args.strength,
               "range": [off, high], "effects": list(rows[0]["statistics"]), "seeds": args.seeds, "noise": args.noise,
-              "confirm": args.confirm,
+              "confirm": args.confirm, "effect_seeds": args.effect_seeds,
               "twins": rows, "power": power,
               "passed": sum(r["passed"][args.effect] for r in twins), "of": len(twins),
               "predicted_chance": power["test_chance_at_top"] if args.strength == high else None,

@@ -627,7 +627,8 @@ def power_twins_table() -> str:
         chance = "-" if b["predicted_chance"] is None else _share(b["predicted_chance"])
         rows = [f"{b['case']}, twins made by {b['engine']}, {b['effect']} at {b['strength']:g} "
                 f"({_share((b['strength'] - off) / (high - off))} of its range), {len(b['effects'])} registered "
-                f"effects, {b['seeds']} seeds, no probes, {_confirming(b)}, measured {stamp(b)}: **its test passed on "
+                f"effects, {b['seeds']} seeds, no probes, {_confirming(b)}{_across(b)}, measured {stamp(b)}: **its test "
+                f"passed on "
                 f"{b['passed']} of "
                 f"{b['of']} twins** (the power table's chance {chance})"
                 + (f"; null twins with any effect's test passed: {b['null_false_alarms']} of {b['null_twins']}"
@@ -644,6 +645,16 @@ def power_twins_table() -> str:
                         f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         parts.append("\n".join(rows))
     return "\n\n".join(parts) or "(no power check on twins measured yet)"
+
+
+def _across(b: dict) -> str:
+    """', the chance from the effect's size on K packings (R x the signature's, varying by V %)'
+    for a twin-power file whose diagnoses ran each effect's top run on K > 1 seeds."""
+    across = (b.get("power") or {}).get("effect_across_packings")
+    if not across:
+        return ""
+    return (f", the chance from the effect's size on {across['packings']} packings ({across['ratio']:.2f} x the "
+            f"signature's, varying by {100 * across['variation']:.0f} %)")
 
 
 def _confirming(b: dict) -> str:

@@ -192,3 +192,41 @@ def test_a_twin_just_above_an_effects_detectable_strength_is_seen(cache, tmp_pat
                  jobs=2, confirm=1)
     assert d["gap_calibration"] >= d["significance_threshold"], (truth, d["gap_calibration"], d["significance_threshold"])
     assert d["tests"]["wall_friction"]["passed"], (truth, d["tests"])
+
+
+def test_effect_seeds_beyond_the_scatters_seeds_is_refused_before_any_run(tmp_path):
+    """--effect-seeds takes 1 to --seeds packings: asking for more fails at once, naming the
+    option and its range, before any simulation (the cache stays empty)."""
+    from tidem.case import CaseError
+    box = RunSpec(BASE).case().box
+    for sigma in (20, 40):
+        pd.DataFrame({"shear_strain": [0.0, 0.01], "shear_stress": [0.0, 1e3 * sigma],
+                      "normal_disp": [0.0, 0.0]}).to_csv(tmp_path / f"observed_sigma_{sigma}.csv", index=False)
+    (tmp_path / "observed.toml").write_text(
+        f"box_length = {box.length}\nbox_width = {box.width}\n"
+        + "".join(f'[[curve]]\nsigma_kpa = {s}\nfile = "observed_sigma_{s}.csv"\n' for s in (20, 40)))
+    with pytest.raises(CaseError, match=r"--effect-seeds 4: 1 to the 3 packing seeds"):
+        diagnose(BASE, tmp_path / "observed.toml", tmp_path / "diagnosis", effect_names=["wall_friction"], seeds=3,
+                 cache=tmp_path / "runs", effect_seeds=4)
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+@pytest.mark.slow  # 7 min here beside two other runs (some 8 tiny runs)
+def test_an_effects_size_on_several_packings_enters_its_power(cache, tmp_path):
+    """With effect_seeds 2, wall friction's top run is made on the second seed too: its power
+    row states the effect's own-test statistic on both packings (the signature's first, the
+    same as its test's statistic at the top of the range), their ratio and variation, and the
+    chance at the top is the law's for that ratio and spread."""
+    from tidem.gap.power import pass_chance
+    index = make_twin(BASE, {}, tmp_path / "twin", {"effect": "none"}, noise=0.02, cache=cache, jobs=2)
+    d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=["wall_friction"], seeds=3, noise=0.02,
+                 cache=cache, jobs=2, confirm=0, probes=False, effect_seeds=2)
+    row = d["power"]["wall_friction"]
+    across = row["effect_across_packings"]
+    assert across["packings"] == 2 and len(across["statistics"]) == 2
+    first, second = across["statistics"]
+    assert across["ratio"] == pytest.approx((first + second) / 2 / first)
+    assert row["test_statistic_at_top"] == pytest.approx(across["ratio"] * first, rel=1e-6)
+    spread = across["variation"] * abs(row["test_statistic_at_top"])
+    assert row["test_chance_at_top"] == pytest.approx(
+        pass_chance(row["test_statistic_at_top"], row["test_critical"], 3, effect_spread=spread))

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from tidem.gap.evidence import matched_critical, statistic
-from tidem.gap.power import POWER, detectable_strength, pass_chance, power_text, statistic_for_chance
+from tidem.gap.power import (POWER, across_packings, chances, detectable_strength, pass_chance, power_text,
+                              statistic_for_chance)
 from tidem.gap.which import Signature
 
 SCALE = {"peak@10": 1e3, "peak@20": 1e3}
@@ -109,6 +110,30 @@ def test_an_effect_is_seen_with_the_stated_chance_from_where_its_statistic_reach
     top = f"the chance at the range's top {100 * hard['test_chance_at_top']:.0f} %"
     assert power_text(hard) == f"not within its range ({top})"
     assert power_text(power).startswith(f"from {power['test_strength_for_power']:.4g} (")
+
+
+def test_an_effect_measured_on_several_packings_sets_the_expected_statistic_and_its_spread():
+    """Three packings whose own tests give 4, 2 and 3 (the signature's packing first): on
+    average the effect is 3 / 4 of the signature's, varying by sd 1 over mean 3. On the
+    linear signature (statistic 5 sqrt(2) s up to s = 0.4) that ratio moves the test-detectable
+    strength at a critical value of 2 from 0.283 to 0.283 / 0.75 = 0.377 and the chance at the
+    top to the law's with that spread."""
+    across = across_packings([4.0, 2.0, 3.0])
+    assert across["packings"] == 3 and across["ratio"] == pytest.approx(0.75)
+    assert across["variation"] == pytest.approx(1.0 / 3.0)
+    assert across_packings([4.0]) == {"packings": 1, "statistics": [4.0], "ratio": 1.0, "variation": 0.0}
+    test = {"spread": 2.0, "critical": 2.0, "seeds": 5}
+    plain = detectable_strength(LINEAR, SCALE, threshold=2.0, test=test)
+    scaled = detectable_strength(LINEAR, SCALE, threshold=2.0, test={**test, "across_packings": across})
+    assert plain["test_detectable_strength"] == pytest.approx(2.0 / (5 * 2 ** 0.5), abs=1 / 400)
+    assert scaled["test_detectable_strength"] == pytest.approx(2.0 / (0.75 * 5 * 2 ** 0.5), abs=1 / 400)
+    top = 0.75 * 4 * 2 ** 0.5 / 2
+    assert scaled["test_statistic_at_top"] == pytest.approx(top)
+    assert scaled["test_chance_at_top"] == pytest.approx(pass_chance(top, 2.0, 5, effect_spread=top / 3.0))
+    assert scaled["effect_across_packings"] == across and "effect_across_packings" not in plain
+    assert "from its change on 3 packings, 0.75 x the signature's on average, varying by 33 %" in power_text(scaled)
+    # where the effect varies, the chance stays below that of a noncentrality 1 / v being positive
+    assert chances(np.array([1e6]), 2.5, 5, 0.5)[0] == pytest.approx(pass_chance(2.0, 0.0, 5), abs=1e-4)
 
 
 def test_an_effect_is_named_with_confidence_only_where_it_is_told_from_its_alternatives():

@@ -48,7 +48,7 @@ def _diagnose(args) -> int:
     d = diagnose(case_data(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
                  args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet),
                  nuisance=args.nuisance, nuisance_evaluations=args.nuisance_evaluations,
-                 probes=not args.no_probes)
+                 probes=not args.no_probes, effect_seeds=args.effect_seeds)
     if d["nuisance"]:
         fitted = ", ".join(f"{n} = {p['value']:.4g} +- {p['std']:.2g} (range {p['bounds'][0]:g} to {p['bounds'][1]:g})"
                            for n, p in d["nuisance"]["parameters"].items())
@@ -161,6 +161,9 @@ def add_gap_parser(sub) -> None:
     diag.add_argument("--case", help="base case TOML (default: the embedded quick soil case)")
     diag.add_argument("--out", required=True, help="folder for diagnosis.json, where.csv, ranking.csv, report.html")
     diag.add_argument("--cache", help="run cache (default OUT/runs)")
+    diag.add_argument("--effect-seeds", type=int, default=1, metavar="K",
+                      help="each effect's top run also on the next K - 1 seeds, for its size across packings in "
+                           "the power table (default 1: the signature's packing alone; K - 1 more runs per effect)")
     _common(diag)
     diag.set_defaults(func=_diagnose)
     val = actions.add_parser("validate", help="twins of every effect, a null and an unregistered one, diagnosed blind")

@@ -21,7 +21,9 @@
    predicted shares are fitted jointly and confirmed by one run with both on; the verdict names the
    pair ("a + b") when it explains MIN_EXPLAINED.
 6. Power: per effect, the smallest strength this case and seed count tells from the packing
-   scatter, from its signature (tidem/gap/power.py).
+   scatter, from its signature (tidem/gap/power.py); with effect_seeds K > 1, each effect's
+   top run is also made on the next K - 1 seeds, and its size and spread over those packings
+   enter the chance its test passes.
 Before all of it, optionally, nuisance parameters (tidem/gap/nuisance.py) are fitted on the
 calibration normal stresses and every model run uses them; where the observed index states a
 specimen's void ratio (or dry density) and height, every model run of that normal stress
@@ -57,12 +59,12 @@ import pandas as pd
 from tidem.case import RANGES, CaseError
 from tidem.gap.effects import effects_for
 from tidem.gap.evidence import (SEPARATION, consistent_verdict, matched_tests, needed_difference, null_exceedances,
-                                separation, when_true_differences)
+                                separation, statistic, when_true_differences)
 from tidem.gap.features import features_of
 from tidem.gap.model import ModelRuns
 from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import acting_parts, by_part, verdict_sentence
-from tidem.gap.power import power_table
+from tidem.gap.power import across_packings, power_table
 from tidem.gap.probes import probe_signature, probe_truth_fits, probes_for
 from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
@@ -172,7 +174,7 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
              effect_names: list[str] | None = None, seeds: int = SEEDS, noise: float = 0.0,
              jobs: int | None = None, scheduler: str | None = None, cache: str | Path | None = None,
              confirm: int = CONFIRM, progress=None, nuisance: list[str] | None = None,
-             nuisance_evaluations: int = EVALUATIONS, probes: bool = True) -> dict:
+             nuisance_evaluations: int = EVALUATIONS, probes: bool = True, effect_seeds: int = 1) -> dict:
     """Diagnose the observed curves (observed index, tidem/sweep/calibrate.py) against the
     case; writes OUT/diagnosis.json, OUT/where.csv, OUT/ranking.csv and the report
     (tidem/gap/report.py); returns the diagnosis. Runs are cached in `cache` (default
@@ -182,7 +184,9 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     section.key=lo:hi ...; tidem/gap/nuisance.py), the diagnosis then run on the fitted model.
     probes: simulate the unregistered changes (tidem/gap/probes.py) that the leading effect
     must be told apart from (each side on every seed; those that set a nuisance key or
-    a stated specimen's key, or that the case's box cannot hold, are left out: `probes_left_out`)."""
+    a stated specimen's key, or that the case's box cannot hold, are left out: `probes_left_out`).
+    effect_seeds: the packings (the base seed and the next ones, at most `seeds`) each effect's
+    top-strength run is made on, for its size across packings in the power table."""
     out = Path(out)
     observed = read_observed(observed_path)
     fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
@@ -203,6 +207,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         raise CaseError("every observed normal stress is held out: nothing to diagnose on")
     if not 3 <= seeds <= 20:
         raise CaseError(f"--seeds {seeds}: the scatter and its null gaps need 3 to 20 packing seeds")
+    if not 1 <= effect_seeds <= seeds:
+        raise CaseError(f"--effect-seeds {effect_seeds}: 1 to the {seeds} packing seeds of the scatter")
     if not 0.0 <= noise < 1.0:
         raise CaseError(f"--noise {noise}: a fraction of the peak in [0, 1)")
     effects = effects_for(plain.case, effect_names)
@@ -227,10 +233,12 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     # 1. scatter, signatures and the unregistered changes: one batch of runs
     signature_runs = [(effects[n].overrides(x), seed0) for n in effects for x in probe_strengths[n]]
     signature_runs.append((nuisance_change(model.case), seed0))
+    top_runs = [(effects[n].overrides(probe_strengths[n][-1]), s) for n in effects for s in seed_list[1:effect_seeds]]
     change_runs = [(o, s) for probe in changes.values() for o in probe.settings() for s in seed_list]
-    curves = model.curves([({}, s) for s in seed_list] + signature_runs + change_runs)
+    curves = model.curves([({}, s) for s in seed_list] + signature_runs + top_runs + change_runs)
     per_seed, probe_curves = curves[:seeds], curves[seeds:seeds + len(signature_runs)]
-    change_curves = iter(curves[seeds + len(signature_runs):])
+    top_curves = iter(curves[seeds + len(signature_runs):seeds + len(signature_runs) + len(top_runs)])
+    change_curves = iter(curves[seeds + len(signature_runs) + len(top_runs):])
     states = state_rows(observed, {s: [run[s].attrs["sample"] for run in per_seed] for s in sigmas})
     sets = {"calibration": calibration, "holdout": holdout}
     length = model.case.box.length
@@ -265,6 +273,13 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     ranking.sort(key=lambda r: -r["predicted_explained_fraction"])
     against = [feature_change(model.features(probe_curves[-1], calibration), base_cal)]
     tests = matched_tests(signatures, gap_cal, cal["scale"], noisy, nulls, against=against)
+    if effect_seeds > 1:
+        for name in effects:  # the effect's change on each packing, along its own test
+            own = [signatures[name].changes[-1]] + [
+                feature_change(model.features(next(top_curves), calibration), model.features(per_seed[k], calibration))
+                for k in range(1, effect_seeds)]
+            tests[name]["across_packings"] = across_packings(
+                [statistic(signatures[name], change, cal["scale"], noisy, against)["statistic"] for change in own])
     significant = any_gap or any(t["passed"] for t in tests.values())
     for r in ranking:
         r["test_passed"] = tests[r["effect"]]["passed"]

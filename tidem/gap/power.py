@@ -22,10 +22,20 @@ freedom, and t = p / S follows the noncentral Student's t with n - 1 degrees of 
 noncentrality mu / sigma, for which the table's expected statistic stands in. So the chance
 that the test passes, given the expected statistic, is that law's tail beyond the critical
 value (pass_chance), and the effect is seen by its own test with the chance POWER from
-the smallest strength whose expected statistic reaches the noncentrality that gives it. Two
-things make the stated chance an upper bound: the signature is measured on one packing (its
-own scatter enters the expected statistic), and the floor max(1, S) and the clip at Z_CAP
-only lower t.
+the smallest strength whose expected statistic reaches the noncentrality that gives it. The
+floor max(1, S) and the clip at Z_CAP only lower t, so the chance is an upper bound there.
+
+The signature is measured on one packing, and an effect acts more on some packings than on
+others: on the mid-size soil case wall friction's change on other packings was some two
+thirds of the signature's (docs/gap-diagnosis.md). Measured on K packings (the effect's top
+run on K - 1 of the seeds as well, `gap diagnose --effect-seeds K`), the expected statistic
+is the signature's times the ratio of their mean statistic to the signature's, and their
+spread over that mean (the variation v) enters the law: an observation's gap along u has
+sigma_tot = sigma sqrt(1 + (v mu / sigma)^2), which S does not see, so t / r with r =
+sigma_tot / sigma follows the noncentral t with noncentrality mu / sigma_tot (pass_chance's
+effect_spread). Then the chance no longer grows to 1 with the strength: where the effect
+varies by v, it stays below the chance that a noncentral t of noncentrality 1 / v is
+positive.
 
 A confident name needs more (tidem/gap/diagnose.py): the overall index at the threshold,
 the matched test passed and the observation told from every alternative (tidem/gap/evidence.py
@@ -66,6 +76,24 @@ def pass_chance(expected: float, critical: float, seeds: int, effect_spread: flo
     noncentral t with noncentrality expected / r."""
     ratio = float(np.hypot(1.0, effect_spread))
     return float(stats.nct.sf(critical / ratio, seeds - 1, expected / ratio))
+
+
+def chances(expected: np.ndarray, critical: float, seeds: int, variation: float = 0.0) -> np.ndarray:
+    """pass_chance of every expected statistic of an array, the effect's spread across
+    packings `variation` times its mean (the statistic) at each."""
+    ratio = np.hypot(1.0, variation * np.asarray(expected, dtype=float))
+    return stats.nct.sf(critical / ratio, seeds - 1, np.asarray(expected, dtype=float) / ratio)
+
+
+def across_packings(statistics: list[float]) -> dict:
+    """The effect's size on several packings (its own test's statistic of its change on each,
+    the signature's packing first): the ratio of their mean to the signature's, and their
+    spread over that mean (0 with one packing), for detectable_strength."""
+    values = np.asarray(statistics, dtype=float)
+    mean = float(values.mean())
+    spread = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+    return {"packings": len(values), "statistics": values.tolist(),
+            "ratio": mean / values[0] if values[0] else 1.0, "variation": spread / abs(mean) if mean else 0.0}
 
 
 def statistic_for_chance(chance: float, critical: float, seeds: int) -> float:
@@ -126,7 +154,9 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
     strength and the gap index the effect makes at the top of its range; with the effect's
     matched test (its "spread", "critical" and "seeds"), also the test-detectable strength, the
     chance its test passes at the range's top and the strength from which it passes with the
-    chance POWER; with the alternatives (name: (signature, scaled loss difference needed), the
+    chance POWER (with the test's "across_packings", the effect's size on several packings:
+    the signature's statistic times their ratio, their variation as the effect's spread at
+    each strength); with the alternatives (name: (signature, scaled loss difference needed), the
     seeds' noisy features for the spread along each difference), also the nameable strength."""
     keys = [k for k in scale if np.isfinite(scale[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     s = np.array([scale[k] for k in keys])
@@ -139,15 +169,17 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
            "fraction_of_range": None if strength is None else (strength - off) / (high - off),
            "gap_index_at_top": float(index[-1]), "threshold": threshold}
     if test is not None and np.linalg.norm(z[-1]) > 0:
-        statistic = along(z, test_direction(test, keys, z[-1])) / max(1.0, test["spread"])
+        across = test.get("across_packings") or {"ratio": 1.0, "variation": 0.0}
+        statistic = across["ratio"] * along(z, test_direction(test, keys, z[-1])) / max(1.0, test["spread"])
+        chance = chances(statistic, test["critical"], test["seeds"], across["variation"])
         seen = _first_above(grid, statistic, test["critical"])
-        sure = _first_above(grid, statistic, statistic_for_chance(POWER, test["critical"], test["seeds"]))
+        sure = _first_above(grid, chance, POWER)
         row.update(test_detectable_strength=seen,
                    test_fraction_of_range=None if seen is None else (seen - off) / (high - off),
                    test_statistic_at_top=float(statistic[-1]), test_critical=test["critical"],
-                   test_chance_at_top=pass_chance(float(statistic[-1]), test["critical"], test["seeds"]),
-                   power=POWER, test_strength_for_power=sure,
-                   test_fraction_for_power=None if sure is None else (sure - off) / (high - off))
+                   test_chance_at_top=float(chance[-1]), power=POWER, test_strength_for_power=sure,
+                   test_fraction_for_power=None if sure is None else (sure - off) / (high - off),
+                   **({"effect_across_packings": across} if "across_packings" in test else {}))
     if alternatives is not None and np.linalg.norm(z[-1]) > 0:
         passes = index >= threshold
         if test is not None:
@@ -181,8 +213,13 @@ def nameable_text(row: dict) -> str:
 
 def power_text(row: dict) -> str:
     """A power row's strength from which the effect's own test passes with the chance POWER,
-    in words, with the chance at the range's top."""
+    in words, with the chance at the range's top (and the effect's size across packings, where
+    measured)."""
     at_top = f"the chance at the range's top {100 * row['test_chance_at_top']:.0f} %"
+    across = row.get("effect_across_packings")
+    if across:
+        at_top += (f"; from its change on {across['packings']} packings, {across['ratio']:.2f} x the signature's "
+                   f"on average, varying by {100 * across['variation']:.0f} %")
     if row["test_strength_for_power"] is None:
         return f"not within its range ({at_top})"
     return (f"from {row['test_strength_for_power']:.4g} ({100 * row['test_fraction_for_power']:.0f} % of its "
