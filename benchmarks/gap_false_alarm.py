@@ -92,10 +92,13 @@ def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dic
 
 
 def across_packings(twins: list[dict], name: str, critical: float, seeds: int) -> dict:
-    """Per twin, the chance its test passes predicted from the other twins' packings (two or
-    more with their own packing's change, the twin's own left out): the signature's statistic
-    scaled by their mean own-packing statistic over their mean expected one, with the spread
-    of their own-packing statistics as the effect's spread (pass_chance)."""
+    """Per twin of effect `name`, the chance its test passes predicted from the other twins'
+    packings (two or more with their own packing's change, the twin's own left out): the
+    signature's statistic scaled by their mean own-packing statistic over their mean expected
+    one, with the spread of their own-packing statistics as the effect's spread (pass_chance).
+    Only the twins' own effect: another effect's statistic on them is near 0, and a ratio of
+    near-zero means says nothing."""
+    twins = [r for r in twins if r["observation"].split("=")[0] == name]
     own = {r["observation"]: (np.median(r["own_packing"][name]), np.median(r["expected"][name]))
            for r in twins if "own_packing" in r}
     chances = {}

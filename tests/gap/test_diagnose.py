@@ -211,7 +211,7 @@ def test_effect_seeds_beyond_the_scatters_seeds_is_refused_before_any_run(tmp_pa
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
 
 
-@pytest.mark.slow  # 7 min here beside two other runs (some 8 tiny runs)
+@pytest.mark.slow  # 4 min here (some 8 tiny runs)
 def test_an_effects_size_on_several_packings_enters_its_power(cache, tmp_path):
     """With effect_seeds 2, wall friction's top run is made on the second seed too: its power
     row states the effect's own-test statistic on both packings (the signature's first, the

@@ -117,7 +117,7 @@ def test_an_effect_measured_on_several_packings_sets_the_expected_statistic_and_
     average the effect is 3 / 4 of the signature's, varying by sd 1 over mean 3. On the
     linear signature (statistic 5 sqrt(2) s up to s = 0.4) that ratio moves the test-detectable
     strength at a critical value of 2 from 0.283 to 0.283 / 0.75 = 0.377 and the chance at the
-    top to the law's with that spread."""
+    top to the law's with that spread; the gap index's detectable strength stays 0.2."""
     across = across_packings([4.0, 2.0, 3.0])
     assert across["packings"] == 3 and across["ratio"] == pytest.approx(0.75)
     assert across["variation"] == pytest.approx(1.0 / 3.0)
@@ -127,6 +127,7 @@ def test_an_effect_measured_on_several_packings_sets_the_expected_statistic_and_
     scaled = detectable_strength(LINEAR, SCALE, threshold=2.0, test={**test, "across_packings": across})
     assert plain["test_detectable_strength"] == pytest.approx(2.0 / (5 * 2 ** 0.5), abs=1 / 400)
     assert scaled["test_detectable_strength"] == pytest.approx(2.0 / (0.75 * 5 * 2 ** 0.5), abs=1 / 400)
+    assert scaled["detectable_strength"] == plain["detectable_strength"]
     top = 0.75 * 4 * 2 ** 0.5 / 2
     assert scaled["test_statistic_at_top"] == pytest.approx(top)
     assert scaled["test_chance_at_top"] == pytest.approx(pass_chance(top, 2.0, 5, effect_spread=top / 3.0))

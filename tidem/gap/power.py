@@ -28,8 +28,10 @@ floor max(1, S) and the clip at Z_CAP only lower t, so the chance is an upper bo
 The signature is measured on one packing, and an effect acts more on some packings than on
 others: on the mid-size soil case wall friction's change on other packings was some two
 thirds of the signature's (docs/gap-diagnosis.md). Measured on K packings (the effect's top
-run on K - 1 of the seeds as well, `gap diagnose --effect-seeds K`), the expected statistic
-is the signature's times the ratio of their mean statistic to the signature's, and their
+run on K - 1 of the seeds as well, `gap diagnose --effect-seeds K`), the test's expected
+statistic is the signature's times the ratio of their mean statistic to the signature's (so at
+the top of the range it is their mean; the gap index's detectable strength and the nameable
+strength stay the signature's packing's, an upper bound where the ratio is below 1), and their
 spread over that mean (the variation v) enters the law: an observation's gap along u has
 sigma_tot = sigma sqrt(1 + (v mu / sigma)^2), which S does not see, so t / r with r =
 sigma_tot / sigma follows the noncentral t with noncentrality mu / sigma_tot (pass_chance's
@@ -156,7 +158,7 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
     chance its test passes at the range's top and the strength from which it passes with the
     chance POWER (with the test's "across_packings", the effect's size on several packings:
     the signature's statistic times their ratio, their variation as the effect's spread at
-    each strength); with the alternatives (name: (signature, scaled loss difference needed), the
+    each strength; the gap index and the name stay the signature's own); with the alternatives (name: (signature, scaled loss difference needed), the
     seeds' noisy features for the spread along each difference), also the nameable strength."""
     keys = [k for k in scale if np.isfinite(scale[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     s = np.array([scale[k] for k in keys])
