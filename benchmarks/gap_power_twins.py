@@ -40,6 +40,8 @@ def twin_row(diagnosis: dict, effect: str, seed: int, kind: str) -> dict:
     return {"seed": seed, "kind": kind, "verdict": diagnosis["verdict"], "gap_calibration": diagnosis["gap_calibration"],
             "threshold": diagnosis["significance_threshold"], "ranked_first": lead.get("effect"),
             "fitted_strength": lead.get("strength") if lead.get("effect") == effect else None,
+            "fitted_strength_across_packings": lead.get("strength_across_packings") if lead.get("effect") == effect
+            else None,
             "gap_before": diagnosis["gap_before"], "gap_after": diagnosis["gap_after"],
             "statistics": {name: t["statistic"] for name, t in diagnosis["tests"].items()},
             "passed": {name: bool(t["passed"]) for name, t in diagnosis["tests"].items()},

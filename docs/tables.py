@@ -415,7 +415,10 @@ def validation_table() -> str:
             rows.append(f"| {t['twin']} | {_number(t['true_strength'])} | {t['verdict']} | "
                         f"{'-' if _ranking_only(v) and t['expected'] != 'no significant gap' else 'yes' if t['correct'] else 'no'} | "
                         f"{t.get('ranked_first') or '-'} | {_in_part(t)} | {t['gap_calibration']:.2f} | "
-                        f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
+                        f"{_number(t['fitted_strength'])}"
+                        + (f" ({_number(t['fitted_strength_across_packings'])})"
+                           if t.get("fitted_strength_across_packings") is not None else "")
+                        + f" | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         power = v.get("power") or {}
         if power:
             rows += ["", "| effect | told from the packing scatter from | of its range | gap index at the "
@@ -634,7 +637,8 @@ def power_twins_table() -> str:
                 + (f"; null twins with any effect's test passed: {b['null_false_alarms']} of {b['null_twins']}"
                    if b["null_twins"] else "") + ".", "",
                 f"| packing | twin | verdict | gap index (threshold) | {b['effect']}'s statistic (critical) | "
-                "largest other effect's statistic | strength fitted | held-out gap before / after |",
+                "largest other effect's statistic | strength fitted (with the effect at its mean size over the "
+                "packings) | held-out gap before / after |",
                 "|---|---|---|---|---|---|---|---|"]
         for t in b["twins"]:
             others = {k: v for k, v in t["statistics"].items() if k != b["effect"]}
@@ -642,7 +646,10 @@ def power_twins_table() -> str:
             rows.append(f"| {t['seed']} | {'effect' if t['kind'] == 'twin' else 'none'} | {t['verdict']} | "
                         f"{t['gap_calibration']:.2f} ({t['threshold']:.2f}) | {t['statistics'][b['effect']]:.2f} "
                         f"({t['critical']:.2f}) | {'-' if other is None else f'{other} {others[other]:.2f}'} | "
-                        f"{_number(t['fitted_strength'])} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
+                        f"{_number(t['fitted_strength'])}"
+                        + (f" ({_number(t['fitted_strength_across_packings'])})"
+                           if t.get("fitted_strength_across_packings") is not None else "")
+                        + f" | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         parts.append("\n".join(rows))
     return "\n\n".join(parts) or "(no power check on twins measured yet)"
 

@@ -216,7 +216,8 @@ def test_an_effects_size_on_several_packings_enters_its_power(cache, tmp_path):
     """With effect_seeds 2, wall friction's top run is made on the second seed too: its power
     row states the effect's own-test statistic on both packings (the signature's first, the
     same as its test's statistic at the top of the range), their ratio and variation, and the
-    chance at the top is the law's for that ratio and spread."""
+    chance at the top is the law's for that ratio and spread; the ranking gives the strength
+    fitted at the effect's mean size, within its range."""
     from tidem.gap.power import pass_chance
     index = make_twin(BASE, {}, tmp_path / "twin", {"effect": "none"}, noise=0.02, cache=cache, jobs=2)
     d = diagnose(BASE, index, tmp_path / "diagnosis", effect_names=["wall_friction"], seeds=3, noise=0.02,
@@ -227,6 +228,8 @@ def test_an_effects_size_on_several_packings_enters_its_power(cache, tmp_path):
     first, second = across["statistics"]
     assert across["ratio"] == pytest.approx((first + second) / 2 / first)
     assert row["test_statistic_at_top"] == pytest.approx(across["ratio"] * first, rel=1e-6)
+    off, high = RunSpec(BASE).case().wall.friction_deg, 35.0
+    assert all(off <= r["strength_across_packings"] <= high for r in d["ranking"]), d["ranking"]
     spread = across["variation"] * abs(row["test_statistic_at_top"])
     assert row["test_chance_at_top"] == pytest.approx(
         pass_chance(row["test_statistic_at_top"], row["test_critical"], 3, effect_spread=spread))

@@ -22,6 +22,17 @@ def test_a_gap_made_by_the_effect_is_explained_at_its_strength():
     assert fit["explained_fraction"] == pytest.approx(1.0, abs=1e-3)
 
 
+def test_an_effect_that_acts_half_as_much_on_other_packings_is_fitted_twice_as_strong():
+    """The gap the linear effect makes at 0.3 on its signature's packing, fitted with the
+    signature scaled to half its size (the effect's mean size over other packings, from
+    `gap diagnose --effect-seeds`), comes out at 0.6: the scaled signature there is that gap."""
+    signature = signature_of([0.0, 0.5, 1.0], [BASE, linear_effect(0.5), linear_effect(1.0)])
+    gap = {k: linear_effect(0.3)[k] - BASE[k] for k in BASE}
+    half = signature.scaled(0.5)
+    assert half.strengths == signature.strengths
+    assert fit_strength(half, gap, SCALE)["strength"] == pytest.approx(0.6, abs=1.0 / 400)
+
+
 def test_a_nonlinear_signature_is_followed_between_its_probes():
     quadratic = lambda s: {k: BASE[k] + (v - BASE[k]) * s for k, v in linear_effect(s).items()}  # change ~ s^2
     signature = signature_of([0.0, 0.5, 1.0], [BASE, quadratic(0.5), quadratic(1.0)])

@@ -23,7 +23,8 @@
 6. Power: per effect, the smallest strength this case and seed count tells from the packing
    scatter, from its signature (tidem/gap/power.py); with effect_seeds K > 1, each effect's
    top run is also made on the next K - 1 seeds, and its size and spread over those packings
-   enter the chance its test passes.
+   enter the chance its test passes; the ranking then also gives the strength fitted with the
+   signature scaled to that mean size (`strength_across_packings`).
 Before all of it, optionally, nuisance parameters (tidem/gap/nuisance.py) are fitted on the
 calibration normal stresses and every model run uses them; where the observed index states a
 specimen's void ratio (or dry density) and height, every model run of that normal stress
@@ -280,6 +281,9 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
                 for k in range(1, effect_seeds)]
             tests[name]["across_packings"] = across_packings(
                 [statistic(signatures[name], change, cal["scale"], noisy, against)["statistic"] for change in own])
+        for r in ranking:  # the strength fitted with the effect at its mean size over those packings
+            scaled = signatures[r["effect"]].scaled(tests[r["effect"]]["across_packings"]["ratio"])
+            r["strength_across_packings"] = fit_strength(scaled, gap_cal, cal["scale"])["strength"]
     significant = any_gap or any(t["passed"] for t in tests.values())
     for r in ranking:
         r["test_passed"] = tests[r["effect"]]["passed"]

@@ -37,6 +37,10 @@ class Signature:
         order = sorted(points)
         return Signature(order, [points[s] for s in order])
 
+    def scaled(self, factor: float) -> "Signature":
+        """The signature with every change times `factor` (its shape kept)."""
+        return Signature(list(self.strengths), [{k: factor * v for k, v in c.items()} for c in self.changes])
+
     def at(self, strength: float, keys: list[str]) -> np.ndarray:
         """The changes of `keys` at `strength`, linear between the probes."""
         return self.on_grid(np.array([strength]), keys)[0]
