@@ -18,8 +18,9 @@ statistic of the effect's change on its own packing (twin less that packing's ga
 where it falls short of the signature's, the effect acts less on that packing than on the
 case's seed; the rest of the twin's shortfall is its packing's scatter. From the other such
 twins' packings each twin also gets the chance predicted with the effect's mean size and
-spread over packings (across_packings, tidem/gap/power.py pass_chance's effect_spread). Over several twin packings the twin's own packing scatter is
-drawn too, as it is for a user's sample. The signatures are
+spread over packings (chances_from_other_packings, tidem/gap/power.py pass_chance's
+effect_spread). Over several twin packings the twin's own packing scatter is drawn too, as
+it is for a user's sample. The signatures are
 those of a diagnosis: the effect at PROBES of its range on the case's own seed. Noise of
 `--noise` x each curve's peak is added to every observation and seed, a fresh draw for each
 of three repeats. Runs come from the sweep cache `--cache` (a validation's OUT/runs), run there
@@ -69,7 +70,7 @@ def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dic
     predicts (expected) and, for a twin whose packing is among the gap-free ones, the median
     statistic of the effect's change on that packing alone (the twin less its packing's
     gap-free run, no noise) with the chance that statistic predicts, and the chance predicted
-    from the other twins' packings (across_packings)."""
+    from the other twins' packings (chances_from_other_packings)."""
     null = [r for r in rows if r["seeds"] == seeds and r["kind"] == "null"]
     twins = [r for r in rows if r["seeds"] == seeds and r["kind"] == "twin"]
     count = sum(r["subsets"] for r in null)
@@ -88,10 +89,10 @@ def summary_row(rows: list[dict], seeds: int, name: str, critical: float) -> dic
             "predicted_own_packing": {r["observation"]: float(np.mean([pass_chance(e, critical, seeds)
                                                                        for e in r["own_packing"][name]]))
                                       for r in twins if "own_packing" in r},
-            "predicted_across_packings": across_packings(twins, name, critical, seeds)}
+            "predicted_across_packings": chances_from_other_packings(twins, name, critical, seeds)}
 
 
-def across_packings(twins: list[dict], name: str, critical: float, seeds: int) -> dict:
+def chances_from_other_packings(twins: list[dict], name: str, critical: float, seeds: int) -> dict:
     """Per twin of effect `name`, the chance its test passes predicted from the other twins'
     packings (two or more with their own packing's change, the twin's own left out): the
     signature's statistic scaled by their mean own-packing statistic over their mean expected

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from tidem.gap.evidence import matched_critical, statistic
-from tidem.gap.power import (POWER, across_packings, chances, detectable_strength, pass_chance, power_text,
+from tidem.gap.power import (POWER, across_packings, detectable_strength, pass_chance, power_text,
                               statistic_for_chance)
 from tidem.gap.which import Signature
 
@@ -134,7 +134,7 @@ def test_an_effect_measured_on_several_packings_sets_the_expected_statistic_and_
     assert scaled["effect_across_packings"] == across and "effect_across_packings" not in plain
     assert "from its change on 3 packings, 0.75 x the signature's on average, varying by 33 %" in power_text(scaled)
     # where the effect varies, the chance stays below that of a noncentrality 1 / v being positive
-    assert chances(np.array([1e6]), 2.5, 5, 0.5)[0] == pytest.approx(pass_chance(2.0, 0.0, 5), abs=1e-4)
+    assert pass_chance(1e6, 2.5, 5, effect_spread=0.5e6) == pytest.approx(pass_chance(2.0, 0.0, 5), abs=1e-4)
 
 
 def test_an_effect_is_named_with_confidence_only_where_it_is_told_from_its_alternatives():

@@ -76,14 +76,12 @@ def pass_chance(expected: float, critical: float, seeds: int, effect_spread: flo
     on others; 0: as on the signature's packing). With r = sqrt(1 + effect_spread^2) the
     gap along it has r times the seeds' spread, which S does not see: t / r follows the
     noncentral t with noncentrality expected / r."""
-    ratio = float(np.hypot(1.0, effect_spread))
-    return float(stats.nct.sf(critical / ratio, seeds - 1, expected / ratio))
+    return float(_chances(expected, critical, seeds, effect_spread))
 
 
-def chances(expected: np.ndarray, critical: float, seeds: int, variation: float = 0.0) -> np.ndarray:
-    """pass_chance of every expected statistic of an array, the effect's spread across
-    packings `variation` times its mean (the statistic) at each."""
-    ratio = np.hypot(1.0, variation * np.asarray(expected, dtype=float))
+def _chances(expected, critical: float, seeds: int, effect_spread=0.0) -> np.ndarray:
+    """pass_chance of each expected statistic and spread (numbers or arrays)."""
+    ratio = np.hypot(1.0, effect_spread)
     return stats.nct.sf(critical / ratio, seeds - 1, np.asarray(expected, dtype=float) / ratio)
 
 
@@ -158,8 +156,9 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
     chance its test passes at the range's top and the strength from which it passes with the
     chance POWER (with the test's "across_packings", the effect's size on several packings:
     the signature's statistic times their ratio, their variation as the effect's spread at
-    each strength; the gap index and the name stay the signature's own); with the alternatives (name: (signature, scaled loss difference needed), the
-    seeds' noisy features for the spread along each difference), also the nameable strength."""
+    each strength; the gap index and the name stay the signature's own); with the
+    alternatives (name: (signature, scaled loss difference needed), the seeds' noisy
+    features for the spread along each difference), also the nameable strength."""
     keys = [k for k in scale if np.isfinite(scale[k]) and all(np.isfinite(c.get(k, np.nan)) for c in signature.changes)]
     s = np.array([scale[k] for k in keys])
     off, high = signature.strengths[0], signature.strengths[-1]
@@ -173,7 +172,7 @@ def detectable_strength(signature: Signature, scale: dict, threshold: float, tes
     if test is not None and np.linalg.norm(z[-1]) > 0:
         across = test.get("across_packings") or {"ratio": 1.0, "variation": 0.0}
         statistic = across["ratio"] * along(z, test_direction(test, keys, z[-1])) / max(1.0, test["spread"])
-        chance = chances(statistic, test["critical"], test["seeds"], across["variation"])
+        chance = _chances(statistic, test["critical"], test["seeds"], across["variation"] * np.abs(statistic))
         seen = _first_above(grid, statistic, test["critical"])
         sure = _first_above(grid, chance, POWER)
         row.update(test_detectable_strength=seen,
