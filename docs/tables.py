@@ -415,10 +415,7 @@ def validation_table() -> str:
             rows.append(f"| {t['twin']} | {_number(t['true_strength'])} | {t['verdict']} | "
                         f"{'-' if _ranking_only(v) and t['expected'] != 'no significant gap' else 'yes' if t['correct'] else 'no'} | "
                         f"{t.get('ranked_first') or '-'} | {_in_part(t)} | {t['gap_calibration']:.2f} | "
-                        f"{_number(t['fitted_strength'])}"
-                        + (f" ({_number(t['fitted_strength_across_packings'])})"
-                           if t.get("fitted_strength_across_packings") is not None else "")
-                        + f" | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
+                        f"{_fitted(t)} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         power = v.get("power") or {}
         if power:
             rows += ["", "| effect | told from the packing scatter from | of its range | gap index at the "
@@ -646,10 +643,7 @@ def power_twins_table() -> str:
             rows.append(f"| {t['seed']} | {'effect' if t['kind'] == 'twin' else 'none'} | {t['verdict']} | "
                         f"{t['gap_calibration']:.2f} ({t['threshold']:.2f}) | {t['statistics'][b['effect']]:.2f} "
                         f"({t['critical']:.2f}) | {'-' if other is None else f'{other} {others[other]:.2f}'} | "
-                        f"{_number(t['fitted_strength'])}"
-                        + (f" ({_number(t['fitted_strength_across_packings'])})"
-                           if t.get("fitted_strength_across_packings") is not None else "")
-                        + f" | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
+                        f"{_fitted(t)} | {t['gap_before']:.2f} / {t['gap_after']:.2f} |")
         parts.append("\n".join(rows))
     return "\n\n".join(parts) or "(no power check on twins measured yet)"
 
@@ -669,6 +663,13 @@ def _confirming(b: dict) -> str:
     if b["confirm"] == 0:
         return "no confirming runs (so a verdict names no effect: its tests do not need them)"
     return f"{b['confirm']} confirming runs"
+
+
+def _fitted(twin: dict) -> str:
+    """A twin's fitted strength, with the one at the effect's mean size over several packings
+    in brackets where its diagnosis measured it (`gap diagnose --effect-seeds`)."""
+    across = twin.get("fitted_strength_across_packings")
+    return _number(twin["fitted_strength"]) + ("" if across is None else f" ({_number(across)})")
 
 
 def _number(value) -> str:
