@@ -14,6 +14,9 @@ estimate of the paper's test time.
 3. The paper test's shear steps at 13.9 kPa: 25 % of the box length at the case's shear
    speed and time step, and the wall time they take at each measured rate (consolidation
    not included: on the quick cases it took 20-40 % of the shear's steps).
+4. Ensembles (tidem/engine/ensemble.py): the embedded quick case's sample at --members
+   normal stresses from 10 to 40 kPa, its platens on their servos, as the members of one
+   simulation, against one of them alone, --steps steps each: particle-steps/s of both.
 Prints one JSON line.
 """
 import argparse
@@ -28,10 +31,10 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--arch", default="cuda")
     parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--members", type=int, default=16, help="ensemble members (part 4)")
     args = parser.parse_args()
     from tidem.engine import backend
     used = backend.init(args.arch)
-    import taichi as ti
 
     from suite import packing_file
     from geometry.cloud import random_cloud
@@ -46,22 +49,51 @@ def main():
                          seed=case.test.seed, solid_volume=0.35 * box.length * box.width * box.height)
     test = DirectShearTest(case, Sample(cloud, [], {}), 13.9e3)
     sim = test.sim
-    sim.run(20)
-    ti.sync()
-    start = time.perf_counter()
-    sim.run(args.steps)
-    ti.sync()
-    per_step = (time.perf_counter() - start) / args.steps
+    per_step = seconds_per_step(sim, args.steps)
     shear_steps = 0.25 * box.length / (test.shear_speed * sim.dt)
     print(json.dumps({
         "arch": used, "dense_100k": dense,
         "paper_soil_apparatus": {"n_particles": sim.n, "seconds_per_step": per_step,
-                                 "particle_steps_per_s": sim.n * args.steps / (per_step * args.steps),
-                                 "dt": sim.dt, "shear_speed": test.shear_speed},
+                                 "particle_steps_per_s": sim.n / per_step, "dt": sim.dt,
+                                 "shear_speed": test.shear_speed},
         "paper_test_shear_steps": shear_steps,
         "paper_test_shear_hours_at_apparatus_rate": shear_steps * per_step / 3600,
         "paper_test_shear_hours_at_dense_rate": shear_steps * sim.n / dense["particle_steps_per_s"] / 3600,
+        "ensemble": ensemble_rates(args.members, args.steps),
     }))
+
+
+def seconds_per_step(sim, steps: int) -> float:
+    """Wall seconds a step of `sim` takes over `steps` steps, after 20 steps of warm-up."""
+    import taichi as ti
+    sim.run(20)
+    ti.sync()
+    start = time.perf_counter()
+    sim.run(steps)
+    ti.sync()
+    return (time.perf_counter() - start) / steps
+
+
+def ensemble_rates(members: int, steps: int) -> dict:
+    """Particle-steps/s of the quick case's sample, alone and as `members` members of one
+    ensemble at normal stresses from 10 to 40 kPa, each platen on its servo."""
+    import numpy as np
+
+    from geometry.sample import cached_sample
+    from tidem.case import load_case
+    from tidem.protocol.direct_shear import DirectShearTest
+    case = load_case(None)
+    sample, _, _ = cached_sample(case)
+    stresses = np.linspace(10e3, 40e3, members)
+    alone = DirectShearTest(case, sample, stresses[0])
+    sim, tests = DirectShearTest.ensemble(case, sample, stresses)
+    rates = {}
+    for name, simulation, servoed in (("alone", alone.sim, [alone]), ("ensemble", sim, tests)):
+        for test in servoed:
+            next(test.consolidation())  # the platen's servo on; the first chunk is not run
+        rates[name] = simulation.n / seconds_per_step(simulation, steps)
+    return {"members": members, "spheres_per_member": alone.sim.n, "alone_particle_steps_per_s": rates["alone"],
+            "ensemble_particle_steps_per_s": rates["ensemble"], "ensemble_over_alone": rates["ensemble"] / rates["alone"]}
 
 
 if __name__ == "__main__":

@@ -122,6 +122,8 @@ def test_run_rejects_bad_seeds_and_observed_files_before_computing(tmp_path):
     out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "run"), "--observed",
                 str(tmp_path / "obs.toml"))
     assert out.returncode == 2 and "the observed box is 0.3 x 0.3 m" in out.stderr
+    out = tidem("run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "run"), "--seeds", "2", "--ensemble")
+    assert out.returncode == 2 and "--ensemble runs one packing's normal stresses together" in out.stderr
     assert not (tmp_path / "run").exists()
 
 

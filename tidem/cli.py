@@ -25,7 +25,7 @@ def _bench(args) -> int:
 def _run(args) -> int:
     from pathlib import Path
 
-    from tidem.case import case_data, check_normal_stresses, parse_case
+    from tidem.case import CaseError, case_data, check_normal_stresses, parse_case
     from tidem.engine import backend
     data = case_data(args.case)
     case = parse_case(data, data["name"])  # all case errors before any computation
@@ -33,6 +33,8 @@ def _run(args) -> int:
         check_normal_stresses(args.sigma)
     observed = _observed_for(case, args.observed) if args.observed else None
     out = Path(args.out or f"runs/{case.name}")
+    if args.ensemble and args.seeds != 1:
+        raise CaseError("--ensemble runs one packing's normal stresses together; it does not combine with --seeds")
     if args.seeds != 1:
         from tidem.repeated import seed_specs
         seed_specs(data, args.seeds, args.sigma or ())  # its errors (0, negative, too many) before any computation
@@ -46,7 +48,7 @@ def _run(args) -> int:
     else:
         from tidem.pipeline import run_and_report
         summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume,
-                                 render=not args.no_render, observed=observed)
+                                 render=not args.no_render, observed=observed, ensemble=args.ensemble)
     _print_results(summary)
     print(f"results in {out}/" + ("" if args.no_render and args.seeds < 2 else f", report {out}/report.html"))
     return 0
@@ -277,6 +279,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.add_argument("--no-render", action="store_true", help="skip the renders, animations and report")
+    run.add_argument("--ensemble", action="store_true",
+                     help="run the normal stresses together as one simulation's members (for a GPU; the same "
+                          "curves; an unfinished stress resumes from its start)")
     run.add_argument("--seeds", type=int, default=1, metavar="N",
                      help="N packings of the case (seeds seed .. seed+N-1), each in OUT/seed_<s>/; mean and "
                           "standard deviation per normal stress, the envelope's 95 %% intervals")

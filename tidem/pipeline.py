@@ -9,10 +9,10 @@ from tidem.case import Case
 
 
 def run_and_report(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
-                   render: bool = True, observed=None) -> dict:
+                   render: bool = True, observed=None, ensemble: bool = False) -> dict:
     """run_case, then report_stages; returns the final summary."""
     from tidem.protocol.direct_shear import run_case
-    run_case(case, out, normal_stresses_kpa, quiet=quiet, resume=resume)
+    run_case(case, out, normal_stresses_kpa, quiet=quiet, resume=resume, ensemble=ensemble)
     return report_stages(out, render=render, observed=observed)
 
 

@@ -14,7 +14,7 @@ from tidem.case import CaseError, load_case, parse_case
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.gap.regions import REGION_LAYERS, region_features, run_profile
 from geometry.sample import build_sample
-from tidem.protocol.direct_shear import DirectShearTest, curve_summary
+from tidem.protocol.direct_shear import DirectShearTest, curve_summary, run_case
 
 TINY = {
     "name": "tiny",
@@ -189,3 +189,20 @@ def test_the_gap_opens_the_box_walls_at_the_shear_plane():
     assert walls["upper_x0"].vertices[:, 2].min() == pytest.approx(0.102)
     assert walls["plate_x1"].vertices[:, 2].max() == pytest.approx(0.098)
     assert walls["plate_x0"].vertices[:, 2].min() == pytest.approx(0.102)
+
+
+def test_normal_stresses_run_as_an_ensemble_give_the_separate_runs_curves_bitwise(tmp_path):
+    """`tidem run --ensemble` (tidem/engine/ensemble.py): two normal stresses as the members of
+    one simulation, each consolidating and shearing to its own schedule, write the shear.csv
+    of the runs one after the other byte for byte, and the same results."""
+    case = parse_case({**TINY, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0], "shear_strain_end": 0.06}})
+    runs = {ensemble: run_case(case, tmp_path / str(ensemble), quiet=True, ensemble=ensemble)
+            for ensemble in (False, True)}
+    for sigma in ("sigma_12", "sigma_30"):
+        assert ((tmp_path / "True" / sigma / "shear.csv").read_bytes()
+                == (tmp_path / "False" / sigma / "shear.csv").read_bytes())
+    assert runs[False]["tests"][0]["steps"] != runs[False]["tests"][1]["steps"]  # their own schedules
+    for alone, member in zip(runs[False]["tests"], runs[True]["tests"]):
+        del alone["wall_seconds_this_process"], member["wall_seconds_this_process"]
+        assert member == alone
+    assert runs[True]["envelope"] == runs[False]["envelope"]

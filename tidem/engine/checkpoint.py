@@ -29,7 +29,9 @@ def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
             arrays.update({f"{name}.{member}": value for member, value in data.items()})
         else:
             arrays[name] = data
-    arrays["clock"] = np.array([sim.time, sim.step_count, sim.rebuild_count, float(sim._need_rebuild)])
+    arrays["clock"] = np.array([sim.step_count, sim.rebuild_count])
+    arrays["member_time"] = np.array(sim.member_time)  # each member's clock (one for a plain scene)
+    arrays["need_rebuild"] = sim._need_rebuild.copy()
     path = Path(path)
     with atomic_path(path, suffix=".tmp.npz") as tmp:
         np.savez(tmp, **arrays)
@@ -46,9 +48,13 @@ def load(sim, path: str | os.PathLike) -> dict:
                                       if key.startswith(name + ".")})
                 else:
                     field.from_numpy(data[name])
+            steps, rebuilds = data["clock"]
+            member_time, need = data["member_time"], data["need_rebuild"]
+            if len(member_time) != sim.n_members:
+                raise ValueError(f"it holds {len(member_time)} members' clocks, the scene {sim.n_members}")
         except (KeyError, ValueError, AssertionError) as err:
             raise ValueError(f"checkpoint {path} does not match this scene ({err})") from None
-        time_, steps, rebuilds, need = data["clock"]
         extra = json.loads(str(data["extra"])) if "extra" in data.files else {}
-    sim.time, sim.step_count, sim.rebuild_count, sim._need_rebuild = float(time_), int(steps), int(rebuilds), bool(need)
+    sim.member_time = [float(t) for t in member_time]
+    sim.step_count, sim.rebuild_count, sim._need_rebuild = int(steps), int(rebuilds), need.astype(bool)
     return extra

@@ -80,8 +80,8 @@ class FieldAllocation:
         self._initial_values = []  # see _initially
         # the engine's order of the spheres (Scene.sphere_order): row k holds the scene's
         # sphere sphere_order[k]; the scene's sphere i is row sphere_rank[i]
-        self.sphere_order = (cell_order(spheres["position"], spheres["radius"], spheres["clump"])
-                             if scene.sphere_order == "cells" else np.arange(self.n))
+        self.sphere_order = np.concatenate([self._member_order(spheres, a, b) for a, b in
+                                            zip(self.member_bounds[:-1], self.member_bounds[1:])])
         self.sphere_rank = np.argsort(self.sphere_order)
         spheres = {key: values[self.sphere_order] for key, values in spheres.items()}
         mats = scene.materials.arrays()
@@ -91,6 +91,54 @@ class FieldAllocation:
         self._allocate_clumps(scene, spheres)
         self._allocate_tables(mats)
         self._allocate_settings(scene)
+        self._allocate_members()
+
+    def _member_order(self, spheres: dict, first: int, end: int) -> np.ndarray:
+        """The engine's order of the spheres [first, end) of one member (each member is sorted
+        on its own, as it would be alone)."""
+        if self.scene.sphere_order == "given":
+            return np.arange(first, end)
+        part = slice(first, end)
+        return first + cell_order(spheres["position"][part], spheres["radius"][part], spheres["clump"][part])
+
+    def _allocate_members(self) -> None:
+        """Per member of an ensemble (tidem/engine/scene.py, Member; one for a plain scene):
+        each sphere's and wall's member, the members' faces and wall-sum chunks, time steps,
+        skins and largest radii, the rebuild test's and the neighbour grid's values."""
+        k, n = self.n_members, self.n
+        self.member = ti.field(ti.i32, shape=n)
+        self._initially(self.member, np.repeat(np.arange(k), np.diff(self.member_bounds)).astype(np.int32))
+        self.member_face_first = ti.field(ti.i32, shape=k + 1)
+        self._initially(self.member_face_first, np.array(self.member_faces, np.int32))
+        self.member_chunk_first = ti.field(ti.i32, shape=k + 1)
+        self._initially(self.member_chunk_first, np.array(self._member_chunks, np.int32))
+        self.dt_now = ti.field(real, shape=k)
+        self._initially(self.dt_now, np.array(self.member_dt))
+        self.member_skin = ti.field(real, shape=k)
+        self._initially(self.member_skin, np.array([m.skin for m in self.members]))
+        self.member_max_radius_now = ti.field(real, shape=k)
+        self._initially(self.member_max_radius_now, np.array(self.member_max_radius))
+        self.max_displacement_sq = ti.field(real, shape=k)  # largest squared sphere move since the rebuild (m^2)
+        self.max_wall_displacement = ti.field(real, shape=k)  # sum over the steps of the largest wall move (m)
+        self.member_wall_step = ti.field(real, shape=k)  # scratch: this step's largest wall move (m)
+        self.rebuild_request = ti.field(ti.i32, shape=k)  # 1: the member's next step must rebuild its rows
+        self.rebuilding = ti.field(ti.i32, shape=k)  # 1: the rebuild under way rebuilds the member's rows
+        self._initially(self.rebuilding, np.ones(k, np.int32))
+        # the neighbour grid of each member (tidem/engine/neighbors.py), its cells after the members' before
+        capacity = 2 * np.diff(self.member_bounds) + 64
+        self.n_cells_max = int(capacity.sum())
+        self.cell_count = ti.field(ti.i32, shape=self.n_cells_max)
+        self.cell_start = ti.field(ti.i32, shape=self.n_cells_max)
+        self.cell_fill = ti.field(ti.i32, shape=self.n_cells_max)
+        self.grid_capacity = ti.field(ti.i32, shape=k)
+        self._initially(self.grid_capacity, capacity.astype(np.int32))
+        self.grid_first_cell = ti.field(ti.i32, shape=k)
+        self._initially(self.grid_first_cell, np.concatenate([[0], np.cumsum(capacity)[:-1]]).astype(np.int32))
+        self.grid_origin = vec3.field(shape=k)
+        self.grid_cell = ti.field(real, shape=k)
+        self.grid_dims = ti.Vector.field(3, ti.i32, shape=k)
+        self.lower = vec3.field(shape=k)
+        self.upper = vec3.field(shape=k)
 
     def _allocate_spheres(self, spheres: dict, mats: dict) -> None:
         n = self.n
@@ -160,23 +208,13 @@ class FieldAllocation:
         self.wall_entry_stiffness = ti.field(real, shape=wall_pool)
         self.wall_share_force = vec3.field(shape=n)  # force of a sphere's wall contacts on it (N)
         self.wall_share_torque = vec3.field(shape=n)  # their torque on it (N m)
-        self.n_cells_max = 2 * n + 64
-        self.cell_count = ti.field(ti.i32, shape=self.n_cells_max)
-        self.cell_start = ti.field(ti.i32, shape=self.n_cells_max)
-        self.cell_fill = ti.field(ti.i32, shape=self.n_cells_max)
         self.cell_members = ti.field(ti.i32, shape=n)
-        self.lower = vec3.field(shape=())
-        self.upper = vec3.field(shape=())
-        self.max_displacement_sq = ti.field(real, shape=())  # largest squared sphere move since the rebuild (m^2)
-        self.max_wall_displacement = ti.field(real, shape=())
 
     def _allocate_settings(self, scene: Scene) -> None:
         """Run-time settings (0-d fields: kernels take no arguments, launches stay cheap)."""
-        self.dt_now = ti.field(real, shape=())
         self.damping = ti.field(real, shape=())
         self.gravity = vec3.field(shape=())
         self.bond_new = ti.field(ti.i32, shape=())
-        self._initially(self.dt_now, self.dt)
         self._initially(self.damping, scene.damping)
         self._initially(self.gravity, vec3(*scene.gravity))
         self._initially(self.bond_new, int(scene.cohesion_on_new_contacts))
@@ -229,6 +267,9 @@ class FieldAllocation:
     def _allocate_walls(self, scene: Scene) -> None:
         walls = scene.walls
         tri_v, tri_body, face_first, face_count, face_body, face_normal = [], [], [], [], [], []
+        wall_member = np.zeros(max(len(walls), 1), np.int32)
+        for m, member in enumerate(self.members):
+            wall_member[member.wall_first:member.wall_first + member.wall_count] = m
         for b, wall in enumerate(walls):
             for group in wall.faces():
                 face_first.append(len(tri_v))
@@ -240,6 +281,9 @@ class FieldAllocation:
                 for t in group:
                     tri_v.append(wall.vertices[wall.triangles[t]])
                     tri_body.append(b)
+        # a member's faces are contiguous (its walls are): the first of each member, then the end
+        self.member_faces = np.searchsorted(wall_member[np.array(face_body, np.int64)],
+                                             np.arange(self.n_members + 1)).tolist()
         self.n_walls = nb = max(len(walls), 1)
         self.n_faces = len(face_first)
         self.n_tris = nt = max(len(tri_v), 1)
@@ -257,7 +301,18 @@ class FieldAllocation:
         self.wall_displacement = vec3.field(shape=nb)  # total since start (m)
         self.wall_material = ti.field(ti.i32, shape=nb)
         self.wall_stiffness = ti.field(real, shape=nb)  # sum of kn of the wall's contacts (N/m)
-        self.n_chunks = chunks = (self.n + SUM_CHUNK - 1) // SUM_CHUNK  # see forces._sum_wall_chunk
+        # each member's spheres in chunks of SUM_CHUNK from its first (see forces._sum_wall_chunk)
+        chunk_first = [np.arange(a, b, SUM_CHUNK) for a, b in zip(self.member_bounds[:-1], self.member_bounds[1:])]
+        self._member_chunks = np.concatenate([[0], np.cumsum([len(c) for c in chunk_first])]).tolist()
+        starts = np.concatenate(chunk_first)
+        self.n_chunks = chunks = len(starts)
+        self.chunk_first = ti.field(ti.i32, shape=chunks)
+        self.chunk_end = ti.field(ti.i32, shape=chunks)
+        self._initially(self.chunk_first, starts.astype(np.int32))
+        member_end = np.repeat(self.member_bounds[1:], [len(c) for c in chunk_first])
+        self._initially(self.chunk_end, np.minimum(starts + SUM_CHUNK, member_end).astype(np.int32))
+        self.wall_member = ti.field(ti.i32, shape=nb)
+        self._initially(self.wall_member, wall_member)
         self.wall_partial_force = vec3.field(shape=(chunks, nb))
         self.wall_partial_torque = vec3.field(shape=(chunks, nb))
         self.wall_partial_stiffness = ti.field(real, shape=(chunks, nb))

@@ -13,11 +13,19 @@ from tidem.engine.contact_law import (bond, contact_physics, force_on_body1, mom
 from tidem.engine.facet_geometry import nearest_on_face
 from tidem.engine.types import ContactHistory, vec3
 
-SUM_CHUNK = 256  # spheres per partial sum of the wall forces (a fixed summation order)
+SUM_CHUNK = 256  # spheres per partial sum of the wall forces (a fixed summation order), from a member's first
 
 
 class ContactForces:
     """The step's contact phase (a part of :class:`tidem.engine.simulation.Simulation`)."""
+
+    @ti.func
+    def _dt_of_sphere(self, i):
+        """The time step (s) of sphere i's member (one for a plain scene)."""
+        m = 0
+        if ti.static(self.n_members > 1):
+            m = self.member[i]
+        return self.dt_now[m]
 
     @ti.func
     def _contact_rows(self, i):
@@ -43,7 +51,7 @@ class ContactForces:
     @ti.func
     def _sphere_rows(self, i):
         """Sphere i's row contacts: its force summed in row order, each partner's share stored."""
-        dt, bond_new = self.dt_now[None], self.bond_new[None]
+        dt, bond_new = self._dt_of_sphere(i), self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
         for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
             h = self.sphere_contacts.load(e)
@@ -106,7 +114,7 @@ class ContactForces:
     def _wall_rows(self, i):
         """Sphere i's wall contacts: its force summed in row order (added to the sphere after
         its partners' shares), each wall's share stored."""
-        dt, bond_new = self.dt_now[None], self.bond_new[None]
+        dt, bond_new = self._dt_of_sphere(i), self.bond_new[None]
         force_i, torque_i = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
         for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
             h = self.wall_contacts.load(e)
@@ -154,7 +162,7 @@ class ContactForces:
             self.wall_partial_force[c, b] = vec3(0.0, 0.0, 0.0)
             self.wall_partial_torque[c, b] = vec3(0.0, 0.0, 0.0)
             self.wall_partial_stiffness[c, b] = 0.0
-        for i in range(c * SUM_CHUNK, ti.min((c + 1) * SUM_CHUNK, self.n)):
+        for i in range(self.chunk_first[c], self.chunk_end[c]):
             for e in range(self.wall_start[i], self.wall_start[i] + self.wall_count[i]):
                 if self.wall_entry_stiffness[e] > 0.0:  # touching (the others add exact zeros)
                     b = self.face_body[self.wall_contacts.partner(e)]
@@ -164,11 +172,12 @@ class ContactForces:
 
     @ti.func
     def _combine_wall_chunks(self):
-        """Each wall's sums: its chunks' partial sums in chunk order."""
+        """Each wall's sums: the partial sums of its member's chunks in chunk order."""
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             force, torque, stiffness = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), 0.0
-            for c in range(self.n_chunks):
+            m = self.wall_member[b]
+            for c in range(self.member_chunk_first[m], self.member_chunk_first[m + 1]):
                 force += self.wall_partial_force[c, b]
                 torque += self.wall_partial_torque[c, b]
                 stiffness += self.wall_partial_stiffness[c, b]
@@ -177,10 +186,11 @@ class ContactForces:
             self.wall_stiffness[b] = stiffness
 
     @ti.kernel
-    def _bond_touching(self):
-        """Bond every overlapping (or already touching) contact of a cohesive pair."""
+    def _bond_touching(self, first: ti.i32, end: ti.i32):
+        """Bond every overlapping (or already touching) contact of a cohesive pair of the
+        spheres [first, end) (a member's, tidem/engine/scene.py)."""
         ti.loop_config(serialize=self.serial_loops)
-        for i in range(self.n):
+        for i in range(first, end):
             for e in range(self.sphere_start[i], self.sphere_start[i] + self.sphere_count[i]):
                 h = self.sphere_contacts.load(e)
                 j = h.partner

@@ -30,7 +30,7 @@ class Motion:
     def _integrate_sphere(self, i):
         """Leapfrog of free sphere i under its contact force, gravity and damping; returns its
         squared displacement since the last rebuild (m^2; 0 for a clump member)."""
-        dt, gravity = self.dt_now[None], self.gravity[None]
+        dt, gravity = self._dt_of_sphere(i), self.gravity[None]
         damping, density_scale = self.damping[None], self.density_scale
         moved = 0.0
         if self.clump[i] < 0:
@@ -75,7 +75,7 @@ class Motion:
     @ti.func
     def _integrate_clump(self, c):
         """Leapfrog of clump c: translation as a sphere, rotation from the angular momentum."""
-        dt, gravity = self.dt_now[None], self.gravity[None]
+        dt, gravity = self._dt_of_sphere(self.member_first[c]), self.gravity[None]
         damping, s = self.damping[None], self.density_scale
         m = self.clump_mass[c]
         v = self.clump_velocity[c]
@@ -113,7 +113,7 @@ class Motion:
     @ti.kernel
     def _place_members_now(self):
         for i in range(self.n):
-            ti.atomic_max(self.max_displacement_sq[None], self._place_member(i))
+            ti.atomic_max(self.max_displacement_sq[self.member[i]], self._place_member(i))
 
     @ti.func
     def _servo_walls(self):
@@ -122,9 +122,9 @@ class Motion:
         over the steps (k: the wall's contact stiffness, N/m), both terms capped; the
         integral term removes the lag of a proportional servo behind a steady motion
         such as dilation."""
-        dt = self.dt_now[None]
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
+            dt = self.dt_now[self.wall_member[b]]
             if self.servo_on[b] != 0:
                 axis = self.servo_axis[b]
                 error = self.wall_force[b].dot(axis) - self.servo_target[b]
@@ -151,19 +151,30 @@ class Motion:
 
     @ti.func
     def _move_walls(self) -> ti.i32:
-        dt, skin = self.dt_now[None], self.skin
+        """Every wall moves by its velocity; each member whose spheres or walls moved more than
+        its skin allows since its last rebuild is marked in rebuild_request. Returns 1 when
+        some member is marked."""
         ti.loop_config(serialize=True)
         for t in range(self.n_tris):
-            shift = self.wall_velocity[self.tri_body[t]] * dt
+            shift = self.wall_velocity[self.tri_body[t]] * self.dt_now[self.wall_member[self.tri_body[t]]]
             for k in ti.static(range(3)):
                 self.tri_vertex[k][t] = self.tri_vertex[k][t] + shift
-        wall_move = 0.0
+        ti.loop_config(serialize=True)
+        for m in range(self.n_members):
+            self.member_wall_step[m] = 0.0
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
-            step = self.wall_velocity[b] * dt
+            m = self.wall_member[b]
+            step = self.wall_velocity[b] * self.dt_now[m]
             self.wall_displacement[b] = self.wall_displacement[b] + step
             self.wall_reference[b] = self.wall_reference[b] + step
-            wall_move = ti.max(wall_move, step.norm())
-        self.max_wall_displacement[None] = self.max_wall_displacement[None] + wall_move
-        d = ti.sqrt(self.max_displacement_sq[None])
-        return int(2.0 * d > skin or d + self.max_wall_displacement[None] > skin)
+            self.member_wall_step[m] = ti.max(self.member_wall_step[m], step.norm())
+        rebuild = 0
+        ti.loop_config(serialize=True)
+        for m in range(self.n_members):
+            self.max_wall_displacement[m] = self.max_wall_displacement[m] + self.member_wall_step[m]
+            d, skin = ti.sqrt(self.max_displacement_sq[m]), self.member_skin[m]
+            request = int(2.0 * d > skin or d + self.max_wall_displacement[m] > skin)
+            self.rebuild_request[m] = request
+            rebuild = ti.max(rebuild, request)
+        return rebuild

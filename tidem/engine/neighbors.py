@@ -14,7 +14,7 @@ import numpy as np
 import taichi as ti
 
 from tidem.engine.errors import CapacityError
-from tidem.engine.types import ContactHistory, real, vec3
+from tidem.engine.types import ContactHistory, vec3
 
 ivec3 = ti.types.vector(3, ti.i32)
 
@@ -23,46 +23,68 @@ class NeighborSearch:
     """The rebuild of the contact rows (a part of :class:`tidem.engine.simulation.Simulation`)."""
 
     @ti.kernel
-    def _bounds(self):
-        self.lower[None] = vec3(1e300, 1e300, 1e300)
-        self.upper[None] = vec3(-1e300, -1e300, -1e300)
+    def _grid(self):
+        """Each member's bounds and neighbour grid: cells of side its largest diameter plus its
+        skin, grown by 1.25 until they fit the member's share of the cell arrays."""
+        ti.loop_config(serialize=True)
+        for m in range(self.n_members):
+            self.lower[m] = vec3(1e300, 1e300, 1e300)
+            self.upper[m] = vec3(-1e300, -1e300, -1e300)
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
-            ti.atomic_min(self.lower[None], self.position[i])
-            ti.atomic_max(self.upper[None], self.position[i])
+            m = self.member[i]
+            ti.atomic_min(self.lower[m], self.position[i])
+            ti.atomic_max(self.upper[m], self.position[i])
+        ti.loop_config(serialize=True)
+        for m in range(self.n_members):
+            r = self.member_max_radius_now[m]
+            lower, upper = self.lower[m] - r, self.upper[m] + r
+            cell = 2.0 * r + self.member_skin[m]
+            extent = ti.max(upper - lower, cell)
+            while ti.ceil(extent[0] / cell) * ti.ceil(extent[1] / cell) * ti.ceil(extent[2] / cell) \
+                    > self.grid_capacity[m]:
+                cell *= 1.25
+            self.grid_origin[m] = lower
+            self.grid_cell[m] = cell
+            self.grid_dims[m] = ti.cast(ti.ceil(extent / cell), ti.i32)
 
     @ti.func
-    def _cell_of(self, p, origin, cell, dims):
-        c = ti.cast(ti.floor((p - origin) / cell), ti.i32)
+    def _cell_of(self, p, m):
+        """The cell (3 indices) of member m's grid that holds point p."""
+        dims = self.grid_dims[m]
+        c = ti.cast(ti.floor((p - self.grid_origin[m]) / self.grid_cell[m]), ti.i32)
         return ti.math.clamp(c, ivec3(0, 0, 0), dims - 1)
 
     @ti.func
-    def _cell_id(self, c, dims):
-        return (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+    def _cell_id(self, c, m):
+        """The index in the cell arrays of cell c of member m's grid."""
+        dims = self.grid_dims[m]
+        return self.grid_first_cell[m] + (c[0] * dims[1] + c[1]) * dims[2] + c[2]
 
     @ti.kernel
-    def _bin_spheres(self, origin: vec3, cell: real, dims: ivec3):
-        n_cells = dims[0] * dims[1] * dims[2]
+    def _bin_spheres(self):
         ti.loop_config(serialize=self.serial_loops)
-        for c in range(n_cells):
+        for c in range(self.n_cells_max):
             self.cell_count[c] = 0
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
-            c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
+            m = self.member[i]
+            c = self._cell_id(self._cell_of(self.position[i], m), m)
             ti.atomic_add(self.cell_count[c], 1)
         ti.loop_config(serialize=True)
-        for c in range(n_cells):
+        for c in range(self.n_cells_max):
             self.cell_start[c] = 0 if c == 0 else self.cell_start[c - 1] + self.cell_count[c - 1]
         ti.loop_config(serialize=self.serial_loops)
-        for c in range(n_cells):
+        for c in range(self.n_cells_max):
             self.cell_fill[c] = self.cell_start[c]
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
-            c = self._cell_id(self._cell_of(self.position[i], origin, cell, dims), dims)
+            m = self.member[i]
+            c = self._cell_id(self._cell_of(self.position[i], m), m)
             slot = ti.atomic_add(self.cell_fill[c], 1)
             self.cell_members[slot] = i
         ti.loop_config(serialize=self.serial_loops)
-        for c in range(n_cells):  # sorted members: rows come out in the same order on every run
+        for c in range(self.n_cells_max):  # sorted members: rows come out in the same order on every run
             self._sort_range(self.cell_members, self.cell_start[c], self.cell_count[c])
 
     @ti.func
@@ -116,17 +138,19 @@ class NeighborSearch:
         return fill
 
     @ti.func
-    def _sphere_candidates(self, i, origin, cell, dims, skin, row: ti.template(), first, kept, write: ti.template()):
-        """Sphere i's new sphere candidates: spheres j > i (not of its clump) within the radii
-        plus the skin that its old row does not keep, in cell order. Returns kept plus their
-        number; with write, they are appended to row[first + kept:]."""
+    def _sphere_candidates(self, i, row: ti.template(), first, kept, write: ti.template()):
+        """Sphere i's new sphere candidates: spheres j > i of its member (not of its clump)
+        within the radii plus the member's skin that its old row does not keep, in cell
+        order. Returns kept plus their number; with write, they are appended to row[first + kept:]."""
         filled = kept
         pi = self.position[i]
-        ci = self._cell_of(pi, origin, cell, dims)
+        m = self.member[i]
+        dims, skin = self.grid_dims[m], self.member_skin[m]
+        ci = self._cell_of(pi, m)
         for o in range(27):
             cj = ci + ivec3(o // 9 - 1, (o // 3) % 3 - 1, o % 3 - 1)
             if all(cj >= 0) and all(cj < dims):
-                c = self._cell_id(cj, dims)
+                c = self._cell_id(cj, m)
                 for k in range(self.cell_start[c], self.cell_start[c] + self.cell_count[c]):
                     j = self.cell_members[k]
                     same_clump = self.clump[i] >= 0 and self.clump[i] == self.clump[j]
@@ -138,37 +162,44 @@ class NeighborSearch:
         return filled
 
     @ti.func
-    def _wall_candidates(self, i, skin, row: ti.template(), first, kept, write: ti.template()):
-        """Sphere i's new wall candidates: faces within its radius plus the skin that its old
-        row does not keep, in face order (returns and writes as _sphere_candidates)."""
+    def _wall_candidates(self, i, row: ti.template(), first, kept, write: ti.template()):
+        """Sphere i's new wall candidates: its member's faces within its radius plus the
+        member's skin that its old row does not keep, in face order (returns and writes as
+        _sphere_candidates)."""
         filled = kept
-        for f in range(self.n_faces):
+        m = self.member[i]
+        skin = self.member_skin[m]
+        for f in range(self.member_face_first[m], self.member_face_first[m + 1]):
             if (self.position[i] - self._face_point(i, f)).norm() < self.radius[i] + skin:
                 filled = self._offer(self.wall_contacts, self.wall_start, self.wall_count, i, f, row, first, filled,
                                      write)
         return filled
 
     @ti.func
-    def _candidates(self, walls: ti.template(), i, origin, cell, dims, skin, first, kept, write: ti.template()):
+    def _candidates(self, walls: ti.template(), i, first, kept, write: ti.template()):
         filled = 0
         if ti.static(walls):
-            filled = self._wall_candidates(i, skin, self.rebuilt_contacts, first, kept, write)
+            filled = self._wall_candidates(i, self.rebuilt_contacts, first, kept, write)
         else:
-            filled = self._sphere_candidates(i, origin, cell, dims, skin, self.rebuilt_contacts, first, kept, write)
+            filled = self._sphere_candidates(i, self.rebuilt_contacts, first, kept, write)
         return filled
 
     @ti.kernel
-    def _count_rows(self, table: ti.template(), start: ti.template(), count: ti.template(), walls: ti.template(),
-                    origin: vec3, cell: real, dims: ivec3, skin: real) -> ti.i32:
-        """Each rebuilt row's length (kept history plus new candidates) and first entry (rows
-        packed in sphere order); returns the entries in all."""
+    def _count_rows(self, table: ti.template(), start: ti.template(), count: ti.template(),
+                    walls: ti.template()) -> ti.i32:
+        """Each rebuilt row's length (kept history plus new candidates; a row of a member that
+        this rebuild leaves as it was keeps every entry) and first entry (rows packed in
+        sphere order); returns the entries in all."""
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
-            kept = 0
-            for e in range(start[i], start[i] + count[i]):
-                if self._carries_history(table.load(e)):
-                    kept += 1
-            self.rebuilt_count[i] = self._candidates(walls, i, origin, cell, dims, skin, 0, kept, False)
+            if self.rebuilding[self.member[i]] != 0:
+                kept = 0
+                for e in range(start[i], start[i] + count[i]):
+                    if self._carries_history(table.load(e)):
+                        kept += 1
+                self.rebuilt_count[i] = self._candidates(walls, i, 0, kept, False)
+            else:
+                self.rebuilt_count[i] = count[i]
         total = 0
         ti.loop_config(serialize=True)
         for i in range(self.n):
@@ -178,13 +209,18 @@ class NeighborSearch:
 
     @ti.kernel
     def _fill_rows(self, table: ti.template(), start: ti.template(), count: ti.template(), walls: ti.template(),
-                   origin: vec3, cell: real, dims: ivec3, skin: real, total: ti.i32):
-        """Write the rebuilt rows (history first, then the new candidates) and adopt them."""
+                   total: ti.i32):
+        """Write the rebuilt rows (history first, then the new candidates; the rows this
+        rebuild leaves as they were, copied whole) and adopt them."""
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
             first = self.rebuilt_start[i]
-            kept = self._copy_history(table, start[i], count[i], self.rebuilt_contacts, first)
-            self._candidates(walls, i, origin, cell, dims, skin, first, kept, True)
+            if self.rebuilding[self.member[i]] != 0:
+                kept = self._copy_history(table, start[i], count[i], self.rebuilt_contacts, first)
+                self._candidates(walls, i, first, kept, True)
+            else:
+                for s in range(count[i]):
+                    self.rebuilt_contacts.store(first + s, table.load(start[i] + s))
         ti.loop_config(serialize=self.serial_loops)
         for e in range(total):
             table.store(e, self.rebuilt_contacts.load(e))
@@ -193,11 +229,11 @@ class NeighborSearch:
             start[i] = self.rebuilt_start[i]
             count[i] = self.rebuilt_count[i]
 
-    def _rebuild_rows(self, walls: bool, grid: tuple) -> None:
+    def _rebuild_rows(self, walls: bool) -> None:
         """Rebuild one packed table's rows, or stop with a CapacityError before writing any."""
         table, start, count = ((self.wall_contacts, self.wall_start, self.wall_count) if walls else
                                (self.sphere_contacts, self.sphere_start, self.sphere_count))
-        total = self._count_rows(table, start, count, walls, *grid)
+        total = self._count_rows(table, start, count, walls)
         capacity = table.capacity
         if total > capacity:
             name, option, per_sphere = (("sphere-wall", "max_wall_contacts", self.k_walls) if walls else
@@ -205,7 +241,7 @@ class NeighborSearch:
             raise CapacityError(
                 f"the {name} contact table is full: its rows need {total} entries but the capacity is {capacity} "
                 f"({per_sphere} per sphere on average); raise Scene.{option} (e.g. to {int(1.5 * total / self.n) + 1})")
-        self._fill_rows(table, start, count, walls, *grid, total)
+        self._fill_rows(table, start, count, walls, total)
 
     @ti.kernel
     def _build_partner_rows(self):
@@ -238,27 +274,32 @@ class NeighborSearch:
     def _mark_rebuilt(self):
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.n):
-            self.position_at_rebuild[i] = self.position[i]
-        self.max_displacement_sq[None] = 0.0
-        self.max_wall_displacement[None] = 0.0
+            if self.rebuilding[self.member[i]] != 0:
+                self.position_at_rebuild[i] = self.position[i]
+        ti.loop_config(serialize=True)
+        for m in range(self.n_members):
+            if self.rebuilding[m] != 0:
+                self.max_displacement_sq[m] = 0.0
+                self.max_wall_displacement[m] = 0.0
 
     def rebuild_neighbors(self) -> None:
         """Rebuild both contact tables' rows now, keeping every contact's history."""
-        self._bounds()
-        lower = self.lower[None].to_numpy() - self.max_radius
-        upper = self.upper[None].to_numpy() + self.max_radius
-        cell = 2.0 * self.max_radius + self.skin
-        extent = np.maximum(upper - lower, cell)
-        while np.prod(np.ceil(extent / cell)) > self.n_cells_max:
-            cell *= 1.25
-        grid = vec3(*lower), cell, ivec3(*np.ceil(extent / cell).astype(np.int32)), self.skin
-        self._bin_spheres(*grid[:3])
-        self._rebuild_rows(False, grid)
+        self._need_rebuild[:] = True
+        self._rebuild_flagged()
+
+    def _rebuild_flagged(self) -> None:
+        """Rebuild the rows of the members marked in _need_rebuild; the others' rows stay as
+        they are, as they would in a simulation of that member alone."""
+        if self.n_members > 1:  # one member is always rebuilt (rebuilding holds 1 from the start)
+            self.rebuilding.from_numpy(self._need_rebuild.astype(np.int32))
+        self._grid()
+        self._bin_spheres()
+        self._rebuild_rows(False)
         self._build_partner_rows()
         if self.n_faces:
-            self._rebuild_rows(True, grid)
+            self._rebuild_rows(True)
         self._mark_rebuilt()
         self.rebuild_count += 1
-        self._need_rebuild = False
+        self._need_rebuild[:] = False
         if self.stepping == "auto" and self.lanes:
             self._choose_launch()

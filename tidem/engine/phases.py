@@ -34,10 +34,10 @@ def phase_times(sim, steps: int) -> dict:
     and of one output read-back ("output_per_call")."""
     spent = dict.fromkeys(phase_names(sim), 0.0)
     for _ in range(int(steps)):
-        if sim._need_rebuild:
+        if sim._need_rebuild.any():
             ti.sync()
             start = time.perf_counter()
-            sim.rebuild_neighbors()
+            sim._rebuild_flagged()
             ti.sync()
             spent["neighbor_search"] += time.perf_counter() - start
         for p, phase in enumerate(sim.step_phases):
@@ -45,8 +45,9 @@ def phase_times(sim, steps: int) -> dict:
             rebuild = _timed_phase(sim, p)
             ti.sync()
             spent[phase.name] += time.perf_counter() - start
-        sim._need_rebuild = bool(rebuild)
-        sim.time += sim.dt
+        if rebuild:
+            sim._need_rebuild = sim.rebuild_request.to_numpy().astype(bool)
+        sim.member_time = [t + dt for t, dt in zip(sim.member_time, sim.member_dt)]
         sim.step_count += 1
     start = time.perf_counter()
     sim.positions(), sim.velocities(), sim.wall_forces()

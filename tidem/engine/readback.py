@@ -16,23 +16,31 @@ class StateReadback:
 
     def wall_velocities(self) -> np.ndarray:
         """(B, 3) current wall velocities (m/s)."""
-        return self.wall_velocity.to_numpy()[: len(self.wall_names)]
+        return self._per_wall(self.wall_velocity)
 
     def wall_forces(self) -> np.ndarray:
         """(B, 3) net force (N) the spheres exert on each wall body, from the last step."""
-        return self.wall_force.to_numpy()[: len(self.wall_names)]
+        return self._per_wall(self.wall_force)
 
     def wall_torques(self) -> np.ndarray:
         """(B, 3) net torque (N m) on each wall body about its (moving) reference point."""
-        return self.wall_torque.to_numpy()[: len(self.wall_names)]
+        return self._per_wall(self.wall_torque)
 
     def wall_displacements(self) -> np.ndarray:
         """(B, 3) displacement (m) of each wall body since the start."""
-        return self.wall_displacement.to_numpy()[: len(self.wall_names)]
+        return self._per_wall(self.wall_displacement)
 
     def _in_scene_order(self, field) -> np.ndarray:
         """A per-sphere field's values, sphere i of the scene in row i."""
         return field.to_numpy()[self.sphere_rank]
+
+    def _per_wall(self, field) -> np.ndarray:
+        """A per-wall field's values, wall b of the scene in row b."""
+        return field.to_numpy()[: len(self.wall_names)]
+
+    def _per_clump(self, field) -> np.ndarray:
+        """A per-clump field's values, clump c of the scene in row c."""
+        return field.to_numpy()[: self.n_clumps]
 
     def positions(self) -> np.ndarray:
         return self._in_scene_order(self.position)
@@ -108,13 +116,11 @@ class StateReadback:
         """Per clump: position (centre of mass, m), velocity, angular_velocity (global,
         rad/s), angular_momentum (N m s), orientation (w, x, y, z), rotation (cumulative
         rotation vector, rad), mass (kg), principal_inertia (kg m2)."""
-        k = self.n_clumps
-        return {"position": self.clump_position.to_numpy()[:k], "velocity": self.clump_velocity.to_numpy()[:k],
-                "angular_velocity": self.clump_angular_velocity.to_numpy()[:k],
-                "angular_momentum": self.clump_angular_momentum.to_numpy()[:k],
-                "orientation": self.clump_orientation.to_numpy()[:k],
-                "rotation": self.clump_rotation.to_numpy()[:k], "mass": self.clump_mass.to_numpy()[:k],
-                "principal_inertia": self.clump_inertia.to_numpy()[:k]}
+        names = {"position": self.clump_position, "velocity": self.clump_velocity,
+                 "angular_velocity": self.clump_angular_velocity, "angular_momentum": self.clump_angular_momentum,
+                 "orientation": self.clump_orientation, "rotation": self.clump_rotation, "mass": self.clump_mass,
+                 "principal_inertia": self.clump_inertia}
+        return {key: self._per_clump(field) for key, field in names.items()}
 
     def packing(self):
         """The current spheres as a Packing (clump ids in the fifth column)."""
@@ -141,7 +147,7 @@ class StateReadback:
         energy = 0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1))
         if self.n_clumps:
             c = self.clump_state()
-            whole = self.member_count.to_numpy()[:self.n_clumps] > 0
+            whole = self._per_clump(self.member_count) > 0
             energy += 0.5 * np.sum((c["mass"] * np.sum(c["velocity"] ** 2, 1))[whole])
             energy += 0.5 * np.sum(np.sum(c["angular_momentum"] * c["angular_velocity"], 1)[whole])
         return float(energy)

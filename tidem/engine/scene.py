@@ -31,6 +31,24 @@ def blocked_dofs(spec: str) -> int:
     return sum(bits[c] for c in set(spec))
 
 
+@dataclass(frozen=True)
+class Member:
+    """One independent sample of an ensemble scene (tidem/engine/ensemble.py): its spheres
+    ``[first, first + count)``, wall bodies ``[wall_first, wall_first + wall_count)`` and
+    clumps ``[clump_first, clump_first + clump_count)`` in the scene's order, its own time
+    step (s) and Verlet skin (m). Members never touch: the engine searches contacts within
+    a member only."""
+
+    first: int
+    count: int
+    wall_first: int
+    wall_count: int
+    clump_first: int
+    clump_count: int
+    timestep: float
+    skin: float
+
+
 @dataclass
 class Scene:
     """Spheres, walls and settings.
@@ -48,7 +66,9 @@ class Scene:
     radius (1: the spec and YADE's Wall; 2: YADE 2023 facets); sphere_order: how the
     engine orders the spheres in memory, "cells" (sorted by grid cell, the same state for
     any order the spheres are added in) or "given" (the order they are added in); the
-    read-back is in the given order either way.
+    read-back is in the given order either way; members: the independent samples of an
+    ensemble (:class:`Member`, made by tidem.engine.ensemble.combine; empty: the scene is
+    one sample).
     """
 
     materials: MaterialTable = field(default_factory=MaterialTable)
@@ -66,6 +86,7 @@ class Scene:
     walls: list[WallBody] = field(default_factory=list)
     clumps: list[ClumpProperties] = field(default_factory=list)
     clump_velocities: list[tuple] = field(default_factory=list)
+    members: list[Member] = field(default_factory=list)
     _spheres: list[tuple] = field(default_factory=list, repr=False)
 
     def add_material(self, material: Material) -> int:
@@ -180,6 +201,14 @@ class Scene:
             clump_mass = np.array([c.mass for c in self.clumps])[s["clump"][member]]
             radius[member] = (3 * clump_mass / (4 * math.pi * rho[member])) ** (1 / 3)
         return float(np.min(radius * np.sqrt(rho * self.density_scale / mats["young"][s["material"]])))
+
+    def resolved_members(self) -> list[Member]:
+        """The scene's members; a scene of one sample is one member of every sphere and wall."""
+        if self.members:
+            return list(self.members)
+        radius = self.sphere_arrays()["radius"]
+        return [Member(0, self.n_spheres, 0, len(self.walls), 0, len(self.clumps), self.resolved_timestep(),
+                       float(self.skin if self.skin is not None else 0.5 * radius.min()))]
 
     def resolved_timestep(self) -> float:
         """The time step (s) the engine will use."""

@@ -51,12 +51,16 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         spheres = scene.sphere_arrays()
         radius = spheres["radius"]
         self.n = len(radius)
-        self.dt = scene.resolved_timestep()
-        self.time = 0.0
+        self.members = scene.resolved_members()
+        self.n_members = len(self.members)
+        self.member_bounds = np.array([m.first for m in self.members] + [self.n])  # sphere ranges
+        self.member_dt = [float(m.timestep) for m in self.members]
+        self.member_time = [0.0] * self.n_members  # each member's clock (s)
+        self.dt = self.member_dt[0]
         self.step_count = 0
         self.rebuild_count = 0
-        self.skin = float(scene.skin if scene.skin is not None else 0.5 * radius.min())
-        self.max_radius = float(radius.max())
+        self.skin = self.members[0].skin  # Verlet distance (m) of the first member (the only one of a plain scene)
+        self.member_max_radius = [float(radius[m.first:m.first + m.count].max()) for m in self.members]
         self.k_spheres = int(scene.max_neighbors)  # mean entries per sphere of the packed tables
         self.k_walls = int(scene.max_wall_contacts)
         self.density_scale = float(scene.density_scale)  # compile-time constants
@@ -66,7 +70,21 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         self._write_initial_values()
         if self.n_clumps:
             self._place_members_now()
-        self._need_rebuild = True
+        self._need_rebuild = np.ones(self.n_members, bool)  # per member: rebuild its rows before the next step
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s) of a one-sample scene; an ensemble's members each keep their own
+        (``member_time``)."""
+        if self.n_members > 1:
+            raise AttributeError("an ensemble has one clock per member: read Simulation.member_time[k]")
+        return self.member_time[0]
+
+    @time.setter
+    def time(self, value: float) -> None:
+        if self.n_members > 1:
+            raise AttributeError("an ensemble has one clock per member: set Simulation.member_time[k]")
+        self.member_time[0] = float(value)
 
     def step(self) -> None:
         """Advance one time step."""
@@ -84,7 +102,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         """Raise InstabilityError when a position or velocity is NaN or infinite."""
         if not self._all_finite():
             raise InstabilityError(
-                f"the state became NaN or infinite at step {self.step_count} (t = {self.time:.6g} s): "
+                f"the state became NaN or infinite at step {self.step_count} (t = {self.member_time[0]:.6g} s): "
                 f"the time step {self.dt:.3g} s is probably too large for the stiffness or the overlaps")
 
     @ti.kernel
@@ -99,9 +117,14 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
 
     def set_cohesion_now(self) -> None:
         """Bond every touching contact whose material pair is cohesive (YADE setCohesionNow)."""
-        if self._need_rebuild:
-            self.rebuild_neighbors()
-        self._bond_touching()
+        self.set_cohesion_now_in(range(self.n_members))
+
+    def set_cohesion_now_in(self, members) -> None:
+        """set_cohesion_now for the spheres of `members` only (an ensemble's, tidem.engine.ensemble)."""
+        if self._need_rebuild.any():
+            self._rebuild_flagged()
+        for m in members:
+            self._bond_touching(int(self.member_bounds[m]), int(self.member_bounds[m + 1]))
 
     def release_clumps(self, ids) -> None:
         """Break clumps `ids` into their member spheres (a crushed rock block): from now on
@@ -113,11 +136,16 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         if len(ids) and not (0 <= ids.min() and ids.max() < self.n_clumps):
             raise ValueError(f"clump ids {ids.tolist()} must lie in [0, {self.n_clumps})")
         clump, count = self.clump.to_numpy(), self.member_count.to_numpy()
-        clump[np.isin(clump, ids)] = -1
+        rows = np.flatnonzero(np.isin(clump, ids))
+        clump[rows] = -1
         count[ids] = 0
         self.clump.from_numpy(clump)
         self.member_count.from_numpy(count)
-        self._need_rebuild = True
+        self._need_rebuild[self.member_of_rows(rows)] = True
+
+    def member_of_rows(self, rows) -> np.ndarray:
+        """The member each of the engine's sphere rows `rows` belongs to."""
+        return np.searchsorted(self.member_bounds, rows, side="right") - 1
 
     def set_radii(self, radii) -> None:
         """Give the spheres radii `radii` (m, every sphere in the scene's order; a clump member
@@ -137,8 +165,11 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
             engine_order = np.empty_like(values)
             engine_order[self.sphere_rank] = values
             field_.from_numpy(engine_order)
-        self.max_radius = max(self.max_radius, float(radii.max()))
-        self._need_rebuild = True
+        engine_radii = radii[self.sphere_order]
+        self.member_max_radius = [max(r, float(engine_radii[a:b].max())) for r, a, b in
+                                  zip(self.member_max_radius, self.member_bounds[:-1], self.member_bounds[1:])]
+        self.member_max_radius_now.from_numpy(np.array(self.member_max_radius))
+        self._need_rebuild[:] = True
 
     def set_cohesion_on_new_contacts(self, enabled: bool) -> None:
         """Bond every new cohesive contact from now on (YADE setCohesionOnNewContacts)."""

@@ -87,7 +87,8 @@ class Stepping:
         self.lane_steps = ti.field(ti.i32, shape=())
         self.lane_rebuild = ti.field(ti.i32, shape=())
         self.lane_stalled = ti.field(ti.i32, shape=())
-        self.lane_moved = ti.field(real, shape=max(self.lanes, 1))
+        # each lane's largest squared displacement since the rebuild, per member
+        self.lane_moved = ti.field(real, shape=(max(self.lanes, 1), self.n_members))
         self.step_phases = self._phases()
 
     def _phases(self) -> tuple:
@@ -118,10 +119,18 @@ class Stepping:
             ti.loop_config(serialize=serialize)
             for k in range(ti.static(self._items(phase.over))):
                 if ti.static(phase.moves):
-                    ti.atomic_max(self.max_displacement_sq[None], phase.item(k))
+                    ti.atomic_max(self.max_displacement_sq[self._member_of(k)], phase.item(k))
                 else:
                     phase.item(k)
         return rebuild
+
+    @ti.func
+    def _member_of(self, i):
+        """Sphere i's member (0 in a plain scene, without reading the field)."""
+        m = 0
+        if ti.static(self.n_members > 1):
+            m = self.member[i]
+        return m
 
     @ti.func
     def _step(self) -> ti.i32:
@@ -195,23 +204,30 @@ class Stepping:
             for _ in range(steps):
                 if self.lane_rebuild[None] == 0 and self.lane_stalled[None] == 0:
                     moved = 0.0  # this lane's largest squared displacement since the rebuild
+                    if ti.static(self.n_members > 1):  # an ensemble's: per member, in lane_moved
+                        for m in range(self.n_members):
+                            self.lane_moved[lane, m] = 0.0
                     for p in ti.static(range(len(self.step_phases))):
                         phase = ti.static(self.step_phases[p])
-                        if ti.static(phase.over == "once"):
-                            self.lane_moved[lane] = moved
+                        if ti.static(phase.over == "once" and self.n_members == 1):
+                            self.lane_moved[lane, 0] = moved
                         if ti.static(p > 0):
                             passed = self._lane_barrier(passed)
                         if ti.static(phase.over == "once"):
                             if lane == 0:
-                                for other in range(self.lanes):
-                                    self.max_displacement_sq[None] = ti.max(self.max_displacement_sq[None],
-                                                                            self.lane_moved[other])
+                                for m in range(self.n_members):
+                                    for other in range(self.lanes):
+                                        self.max_displacement_sq[m] = ti.max(self.max_displacement_sq[m],
+                                                                             self.lane_moved[other, m])
                                 self.lane_rebuild[None] = phase.item()
                                 self.lane_steps[None] = self.lane_steps[None] + 1
                         else:
                             share = self._lane_share(lane, phase.over)
                             for k in range(share[0], share[1]):
-                                if ti.static(phase.moves):
+                                if ti.static(phase.moves and self.n_members > 1):
+                                    m = self.member[k]
+                                    self.lane_moved[lane, m] = ti.max(self.lane_moved[lane, m], phase.item(k))
+                                elif ti.static(phase.moves):
                                     moved = ti.max(moved, phase.item(k))
                                 else:
                                     phase.item(k)
@@ -220,8 +236,8 @@ class Stepping:
 
     def _advance_steps(self, steps: int) -> None:
         while steps > 0:
-            if self._need_rebuild:
-                self.rebuild_neighbors()
+            if self._need_rebuild.any():
+                self._rebuild_flagged()
             if self.launch == "serial":
                 done, rebuild = (int(v) for v in self._advance_serially(steps))
             elif self.launch == "lanes":
@@ -231,10 +247,13 @@ class Stepping:
                                        "a thread did not reach a barrier (too few CPU threads?)")
             else:
                 done, rebuild = 1, self._advance()
-            for _ in range(done):
-                self.time += self.dt
+            for m, dt in enumerate(self.member_dt):
+                for _ in range(done):
+                    self.member_time[m] += dt
             self.step_count += done
-            self._need_rebuild = bool(rebuild)
+            if rebuild:
+                self._need_rebuild = (np.ones(1, bool) if self.n_members == 1 else
+                                      self.rebuild_request.to_numpy().astype(bool))
             steps -= done
 
     def _choose_launch(self) -> None:

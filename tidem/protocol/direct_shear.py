@@ -23,6 +23,7 @@ from geometry.sample import Sample, cached_sample
 from tidem.case import Case, check_normal_stresses
 from tidem.case_scene import crushing_forces, shear_scene
 from tidem.engine import Simulation
+from tidem.engine.ensemble import MemberView, combine, run_alone, run_together
 from tidem.analysis import snapshot as snapshot_io
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.io_atomic import atomic_write_text
@@ -38,7 +39,9 @@ CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a shear stage
 class DirectShearTest:
     """One normal stress on one sample: consolidate, then shear (SI units)."""
 
-    def __init__(self, case: Case, sample: Sample, normal_stress: float):
+    def __init__(self, case: Case, sample: Sample, normal_stress: float, simulate: bool = True):
+        """simulate: build the test's Simulation (False: the caller attaches one, e.g. an
+        ensemble's member, :meth:`ensemble`)."""
         check_normal_stresses([normal_stress / 1e3], "normal stress")
         self.case = case
         self.normal_stress = normal_stress
@@ -48,18 +51,34 @@ class DirectShearTest:
         self.box = ShearBox(box.length, box.width, box.height, top=top + 2 * case.soil.radius_max,
                             overhang=0.3 * box.length + 2 * case.soil.radius_max, gap=box.gap)
         self.platen_height = top + 0.25 * case.soil.radius_min
-        self.sim = Simulation(shear_scene(case, packing, sample.block_volumes, self.box, self.platen_height))
+        self.scene = shear_scene(case, packing, sample.block_volumes, self.box, self.platen_height)
+        if simulate:
+            self.attach(Simulation(self.scene))
         self.block_volumes = np.asarray(sample.block_volumes, dtype=float)
         self.crushing_force = crushing_forces(case, self.block_volumes)  # N per block
-        self.upper = [self.sim.wall_index(n) for n in UPPER]
-        self.lower = [self.sim.wall_index(n) for n in LOWER]
-        self.platen = self.sim.wall_index("platen")
         self.target_force = normal_stress * self.box.area
         d_mean = packing.radii[packing.clumps < 0].mean() * 2
         # shear speed (relative, m/s) from the inertial number I = (v / H) d sqrt(rho / sigma), real rho;
         # with density scaling the test's own inertial number is I sqrt(density_scale)
         self.shear_speed = case.test.inertial_number * box.height / (d_mean * math.sqrt(case.soil.density / normal_stress))
         self.d_mean = d_mean
+
+    @classmethod
+    def ensemble(cls, case: Case, sample: Sample, normal_stresses) -> tuple[Simulation, list[DirectShearTest]]:
+        """One test per normal stress (Pa) on the same sample, all members of one ensemble
+        Simulation (tidem/engine/ensemble.py); step them with :func:`run_together`."""
+        tests = [cls(case, sample, sigma, simulate=False) for sigma in normal_stresses]
+        sim = Simulation(combine([test.scene for test in tests]))
+        for k, test in enumerate(tests):
+            test.attach(MemberView(sim, k, test.scene))
+        return sim, tests
+
+    def attach(self, sim) -> None:
+        """Run the test on `sim`: a Simulation of self.scene, or an ensemble's member of it."""
+        self.sim = sim
+        self.upper = [sim.wall_index(n) for n in UPPER]
+        self.lower = [sim.wall_index(n) for n in LOWER]
+        self.platen = sim.wall_index("platen")
 
     def whole_blocks(self) -> np.ndarray:
         """Per block: True while it is whole (a clump with members), False once crushed."""
@@ -92,6 +111,11 @@ class DirectShearTest:
 
     def consolidate(self, max_steps: int = 400_000, chunk: int = 1000, progress=None) -> dict:
         """Servo the platen down to the target stress until in tolerance and at rest."""
+        return run_alone(self.sim, self.consolidation(max_steps, chunk, progress))
+
+    def consolidation(self, max_steps: int = 400_000, chunk: int = 1000, progress=None):
+        """:meth:`consolidate` as a protocol: a generator that yields the steps to run next
+        and returns the consolidation's report (tidem.engine.ensemble.run_alone)."""
         t = self.case.test
         sim = self.sim
         max_speed = 0.02 * self.case.soil.radius_min / sim.dt
@@ -101,7 +125,7 @@ class DirectShearTest:
             sim.set_cohesion_now()
         error, ratio = math.inf, math.inf
         while sim.step_count < max_steps:
-            sim.run(chunk)
+            yield chunk
             self.crush_blocks()
             error = abs(self.measured_normal_stress() / self.normal_stress - 1.0)
             ratio = sim.unbalanced_force()
@@ -118,7 +142,14 @@ class DirectShearTest:
 
     def shear(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
               checkpoint_every_s: float = CHECKPOINT_EVERY_S, snapshots: Path | None = None) -> pd.DataFrame:
-        """Move the boxes apart at the shear speed to the end strain, logging to out_csv.
+        """Move the boxes apart at the shear speed to the end strain, logging to out_csv
+        (:meth:`shearing`, run on the test's own Simulation)."""
+        return run_alone(self.sim, self.shearing(out_csv, progress, checkpoint, checkpoint_every_s, snapshots))
+
+    def shearing(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
+                 checkpoint_every_s: float = CHECKPOINT_EVERY_S, snapshots: Path | None = None):
+        """The shear as a protocol (a generator that yields the steps to run next and returns
+        the logged curve): the boxes move apart at the shear speed to the end strain, logged to out_csv.
 
         With `checkpoint` (an .npz path) the whole state is saved there at the first
         log row after every checkpoint_every_s seconds of wall time (0: every row; a
@@ -159,7 +190,7 @@ class DirectShearTest:
         saved = clock
         while state["done"] < steps_total:
             n = min(log_steps, steps_total - state["done"])
-            sim.run(n)
+            yield n
             self.crush_blocks()
             state["done"] += n
             rows.append(self._row(state, inertial))
@@ -229,12 +260,15 @@ def curve_summary(frame: pd.DataFrame, normal_stress: float) -> dict:
     }
 
 
-def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False) -> dict:
+def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
+             ensemble: bool = False) -> dict:
     """The whole test: sample, then each normal stress; returns and writes summary.json.
 
     resume: continue a run in `out` that stopped (crash, Ctrl-C): finished normal
     stresses are kept, an unfinished one continues from its checkpoint. Without
-    resume, earlier results in `out` are replaced.
+    resume, earlier results in `out` are replaced. ensemble: the normal stresses run
+    together as the members of one Simulation (tidem/engine/ensemble.py; bitwise the same
+    curves, no checkpoints: an unfinished stress of an ensemble resumes from its start).
     """
     out.mkdir(parents=True, exist_ok=True)
     settings = json.loads(json.dumps(asdict(case), default=list))
@@ -252,8 +286,9 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     for name in ("sample.txt", "sample.json", "blocks.csv", "blocks.npz", "blocks.obj"):
         if (folder / name).exists():
             shutil.copyfile(folder / name, out / name)
-    results = [_run_one(case, sample, sigma_kpa, out / f"sigma_{sigma_kpa:g}", resume, say)
-               for sigma_kpa in (normal_stresses_kpa or case.test.normal_stresses_kpa)]
+    stresses = list(normal_stresses_kpa or case.test.normal_stresses_kpa)
+    run = _run_together if ensemble else _run_each
+    results = run(case, sample, stresses, [out / f"sigma_{sigma_kpa:g}" for sigma_kpa in stresses], resume, say)
     summary = {"case": case.name, "measured": measured(), "settings": settings, "sample": sample.report,
                "sample_folder": str(folder), "tests": results}
     if len(results) >= 2:
@@ -263,36 +298,77 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     return summary
 
 
-def _run_one(case: Case, sample: Sample, sigma_kpa: float, run_dir: Path, resume: bool, say) -> dict:
-    """One normal stress in run_dir: result.json when done, checkpoint.npz while running."""
+def _finished(run_dir: Path, resume: bool) -> dict | None:
+    """The result kept in run_dir by an earlier run (with resume), else None; without resume
+    the folder's earlier result and checkpoint are removed."""
     run_dir.mkdir(exist_ok=True)
-    result_file, checkpoint = run_dir / "result.json", run_dir / "checkpoint.npz"
+    result_file = run_dir / "result.json"
     if resume and result_file.exists():
-        say(f"sigma {sigma_kpa:g} kPa: finished before, kept\n")
         return json.loads(result_file.read_text())
     if not resume:
         result_file.unlink(missing_ok=True)
-        checkpoint.unlink(missing_ok=True)
-    test = DirectShearTest(case, sample, sigma_kpa * 1e3)
+        (run_dir / "checkpoint.npz").unlink(missing_ok=True)
+    return None
+
+
+def _run_each(case: Case, sample: Sample, stresses: list, run_dirs: list, resume: bool, say) -> list:
+    """Each normal stress (kPa) in its run folder, one Simulation after the other."""
+    results = []
+    for sigma_kpa, run_dir in zip(stresses, run_dirs):
+        result = _finished(run_dir, resume)
+        if result is not None:
+            say(f"sigma {sigma_kpa:g} kPa: finished before, kept\n")
+        else:
+            test = DirectShearTest(case, sample, sigma_kpa * 1e3)
+            result = run_alone(test.sim, _stress_protocol(case, test, sigma_kpa, run_dir, say,
+                                                          run_dir / "checkpoint.npz"))
+        results.append(result)
+    return results
+
+
+def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, resume: bool, say) -> list:
+    """The normal stresses (kPa) not finished before, as the members of one ensemble."""
+    results = [_finished(run_dir, resume) for run_dir in run_dirs]
+    todo = [k for k, result in enumerate(results) if result is None]
+    for k in set(range(len(stresses))) - set(todo):
+        say(f"sigma {stresses[k]:g} kPa: finished before, kept\n")
+    for k in todo:  # an ensemble keeps no checkpoints: an older run's would not match its curve
+        (run_dirs[k] / "checkpoint.npz").unlink(missing_ok=True)
+    if todo:
+        sim, tests = DirectShearTest.ensemble(case, sample, [stresses[k] * 1e3 for k in todo])
+        say(f"ensemble: {len(todo)} normal stresses, {sim.n} spheres in one simulation\n")
+        protocols = [_stress_protocol(case, test, stresses[k], run_dirs[k], say, None)
+                     for k, test in zip(todo, tests)]
+        for k, result in zip(todo, run_together(sim, [test.sim for test in tests], protocols)):
+            results[k] = result
+    return results
+
+
+def _stress_protocol(case: Case, test: DirectShearTest, sigma_kpa: float, run_dir: Path, say,
+                     checkpoint: Path | None):
+    """One normal stress in run_dir as a protocol (tidem.engine.ensemble.run_alone):
+    consolidation, shear, result.json when done, checkpoint.npz while running (with a
+    checkpoint path)."""
     prefix = f"sigma {sigma_kpa:g} kPa: "
     started = time.perf_counter()
     consolidation_file = run_dir / "consolidation.json"
-    if checkpoint.exists():
+    if checkpoint is not None and checkpoint.exists():
         say(prefix + "resuming from the checkpoint\n")
         consolidation = json.loads(consolidation_file.read_text())
     else:
-        consolidation = test.consolidate(progress=lambda m: say(prefix + m))
+        consolidation = yield from test.consolidation(progress=lambda m: say(prefix + m))
         atomic_write_text(consolidation_file, json.dumps(consolidation))
-    frame = test.shear(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint,
-                       snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None)
+    frame = yield from test.shearing(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint,
+                                     snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None)
     result = curve_summary(frame, sigma_kpa * 1e3)
     result.update({"consolidation": consolidation, "shear_speed": test.shear_speed, "dt": test.sim.dt,
                    "steps": test.sim.step_count, "wall_seconds_this_process": time.perf_counter() - started,
                    "spheres": test.sim.n, "clumps": test.sim.n_clumps,
                    "blocks_crushed": int((~test.whole_blocks()).sum()),
                    "density_scale": test.sim.scene.density_scale})
-    atomic_write_text(result_file, json.dumps(result, indent=2, default=float))
-    checkpoint.unlink(missing_ok=True)
+    atomic_write_text(run_dir / "result.json", json.dumps(result, indent=2, default=float))
+    if checkpoint is not None:
+        checkpoint.unlink(missing_ok=True)
     say(prefix + f"peak {result['peak_shear_stress'] / 1e3:.2f} kPa at strain {result['strain_at_peak']:.3f}\n")
     return result
 

@@ -36,12 +36,16 @@ except ImportError:  # not POSIX: runs are not locked against a second sweep on 
 
 def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None = None) -> dict:
     """Run one specification in this process (a pool or Dask worker): the direct shear test
-    into run_dir; returns its record (key, overrides, tests, envelope, wall seconds)."""
+    into run_dir; returns its record (key, overrides, tests, envelope, wall seconds). On a
+    GPU its normal stresses run as one ensemble (tidem/engine/ensemble.py: the same curves,
+    bitwise), which fills the device better; on the CPU one after the other, where an
+    ensemble does not pay (docs/speed.md)."""
     from tidem.engine import backend
     backend.init(arch, threads=threads)
     from tidem.protocol.direct_shear import run_case
     started = time.perf_counter()
-    summary = run_case(spec.case(), Path(run_dir), list(spec.sigmas()), quiet=True)
+    summary = run_case(spec.case(), Path(run_dir), list(spec.sigmas()), quiet=True,
+                       ensemble=backend.current() != "cpu")
     return {"key": spec.key(), "overrides": spec.overrides, "status": "done", "tests": summary["tests"],
             "envelope": summary.get("envelope"), "wall_seconds": time.perf_counter() - started}
 
