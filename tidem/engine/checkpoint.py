@@ -31,6 +31,8 @@ def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
             arrays[name] = data
     arrays["clock"] = np.array([sim.step_count, sim.rebuild_count])
     arrays["member_time"] = np.array(sim.member_time)  # each member's clock (one for a plain scene)
+    arrays["member_steps"] = np.array(sim.member_steps)
+    arrays["frozen"] = sim._frozen.copy()
     arrays["need_rebuild"] = sim._need_rebuild.copy()
     path = Path(path)
     with atomic_path(path, suffix=".tmp.npz") as tmp:
@@ -49,12 +51,15 @@ def load(sim, path: str | os.PathLike) -> dict:
                 else:
                     field.from_numpy(data[name])
             steps, rebuilds = data["clock"]
-            member_time, need = data["member_time"], data["need_rebuild"]
+            member_time, member_steps, need = data["member_time"], data["member_steps"], data["need_rebuild"]
+            frozen = data["frozen"]
             if len(member_time) != sim.n_members:
                 raise ValueError(f"it holds {len(member_time)} members' clocks, the scene {sim.n_members}")
         except (KeyError, ValueError, AssertionError) as err:
             raise ValueError(f"checkpoint {path} does not match this scene ({err})") from None
         extra = json.loads(str(data["extra"])) if "extra" in data.files else {}
     sim.member_time = [float(t) for t in member_time]
+    sim.member_steps = [int(k) for k in member_steps]
+    sim._frozen = frozen.astype(bool)
     sim.step_count, sim.rebuild_count, sim._need_rebuild = int(steps), int(rebuilds), need.astype(bool)
     return extra

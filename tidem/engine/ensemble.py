@@ -94,7 +94,7 @@ class MemberView(StateReadback):
 
     @property
     def step_count(self) -> int:
-        return self.sim.step_count
+        return self.sim.member_steps[self.k]
 
     def _in_scene_order(self, field) -> np.ndarray:
         return self.sim._in_scene_order(field)[self._spheres]
@@ -139,13 +139,6 @@ class MemberView(StateReadback):
     def release_wall_servo(self, name: str) -> None:
         self.sim.release_wall_servo(self._name(name))
 
-    def hold_walls(self) -> None:
-        """Stop every wall of the member (servos off, at rest): a member whose protocol has
-        finished rests while the others go on."""
-        for name in self.wall_names:
-            self.release_wall_servo(name)
-            self.set_wall_velocity(name, (0.0, 0.0, 0.0))
-
     def set_cohesion_now(self) -> None:
         self.sim.set_cohesion_now_in([self.k])
 
@@ -172,7 +165,7 @@ def run_alone(sim, protocol: Generator):
 def run_together(sim, views: Sequence[MemberView], protocols: Sequence[Generator]) -> list:
     """Drive each member's protocol (as :func:`run_alone`) on one ensemble Simulation: the
     ensemble runs until the next member's request is met, so each member gets exactly the
-    steps it asks for; a finished member's walls are held still (MemberView.hold_walls).
+    steps it asks for; a finished member is frozen where it is (Simulation.freeze_member).
     Returns the results in member order."""
     results, waiting = [None] * len(protocols), {}
 
@@ -182,7 +175,7 @@ def run_together(sim, views: Sequence[MemberView], protocols: Sequence[Generator
         except StopIteration as done:
             results[k] = done.value
             waiting.pop(k, None)
-            views[k].hold_walls()
+            views[k].sim.freeze_member(views[k].k)
 
     for k in range(len(protocols)):
         resume(k, True)

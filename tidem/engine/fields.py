@@ -40,7 +40,7 @@ STATE_FIELDS = (
     "wall_displacement", "servo_on", "servo_axis", "servo_target", "servo_max_speed", "servo_gain",
     "servo_integral_gain", "servo_integral",
     # the rebuild test and the run-time settings
-    "max_displacement_sq", "max_wall_displacement", "dt_now", "damping", "gravity", "bond_new",
+    "max_displacement_sq", "max_wall_displacement", "dt_now", "damping", "gravity", "bond_new", "member_active",
 )
 
 
@@ -112,6 +112,8 @@ class FieldAllocation:
         self._initially(self.member_face_first, np.array(self.member_faces, np.int32))
         self.member_chunk_first = ti.field(ti.i32, shape=k + 1)
         self._initially(self.member_chunk_first, np.array(self._member_chunks, np.int32))
+        self.member_active = ti.field(ti.i32, shape=k)  # 0: the member is frozen (its protocol has finished)
+        self._initially(self.member_active, np.ones(k, np.int32))
         self.dt_now = ti.field(real, shape=k)
         self._initially(self.dt_now, np.array(self.member_dt))
         self.member_skin = ti.field(real, shape=k)

@@ -28,11 +28,20 @@ class ContactForces:
         return self.dt_now[m]
 
     @ti.func
+    def _is_active(self, i):
+        """False for a sphere of a frozen member of an ensemble (Simulation.freeze_member)."""
+        active = True
+        if ti.static(self.n_members > 1):
+            active = self.member_active[self.member[i]] != 0
+        return active
+
+    @ti.func
     def _contact_rows(self, i):
-        """Sphere i's sphere rows, then its wall rows."""
-        self._sphere_rows(i)
-        if ti.static(self.n_faces > 0):
-            self._wall_rows(i)
+        """Sphere i's sphere rows, then its wall rows (none for a frozen member's sphere)."""
+        if self._is_active(i):
+            self._sphere_rows(i)
+            if ti.static(self.n_faces > 0):
+                self._wall_rows(i)
 
     @ti.func
     def _sphere_pair_physics(self, i, j):

@@ -18,13 +18,16 @@ class Motion:
     @ti.func
     def _move_sphere(self, j):
         """Sphere j takes its partners' shares, then its wall contacts' force, and moves;
-        returns its squared displacement since the last rebuild (m^2)."""
-        self._gather_partners(j)
-        if ti.static(self.n_faces > 0):
-            if self.wall_count[j] > 0:  # without wall entries the share is zero
-                self.force[j] = self.force[j] + self.wall_share_force[j]
-                self.torque[j] = self.torque[j] + self.wall_share_torque[j]
-        return self._integrate_sphere(j)
+        returns its squared displacement since the last rebuild (m^2; 0 for a frozen member's)."""
+        moved = 0.0
+        if self._is_active(j):
+            self._gather_partners(j)
+            if ti.static(self.n_faces > 0):
+                if self.wall_count[j] > 0:  # without wall entries the share is zero
+                    self.force[j] = self.force[j] + self.wall_share_force[j]
+                    self.torque[j] = self.torque[j] + self.wall_share_torque[j]
+            moved = self._integrate_sphere(j)
+        return moved
 
     @ti.func
     def _integrate_sphere(self, i):
@@ -57,7 +60,8 @@ class Motion:
 
     @ti.func
     def _move_clump(self, c):
-        if self.member_count[c] > 0:  # a released clump (release_clumps) stays where it was
+        # a released clump (release_clumps) stays where it was, and so does a frozen member's
+        if self.member_count[c] > 0 and self._is_active(self.member_first[c]):
             self._gather_clump_forces(c)
             self._integrate_clump(c)
 
@@ -98,7 +102,7 @@ class Motion:
         Returns its squared displacement since the last rebuild (m^2; 0 for a free sphere)."""
         moved = 0.0
         c = self.clump[i]
-        if c >= 0:
+        if c >= 0 and self._is_active(i):
             q = self.clump_orientation[c]
             arm = rotation_matrix(q) @ self.member_offset[i]
             w = self.clump_angular_velocity[c]
@@ -116,6 +120,14 @@ class Motion:
             ti.atomic_max(self.max_displacement_sq[self.member[i]], self._place_member(i))
 
     @ti.func
+    def _wall_is_active(self, b):
+        """False for a wall of a frozen member of an ensemble (Simulation.freeze_member)."""
+        active = True
+        if ti.static(self.n_members > 1):
+            active = self.member_active[self.wall_member[b]] != 0
+        return active
+
+    @ti.func
     def _servo_walls(self):
         """Servo-controlled walls, a PI law on the force error e (N) along the servo axis
         (the direction that unloads the wall): speed = g e / (k dt) + sum of h e / (k dt)
@@ -125,7 +137,7 @@ class Motion:
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             dt = self.dt_now[self.wall_member[b]]
-            if self.servo_on[b] != 0:
+            if self.servo_on[b] != 0 and self._wall_is_active(b):
                 axis = self.servo_axis[b]
                 error = self.wall_force[b].dot(axis) - self.servo_target[b]
                 cap = self.servo_max_speed[b]
@@ -156,19 +168,21 @@ class Motion:
         some member is marked."""
         ti.loop_config(serialize=True)
         for t in range(self.n_tris):
-            shift = self.wall_velocity[self.tri_body[t]] * self.dt_now[self.wall_member[self.tri_body[t]]]
-            for k in ti.static(range(3)):
-                self.tri_vertex[k][t] = self.tri_vertex[k][t] + shift
+            if self._wall_is_active(self.tri_body[t]):
+                shift = self.wall_velocity[self.tri_body[t]] * self.dt_now[self.wall_member[self.tri_body[t]]]
+                for k in ti.static(range(3)):
+                    self.tri_vertex[k][t] = self.tri_vertex[k][t] + shift
         ti.loop_config(serialize=True)
         for m in range(self.n_members):
             self.member_wall_step[m] = 0.0
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             m = self.wall_member[b]
-            step = self.wall_velocity[b] * self.dt_now[m]
-            self.wall_displacement[b] = self.wall_displacement[b] + step
-            self.wall_reference[b] = self.wall_reference[b] + step
-            self.member_wall_step[m] = ti.max(self.member_wall_step[m], step.norm())
+            if self._wall_is_active(b):
+                step = self.wall_velocity[b] * self.dt_now[m]
+                self.wall_displacement[b] = self.wall_displacement[b] + step
+                self.wall_reference[b] = self.wall_reference[b] + step
+                self.member_wall_step[m] = ti.max(self.member_wall_step[m], step.norm())
         rebuild = 0
         ti.loop_config(serialize=True)
         for m in range(self.n_members):

@@ -56,6 +56,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         self.member_bounds = np.array([m.first for m in self.members] + [self.n])  # sphere ranges
         self.member_dt = [float(m.timestep) for m in self.members]
         self.member_time = [0.0] * self.n_members  # each member's clock (s)
+        self.member_steps = [0] * self.n_members  # and its steps (a frozen member's stop)
         self.dt = self.member_dt[0]
         self.step_count = 0
         self.rebuild_count = 0
@@ -71,6 +72,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         if self.n_clumps:
             self._place_members_now()
         self._need_rebuild = np.ones(self.n_members, bool)  # per member: rebuild its rows before the next step
+        self._frozen = np.zeros(self.n_members, bool)  # see freeze_member
 
     @property
     def time(self) -> float:
@@ -142,6 +144,12 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         self.clump.from_numpy(clump)
         self.member_count.from_numpy(count)
         self._need_rebuild[self.member_of_rows(rows)] = True
+
+    def freeze_member(self, k: int) -> None:
+        """Stop member k of an ensemble where it is (its spheres, clumps and walls no longer
+        move, nor its clock): its protocol has finished while the others go on."""
+        self.member_active[k] = 0
+        self._frozen[k] = True
 
     def member_of_rows(self, rows) -> np.ndarray:
         """The member each of the engine's sphere rows `rows` belongs to."""

@@ -248,8 +248,10 @@ class Stepping:
             else:
                 done, rebuild = 1, self._advance()
             for m, dt in enumerate(self.member_dt):
-                for _ in range(done):
-                    self.member_time[m] += dt
+                if not self._frozen[m]:
+                    self.member_steps[m] += done
+                    for _ in range(done):
+                        self.member_time[m] += dt
             self.step_count += done
             if rebuild:
                 self._need_rebuild = (np.ones(1, bool) if self.n_members == 1 else
