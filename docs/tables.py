@@ -8,7 +8,8 @@ Result files (each carries the "measured" stamp of tidem/stamp.py: version, date
 - ``docs/results/validate-<engine>-<case>.json``: validation.json of ``tidem gap validate``;
 - ``docs/results/box-size-<case>.json``: box_size.json of ``tidem study box-size``;
 - ``docs/results/false-alarm-<case>.json``: ``benchmarks/gap_false_alarm.py``;
-- ``benchmarks/results/suite.json``: ``benchmarks/suite.py``.
+- ``benchmarks/results/suite.json``: ``benchmarks/suite.py``;
+- ``benchmarks/results/ensemble_run*.json``: ``benchmarks/ensemble_run.py``.
 
 A table sits in a Markdown file between ``<!-- table NAME -->`` and ``<!-- end NAME -->``;
 everything between is replaced.
@@ -110,6 +111,15 @@ def results_table() -> str:
                     f"soil-quick in a box of {t_box(t):g} m, {t['n_particles']:,} spheres, sheared to "
                     f"{100 * t['shear_strain_end']:g} %, {t['threads']} threads both) | {stamp(t)} | whole test "
                     f"{t['test_ratio']:.1f}x YADE's speed; shear phase {t['shear_ratio']:.1f}x |")
+    for path in sorted(SUITE.parent.glob("ensemble_run*.json")):
+        e = load(path)
+        pairs = "; ".join(f"{'first run' if k == 0 else 'kernels cached'} {r['plain_s']:.1f} s one simulation "
+                          f"per stress, {r['ensemble_s']:.1f} s as one ensemble ({r['plain_s'] / r['ensemble_s']:.2f}x)"
+                          for k, r in enumerate(e["runs"]))
+        same = "the same curves byte for byte" if all(r["same_curves"] for r in e["runs"]) else "CURVES DIFFER"
+        rows.append(f"| speed, the whole run of {e['case']} ({len(e['normal_stresses_kpa'])} normal stresses, "
+                    f"{e['spheres']:,} spheres, `run --no-render`), one simulation per stress against one ensemble "
+                    f"(`benchmarks/ensemble_run.py`) | {stamp(e)} | {pairs}; {same} |")
     for scene in ("compact block, generator order", "compact block, shuffled"):
         chosen = [r for r in suite["packings"] if r["scene"] == scene and r["ratio"]]
         if chosen:

@@ -33,7 +33,7 @@ def _run(args) -> int:
         check_normal_stresses(args.sigma)
     observed = _observed_for(case, args.observed) if args.observed else None
     out = Path(args.out or f"runs/{case.name}")
-    if args.ensemble and args.seeds != 1:
+    if args.ensemble is True and args.seeds != 1:
         raise CaseError("--ensemble runs one packing's normal stresses together; it does not combine with --seeds")
     if args.seeds != 1:
         from tidem.repeated import seed_specs
@@ -279,9 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the run in --out that stopped (finished normal stresses are kept)")
     run.add_argument("--no-render", action="store_true", help="skip the renders, animations and report")
-    run.add_argument("--ensemble", action="store_true",
-                     help="run the normal stresses together as one simulation's members (for a GPU; the same "
-                          "curves; an unfinished stress resumes from its start)")
+    run.add_argument("--ensemble", action=argparse.BooleanOptionalAction, default=None,
+                     help="run the normal stresses together as one simulation's members (the same curves; no "
+                          "checkpoints: an unfinished stress resumes from its start); default: when they have at "
+                          "most 10,000 spheres in all and the run is not resumed")
     run.add_argument("--seeds", type=int, default=1, metavar="N",
                      help="N packings of the case (seeds seed .. seed+N-1), each in OUT/seed_<s>/; mean and "
                           "standard deviation per normal stress, the envelope's 95 %% intervals")

@@ -9,7 +9,7 @@ from tidem.case import Case
 
 
 def run_and_report(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
-                   render: bool = True, observed=None, ensemble: bool = False) -> dict:
+                   render: bool = True, observed=None, ensemble: bool | None = None) -> dict:
     """run_case, then report_stages; returns the final summary."""
     from tidem.protocol.direct_shear import run_case
     run_case(case, out, normal_stresses_kpa, quiet=quiet, resume=resume, ensemble=ensemble)

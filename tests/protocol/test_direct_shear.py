@@ -14,7 +14,7 @@ from tidem.case import CaseError, load_case, parse_case
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.gap.regions import REGION_LAYERS, region_features, run_profile
 from geometry.sample import build_sample
-from tidem.protocol.direct_shear import DirectShearTest, curve_summary, run_case
+from tidem.protocol.direct_shear import DirectShearTest, curve_summary, ensemble_pays, run_case
 
 TINY = {
     "name": "tiny",
@@ -206,3 +206,11 @@ def test_normal_stresses_run_as_an_ensemble_give_the_separate_runs_curves_bitwis
         del alone["wall_seconds_this_process"], member["wall_seconds_this_process"]
         assert member == alone
     assert runs[True]["envelope"] == runs[False]["envelope"]
+    assert runs[True]["ensemble"] and not runs[False]["ensemble"]
+
+
+def test_a_run_of_small_samples_is_an_ensemble_unless_it_resumes_or_has_one_stress():
+    assert ensemble_pays(586, 3, resume=False)  # the embedded quick case
+    assert not ensemble_pays(586, 3, resume=True)  # a stopped run's checkpoints are used
+    assert not ensemble_pays(586, 1, resume=False)
+    assert not ensemble_pays(4_000, 3, resume=False)  # 12,000 spheres: long enough for checkpoints to count

@@ -11,8 +11,8 @@ steps (tested). :class:`MemberView` reads and drives one member through the Simu
 methods a protocol uses; :func:`run_together` steps the members' protocols, each given
 exactly the steps it asks for.
 
-On this project's 2-core CPU an ensemble does not pay: one process per sample on one
-thread each does better (docs/speed.md); an ensemble is for a GPU.
+On this project's 2-core CPU an ensemble's step costs what its members' steps cost alone;
+a run of a case's normal stresses gains from compiling the kernels once (docs/speed.md).
 """
 from __future__ import annotations
 

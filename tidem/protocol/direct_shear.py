@@ -34,6 +34,7 @@ from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
                "shear_stress_lower", "inertial_number"]
 CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a shear stage
+ENSEMBLE_MAX_SPHERES = 10_000  # the normal stresses' spheres in all up to which they run as one ensemble
 
 
 class DirectShearTest:
@@ -261,14 +262,15 @@ def curve_summary(frame: pd.DataFrame, normal_stress: float) -> dict:
 
 
 def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
-             ensemble: bool = False) -> dict:
+             ensemble: bool | None = None) -> dict:
     """The whole test: sample, then each normal stress; returns and writes summary.json.
 
     resume: continue a run in `out` that stopped (crash, Ctrl-C): finished normal
     stresses are kept, an unfinished one continues from its checkpoint. Without
     resume, earlier results in `out` are replaced. ensemble: the normal stresses run
     together as the members of one Simulation (tidem/engine/ensemble.py; bitwise the same
-    curves, no checkpoints: an unfinished stress of an ensemble resumes from its start).
+    curves, no checkpoints: an unfinished stress of an ensemble resumes from its start);
+    None: so when it pays (:func:`ensemble_pays`).
     """
     out.mkdir(parents=True, exist_ok=True)
     settings = json.loads(json.dumps(asdict(case), default=list))
@@ -287,15 +289,26 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
         if (folder / name).exists():
             shutil.copyfile(folder / name, out / name)
     stresses = list(normal_stresses_kpa or case.test.normal_stresses_kpa)
+    if ensemble is None:
+        ensemble = ensemble_pays(len(sample.packing.radii), len(stresses), resume)
     run = _run_together if ensemble else _run_each
     results = run(case, sample, stresses, [out / f"sigma_{sigma_kpa:g}" for sigma_kpa in stresses], resume, say)
     summary = {"case": case.name, "measured": measured(), "settings": settings, "sample": sample.report,
-               "sample_folder": str(folder), "tests": results}
+               "sample_folder": str(folder), "ensemble": bool(ensemble), "tests": results}
     if len(results) >= 2:
         summary["envelope"] = mohr_coulomb(np.array([r["sigma_n"] for r in results]),
                                            np.array([r["peak_shear_stress"] for r in results]))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
     return summary
+
+
+def ensemble_pays(spheres: int, stresses: int, resume: bool) -> bool:
+    """Whether a run's normal stresses go faster as one ensemble: two or more, at most
+    ENSEMBLE_MAX_SPHERES spheres in all (the quick soil case's three stresses, 586 spheres
+    each: the whole run 1.24-1.46x faster on 2 CPU cores, kernels compiled once instead of
+    three times, docs/speed.md), where a run lasts minutes and a checkpoint would save
+    little, and not when resuming (a stopped run's checkpoints are used)."""
+    return stresses >= 2 and spheres * stresses <= ENSEMBLE_MAX_SPHERES and not resume
 
 
 def _finished(run_dir: Path, resume: bool) -> dict | None:
