@@ -30,9 +30,14 @@ class ContactForces:
     @ti.func
     def _is_active(self, i):
         """False for a sphere of a frozen member of an ensemble (Simulation.freeze_member)."""
+        return self._member_is_active(self._member_of(i))
+
+    @ti.func
+    def _member_is_active(self, m):
+        """False for a frozen member m of an ensemble (always True in a plain scene)."""
         active = True
         if ti.static(self.n_members > 1):
-            active = self.member_active[self.member[i]] != 0
+            active = self.member_active[m] != 0
         return active
 
     @ti.func

@@ -120,14 +120,6 @@ class Motion:
             ti.atomic_max(self.max_displacement_sq[self.member[i]], self._place_member(i))
 
     @ti.func
-    def _wall_is_active(self, b):
-        """False for a wall of a frozen member of an ensemble (Simulation.freeze_member)."""
-        active = True
-        if ti.static(self.n_members > 1):
-            active = self.member_active[self.wall_member[b]] != 0
-        return active
-
-    @ti.func
     def _servo_walls(self):
         """Servo-controlled walls, a PI law on the force error e (N) along the servo axis
         (the direction that unloads the wall): speed = g e / (k dt) + sum of h e / (k dt)
@@ -137,7 +129,7 @@ class Motion:
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             dt = self.dt_now[self.wall_member[b]]
-            if self.servo_on[b] != 0 and self._wall_is_active(b):
+            if self.servo_on[b] != 0 and self._member_is_active(self.wall_member[b]):
                 axis = self.servo_axis[b]
                 error = self.wall_force[b].dot(axis) - self.servo_target[b]
                 cap = self.servo_max_speed[b]
@@ -168,7 +160,7 @@ class Motion:
         some member is marked."""
         ti.loop_config(serialize=True)
         for t in range(self.n_tris):
-            if self._wall_is_active(self.tri_body[t]):
+            if self._member_is_active(self.wall_member[self.tri_body[t]]):
                 shift = self.wall_velocity[self.tri_body[t]] * self.dt_now[self.wall_member[self.tri_body[t]]]
                 for k in ti.static(range(3)):
                     self.tri_vertex[k][t] = self.tri_vertex[k][t] + shift
@@ -178,7 +170,7 @@ class Motion:
         ti.loop_config(serialize=True)
         for b in range(self.n_walls):
             m = self.wall_member[b]
-            if self._wall_is_active(b):
+            if self._member_is_active(self.wall_member[b]):
                 step = self.wall_velocity[b] * self.dt_now[m]
                 self.wall_displacement[b] = self.wall_displacement[b] + step
                 self.wall_reference[b] = self.wall_reference[b] + step
