@@ -1,8 +1,9 @@
 """Ensembles (tidem/engine/ensemble.py): two different samples stepped as the members of one
 Simulation reach, each, bitwise the state their own Simulation reaches with the same
 protocol: cohesive bonds, rolling moments, clumps (one released), friction walls, a servo
-lid, each member with its own time step, skin, rebuilds and schedule. Serially here (each
-simulation's compilation takes most of the test's minute), in lanes among the slow tests."""
+lid, each member with its own time step, skin, rebuilds and schedule; serially and in lanes,
+both among the slow tests (each compiles three simulations: 1.5 and 2.5 min). The default
+suite runs the direct shear protocol's ensemble (tests/protocol/test_direct_shear.py)."""
 import numpy as np
 import pytest
 
@@ -61,6 +62,7 @@ def check(stepping: str) -> None:
             np.testing.assert_array_equal(together[k][name], value, err_msg=f"member {k}: {name}")
 
 
+@pytest.mark.slow  # 80 s, most of it compiling three simulations; the default suite runs the protocol's ensemble
 def test_each_member_of_an_ensemble_reaches_its_own_state_bitwise_serially():
     check("serial")
 

@@ -193,9 +193,13 @@ def test_the_gap_opens_the_box_walls_at_the_shear_plane():
 
 def test_normal_stresses_run_as_an_ensemble_give_the_separate_runs_curves_bitwise(tmp_path):
     """`tidem run --ensemble` (tidem/engine/ensemble.py): two normal stresses as the members of
-    one simulation, each consolidating and shearing to its own schedule, write the shear.csv
-    of the runs one after the other byte for byte, and the same results."""
-    case = parse_case({**TINY, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0], "shear_strain_end": 0.06}})
+    one simulation, each consolidating, bonding and shearing to its own schedule (cohesion and
+    rolling moments on), write the shear.csv of the runs one after the other byte for byte, and
+    the same results. (Members of different time steps with clumps: tests/engine/test_ensemble.py,
+    among the slow tests.)"""
+    soil = {**TINY["soil"], "cohesion_kpa": 5.0, "rolling": True}
+    case = parse_case({**TINY, "soil": soil, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
+                                                      "shear_strain_end": 0.06}})
     runs = {ensemble: run_case(case, tmp_path / str(ensemble), quiet=True, ensemble=ensemble)
             for ensemble in (False, True)}
     for sigma in ("sigma_12", "sigma_30"):
