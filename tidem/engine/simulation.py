@@ -39,7 +39,8 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
 
     arch: the Taichi backend (tidem.engine.backend.ARCHES; default: the one in use, else
     auto); stepping: "serial", "lanes" or "parallel" forces a launch (tidem.engine.stepping),
-    None chooses one for the sample at every rebuild."""
+    None chooses one for the sample at every rebuild. A scene of several members (an
+    ensemble, tidem.engine.ensemble) steps them together, each as it would be alone."""
 
     def __init__(self, scene: Scene, arch: str | None = None, stepping: str | None = None):
         scene.validate()
@@ -57,7 +58,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
         self.member_dt = [float(m.timestep) for m in self.members]
         self.member_time = [0.0] * self.n_members  # each member's clock (s)
         self.member_steps = [0] * self.n_members  # and its steps (a frozen member's stop)
-        self.dt = self.member_dt[0]
+        self.dt = self.member_dt[0]  # the time step (s); an ensemble's first member's (member_dt: each one's)
         self.step_count = 0
         self.rebuild_count = 0
         self.skin = self.members[0].skin  # Verlet distance (m) of the first member (the only one of a plain scene)
