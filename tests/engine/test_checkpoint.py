@@ -17,6 +17,7 @@ def scene_with_everything():
     return scene
 
 
+@pytest.mark.slow  # the servo and released-clump checkpoint below restores the same scene and more
 def test_a_restored_simulation_continues_bitwise_like_the_original(tmp_path):
     sim = Simulation(scene_with_everything())
     sim.run(16000)  # the cloud has landed: contacts, shear histories, wall contacts

@@ -144,28 +144,25 @@ def test_the_shipped_cases_load():
 
 
 def test_resume_after_an_interruption_reproduces_the_uninterrupted_curve(tiny_sample, tmp_path):
+    """The uninterrupted shear continues from its own consolidated state; the interrupted one
+    from that state's checkpoint, and is resumed from its own checkpoint by a new test object."""
     case, sample, _ = tiny_sample
     case = dataclasses.replace(case, test=dataclasses.replace(case.test, shear_strain_end=0.03))
-    consolidated = DirectShearTest(case, sample, 20e3)
-    consolidated.consolidate()
-    checkpoint_io.save(consolidated.sim, tmp_path / "consolidated.npz")
-
-    def from_consolidated():
-        test = DirectShearTest(case, sample, 20e3)
-        checkpoint_io.load(test.sim, tmp_path / "consolidated.npz")
-        return test
-
-    expected = from_consolidated().shear(tmp_path / "whole.csv", checkpoint=tmp_path / "whole.npz",
-                                         checkpoint_every_s=0)
+    whole = DirectShearTest(case, sample, 20e3)
+    whole.consolidate()
+    checkpoint_io.save(whole.sim, tmp_path / "consolidated.npz")
+    expected = whole.shear(tmp_path / "whole.csv", checkpoint=tmp_path / "whole.npz", checkpoint_every_s=0)
 
     def interrupt_after_three_rows(message, count=[0]):
         count[0] += 1
         if count[0] == 3:
             raise KeyboardInterrupt
 
+    part = DirectShearTest(case, sample, 20e3)
+    checkpoint_io.load(part.sim, tmp_path / "consolidated.npz")
     with pytest.raises(KeyboardInterrupt):
-        from_consolidated().shear(tmp_path / "part.csv", progress=interrupt_after_three_rows,
-                                  checkpoint=tmp_path / "part.npz", checkpoint_every_s=0)
+        part.shear(tmp_path / "part.csv", progress=interrupt_after_three_rows, checkpoint=tmp_path / "part.npz",
+                   checkpoint_every_s=0)
     # a new test object, as a new process after the crash would build it
     resumed = DirectShearTest(case, sample, 20e3).shear(tmp_path / "part.csv", checkpoint=tmp_path / "part.npz",
                                                         checkpoint_every_s=0)

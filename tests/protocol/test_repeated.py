@@ -33,6 +33,7 @@ def seeds_run(tmp_path_factory):
     return out, summary
 
 
+@pytest.mark.slow  # the seeds' sweep of two tiny runs with their analyses and report: about 3 min here
 def test_each_seed_is_the_plain_run_of_that_seed_bitwise(seeds_run, tmp_path):
     out, summary = seeds_run
     assert summary["seeds"] == [4, 5] and [r["run_dir"] for r in summary["runs"]] == ["seed_4", "seed_5"]
@@ -42,6 +43,7 @@ def test_each_seed_is_the_plain_run_of_that_seed_bitwise(seeds_run, tmp_path):
     assert (out / "seed_5" / "sigma_20" / "shear.csv").read_bytes() == plain
 
 
+@pytest.mark.slow  # the seeds' sweep of two tiny runs with their analyses and report: about 3 min here
 def test_the_statistics_are_the_seeds_mean_and_sample_standard_deviation(seeds_run):
     out, summary = seeds_run
     for i, test in enumerate(summary["tests"]):
@@ -70,6 +72,7 @@ def test_the_envelopes_interval_is_students_t_over_the_seeds_envelopes():
     assert env["friction_deg_ci95"][0] == pytest.approx(low, rel=1e-9)
 
 
+@pytest.mark.slow  # the seeds' sweep of two tiny runs with their analyses and report: about 3 min here
 def test_observed_curves_compare_in_units_of_the_seeds_scatter(seeds_run, tmp_path):
     out, _ = seeds_run
     index = observed_from_run(out / "seed_4", tmp_path / "observed" / "observed.toml")  # no noise

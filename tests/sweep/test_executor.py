@@ -39,6 +39,7 @@ def test_local_pool_runs_and_tabulates(pool_runs):
     assert table["peak_20kPa"].iloc[1] > table["peak_20kPa"].iloc[0]
 
 
+@pytest.mark.slow  # a local Dask cluster of two workers runs the pool's two tiny specs again: 1 min
 def test_a_dask_cluster_gives_the_same_results_as_the_local_pool(pool_runs, tmp_path):
     from dask.distributed import LocalCluster
     specs, _, records = pool_runs
