@@ -102,11 +102,22 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
             self.check_finite()
 
     def check_finite(self) -> None:
-        """Raise InstabilityError when a position or velocity is NaN or infinite."""
-        if not self._all_finite():
+        """Raise InstabilityError when a position or velocity is NaN or infinite, naming the
+        ensemble members whose spheres it is in (their step, clock and time step)."""
+        if self._all_finite():
+            return
+        if self.n_members == 1:
             raise InstabilityError(
                 f"the state became NaN or infinite at step {self.step_count} (t = {self.member_time[0]:.6g} s): "
-                f"the time step {self.dt:.3g} s is probably too large for the stiffness or the overlaps")
+                f"the time step {self.dt:.3g} s is probably too large for the stiffness or the overlaps", [0])
+        state = np.hstack([self.positions(), self.velocities(), self.angular_velocities()])
+        finite = np.isfinite(state).all(axis=1)
+        bounds = self.member_bounds
+        members = [k for k in range(self.n_members) if not finite[bounds[k]:bounds[k + 1]].all()]
+        raise InstabilityError("; ".join(
+            f"ensemble member {k}: the state became NaN or infinite by its step {self.member_steps[k]} "
+            f"(t = {self.member_time[k]:.6g} s): its time step {self.member_dt[k]:.3g} s is probably too large "
+            f"for the stiffness or the overlaps" for k in members), members)
 
     @ti.kernel
     def _all_finite(self) -> ti.i32:

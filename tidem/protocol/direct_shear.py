@@ -22,7 +22,7 @@ import pandas as pd
 from geometry.sample import Sample, cached_sample
 from tidem.case import Case, check_normal_stresses
 from tidem.case_scene import crushing_forces, shear_scene
-from tidem.engine import Simulation
+from tidem.engine import InstabilityError, Simulation
 from tidem.engine.ensemble import MemberView, combine, run_alone, run_together
 from tidem.analysis import snapshot as snapshot_io
 from tidem.engine import checkpoint as checkpoint_io
@@ -333,8 +333,11 @@ def _run_each(case: Case, sample: Sample, stresses: list, run_dirs: list, resume
             say(f"sigma {sigma_kpa:g} kPa: finished before, kept\n")
         else:
             test = DirectShearTest(case, sample, sigma_kpa * 1e3)
-            result = run_alone(test.sim, _stress_protocol(case, test, sigma_kpa, run_dir, say,
-                                                          run_dir / "checkpoint.npz"))
+            try:
+                result = run_alone(test.sim, _stress_protocol(case, test, sigma_kpa, run_dir, say,
+                                                              run_dir / "checkpoint.npz"))
+            except InstabilityError as err:
+                raise InstabilityError(f"sigma {sigma_kpa:g} kPa: {err}", err.members) from err
         results.append(result)
     return results
 
@@ -352,7 +355,13 @@ def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, re
         say(f"ensemble: {len(todo)} normal stresses, {sim.n} spheres in one simulation\n")
         protocols = [_stress_protocol(case, test, stresses[k], run_dirs[k], say, None)
                      for k, test in zip(todo, tests)]
-        for k, result in zip(todo, run_together(sim, [test.sim for test in tests], protocols)):
+        try:
+            done = run_together(sim, [test.sim for test in tests], protocols)
+        except InstabilityError as err:
+            unstable = ", ".join(f"{stresses[todo[m]]:g}" for m in err.members)
+            raise InstabilityError(f"sigma {unstable} kPa, run as ensemble members {err.members}: {err}",
+                                   err.members) from err
+        for k, result in zip(todo, done):
             results[k] = result
     return results
 
