@@ -34,18 +34,20 @@ except ImportError:  # not POSIX: runs are not locked against a second sweep on 
     fcntl = None
 
 
-def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None = None) -> dict:
+def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None = None,
+             ensemble: bool | None = None) -> dict:
     """Run one specification in this process (a pool or Dask worker): the direct shear test
-    into run_dir; returns its record (key, overrides, tests, envelope, wall seconds). On a
-    GPU its normal stresses run as one ensemble (tidem/engine/ensemble.py: the same curves,
-    bitwise), which fills the device better; on the CPU one after the other, where an
-    ensemble does not pay (docs/speed.md)."""
+    into run_dir; returns its record (key, overrides, tests, envelope, wall seconds).
+    ensemble: its normal stresses as one ensemble (tidem/engine/ensemble.py: the same curves,
+    bitwise); None: always on a GPU, which it fills better, and on the CPU where run_case's
+    rule says it pays (tidem.protocol.direct_shear.ensemble_pays)."""
     from tidem.engine import backend
     backend.init(arch, threads=threads)
     from tidem.protocol.direct_shear import run_case
+    if ensemble is None and backend.current() != "cpu":
+        ensemble = True
     started = time.perf_counter()
-    summary = run_case(spec.case(), Path(run_dir), list(spec.sigmas()), quiet=True,
-                       ensemble=backend.current() != "cpu")
+    summary = run_case(spec.case(), Path(run_dir), list(spec.sigmas()), quiet=True, ensemble=ensemble)
     return {"key": spec.key(), "overrides": spec.overrides, "status": "done", "tests": summary["tests"],
             "envelope": summary.get("envelope"), "wall_seconds": time.perf_counter() - started}
 
@@ -61,7 +63,8 @@ def worker_threads(cpus: int, workers: int) -> int:
     return max(1, cpus // max(1, workers))
 
 
-def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None, folder: str) -> dict:
+def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None, folder: str,
+              ensemble: bool | None = None) -> dict:
     """Run the spec under its lock (folder: CACHE/<key>) and write its record or error there;
     a record another sweep wrote meanwhile is returned as cached."""
     folder = Path(folder)
@@ -72,7 +75,7 @@ def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None, folde
         if (folder / "record.json").exists():
             return {**json.loads((folder / "record.json").read_text()), "cached": True}
         try:
-            record = run_spec(spec, run_dir, arch, threads)
+            record = run_spec(spec, run_dir, arch, threads, ensemble)
         except Exception as err:  # reported in the sweep's table, never hidden
             record = {"key": spec.key(), "overrides": spec.overrides, "status": "failed",
                       "error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
@@ -84,11 +87,13 @@ def _safe_run(spec: RunSpec, run_dir: str, arch: str, threads: int | None, folde
 
 
 def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, scheduler: str | None = None,
-              arch: str = "cpu", progress=None, run_dirs: dict[str, Path] | None = None) -> list[dict]:
+              arch: str = "cpu", progress=None, run_dirs: dict[str, Path] | None = None,
+              ensemble: bool | None = None) -> list[dict]:
     """Records of all specs in their order: cached ones read back, the others run (jobs local
     processes, default all cores / 1 thread each, or on the Dask scheduler at `scheduler`,
     e.g. tcp://host:8786). progress(done, total, record) after each run. A run's directory is
-    CACHE/<key>/run unless run_dirs {key: folder} names another; its record stays in CACHE/<key>/."""
+    CACHE/<key>/run unless run_dirs {key: folder} names another; its record stays in CACHE/<key>/.
+    ensemble: how each run's normal stresses are stepped (run_spec; None: where it pays)."""
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
     run_dirs = run_dirs or {}
@@ -115,7 +120,7 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
             progress(done, len(specs), record)
 
     def arguments(spec, threads):
-        return spec, run_dir(spec), arch, threads, str(cache / spec.key())
+        return spec, run_dir(spec), arch, threads, str(cache / spec.key()), ensemble
 
     if todo and scheduler:
         from dask.distributed import Client, as_completed as dask_completed
