@@ -102,8 +102,8 @@ class MemberView(StateReadback):
     def _per_wall(self, field) -> np.ndarray:
         return self.sim._per_wall(field)[self._walls]
 
-    def _per_clump(self, field) -> np.ndarray:
-        return self.sim._per_clump(field)[self._clumps]
+    def _per_clump(self, *fields) -> list[np.ndarray]:
+        return [values[self._clumps] for values in self.sim._per_clump(*fields)]
 
     def clump_ids(self) -> np.ndarray:
         ids = self.sim.clump_ids()[self._spheres]

@@ -18,6 +18,7 @@ import math
 import numpy as np
 import taichi as ti
 
+from tidem.engine import field_copy
 from tidem.engine.contact_law import PairParameters
 from tidem.engine.forces import SUM_CHUNK
 from tidem.engine.history import HistoryTable
@@ -347,64 +348,6 @@ class FieldAllocation:
 
     def _write_initial_values(self) -> None:
         """Write every field's initial value, once all the fields are declared, in one kernel
-        (a field's own from_numpy compiles a kernel of its own: some fifty of them, 4.5 of a
-        small simulation's 14 s of set-up with Taichi's fast compilation). A field of a type
-        other than the real and int32 ones keeps its from_numpy."""
-        plan, reals, ints = [], [np.zeros(0)], [np.zeros(0, np.int32)]
-        for field, values in self._initial_values:
-            parts = ([(field.get_member_field(key), value) for key, value in values.items()]
-                     if isinstance(field, ti.StructField) else [(field, values)])
-            for part, value in parts:
-                value = np.asarray(value.to_numpy() if hasattr(value, "to_numpy") else value)
-                rows, cols = (part.n, part.m) if isinstance(part, ti.MatrixField) else (0, 1)
-                element = (rows,) if cols == 1 and rows else (rows, cols) if rows else ()
-                if value.shape != tuple(part.shape) + element:
-                    raise ValueError(f"initial values of shape {value.shape} for a field of {part.shape} + {element}")
-                if part.dtype not in (real, ti.i32):
-                    part.from_numpy(value)
-                    continue
-                into = ints if part.dtype == ti.i32 else reals
-                plan.append((part, part.dtype == ti.i32, sum(len(a) for a in into), rows, cols))
-                into.append(value.astype(np.int32 if part.dtype == ti.i32 else np.float64).reshape(-1))
-        self._initial_plan = tuple(plan)
-        self._copy_initial_values(np.concatenate(reals), np.concatenate(ints))
-        del self._initial_values, self._initial_plan
-
-    @ti.kernel
-    def _copy_initial_values(self, reals: ti.types.ndarray(dtype=real, ndim=1),
-                             ints: ti.types.ndarray(dtype=ti.i32, ndim=1)):
-        """Each field of _initial_plan (field, from the ints?, first value, rows, columns;
-        rows 0: a scalar field) from its values in the flat arrays, in row-major order (the
-        plan unrolled in blocks of at most 32, Taichi's limit for one loop without a warning)."""
-        for block in ti.static(range(0, len(self._initial_plan), 32)):
-            for j in ti.static(range(block, min(block + 32, len(self._initial_plan)))):
-                field, from_ints, first, rows, cols = ti.static(*self._initial_plan[j])
-                shape = ti.static(tuple(field.shape) or (1,))  # a 0-D field: one element
-                size = ti.static(max(rows, 1) * cols)
-                for I in ti.grouped(ti.ndrange(*shape)):
-                    k = 0
-                    for d in ti.static(range(len(shape))):
-                        k = k * shape[d] + I[d]
-                    for c in ti.static(range(size)):
-                        if ti.static(from_ints):
-                            _store(field, I, ints[first + k * size + c], rows, cols, c)
-                        else:
-                            _store(field, I, reals[first + k * size + c], rows, cols, c)
-
-@ti.func
-def _store(field: ti.template(), I, value, rows: ti.template(), cols: ti.template(), c: ti.template()):
-    """Component c (row-major) of field's element I (any index of a 0-D field) = value."""
-    if ti.static(len(field.shape) == 0):
-        if ti.static(rows == 0):
-            field[None] = value
-        elif ti.static(cols == 1):
-            field[None][c] = value
-        else:
-            field[None][c // cols, c % cols] = value
-    else:
-        if ti.static(rows == 0):
-            field[I] = value
-        elif ti.static(cols == 1):
-            field[I][c] = value
-        else:
-            field[I][c // cols, c % cols] = value
+        (tidem/engine/field_copy.py: a from_numpy per field compiled a kernel for each)."""
+        field_copy.write(self._initial_values)
+        del self._initial_values

@@ -9,7 +9,6 @@ instead of 124, read and written back) without changing a bit of the result. Ker
 see whole :class:`ContactHistory` values through :meth:`HistoryTable.load` and
 :meth:`HistoryTable.store`.
 """
-import numpy as np
 import taichi as ti
 
 from tidem.engine.types import ContactHistory, real, vec3
@@ -92,10 +91,8 @@ class HistoryTable:
     def partner(self, e):
         return self.frictional[e].partner
 
-    def to_numpy(self, count: int) -> dict[str, np.ndarray]:
-        """The first `count` entries, every ContactHistory member (zeros where not stored)."""
-        out = {}
-        for name, part in self.parts.items():
-            for key, value in part.to_numpy().items():
-                out[key] = value[:count] if self.stored[name] else np.zeros((count,) + value.shape[1:], value.dtype)
-        return out
+    def member_fields(self, stored: bool = True) -> dict:
+        """Every ContactHistory member's field, by name, of the parts that are stored (or, with
+        stored False, of those that are not)."""
+        return {key: part.get_member_field(key) for name, part in self.parts.items() if self.stored[name] == stored
+                for key in part.keys}

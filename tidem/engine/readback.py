@@ -9,6 +9,9 @@ name the scene's sphere ids, whatever order the engine keeps them in
 import math
 
 import numpy as np
+import taichi as ti
+
+from tidem.engine import field_copy
 
 
 class StateReadback:
@@ -38,9 +41,9 @@ class StateReadback:
         """A per-wall field's values, wall b of the scene in row b."""
         return field.to_numpy()[: len(self.wall_names)]
 
-    def _per_clump(self, field) -> np.ndarray:
-        """A per-clump field's values, clump c of the scene in row c."""
-        return field.to_numpy()[: self.n_clumps]
+    def _per_clump(self, *fields) -> list[np.ndarray]:
+        """Per-clump fields' values, clump c of the scene in row c, in one read."""
+        return [values[: self.n_clumps] for values in self._read(*fields)]
 
     def positions(self) -> np.ndarray:
         return self._in_scene_order(self.position)
@@ -80,19 +83,27 @@ class StateReadback:
         a released clump)."""
         return self._in_scene_order(self.clump)
 
-    def _table(self, table, count) -> tuple[np.ndarray, dict]:
+    def _read(self, *fields) -> list[np.ndarray]:
+        """The fields' values (as to_numpy gives them), copied by one kernel (tidem/engine/field_copy.py)."""
+        return field_copy.read(fields, self._copy_kernels)
+
+    def _table(self, table, count, *more) -> tuple[np.ndarray, dict, list]:
         """The touching entries of a packed table (its rows fill its first entries in sphere
-        order): their spheres and their fields."""
-        counts = count.to_numpy()
+        order): their spheres and their fields (zeros in the parts the table does not store),
+        and the values of the fields `more`, all in one read."""
+        stored = table.member_fields()
+        counts, *values = self._read(count, *more, *stored.values())
         rows = np.repeat(np.arange(self.n), counts)
-        data = table.to_numpy(len(rows))
+        data = {key: value[:len(rows)] for key, value in zip(stored, values[len(more):])}
+        for key, field in table.member_fields(stored=False).items():
+            data[key] = np.zeros((len(rows),) + field_copy.value_shape(field)[1:], np.int32 if field.dtype == ti.i32 else float)
         live = data["touching"] != 0
-        return rows[live], {k: v[live] for k, v in data.items()}
+        return rows[live], {k: v[live] for k, v in data.items()}, values[:len(more)]
 
     def contacts(self) -> dict[str, np.ndarray]:
         """Current sphere-sphere contacts: id1 < id2 (the scene's sphere ids), normal (1 to 2),
         normal_force (N, > 0 compression), shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.sphere_contacts, self.sphere_count)
+        rows, d, _ = self._table(self.sphere_contacts, self.sphere_count)
         id1, id2 = self.sphere_order[rows], self.sphere_order[d["partner"]]
         # a pair the engine holds the other way round: body 1 and body 2 swap, so the normal,
         # the shear force and the bending moment change sign (tidem/engine/contact_law.py)
@@ -105,8 +116,7 @@ class StateReadback:
     def wall_contacts_table(self) -> dict[str, np.ndarray]:
         """Current sphere-wall contacts: sphere, wall (body index), face, normal (wall to
         sphere), normal_force, shear_force, bending_moment, twisting_moment, bonded."""
-        rows, d = self._table(self.wall_contacts, self.wall_count)
-        face_body = self.face_body.to_numpy()
+        rows, d, (face_body,) = self._table(self.wall_contacts, self.wall_count, self.face_body)
         return {"sphere": self.sphere_order[rows], "wall": face_body[d["partner"]], "face": d["partner"], "normal": d["normal"],
                 "normal_force": d["normal_force"], "shear_force": d["shear_force"],
                 "bending_moment": d["bending_moment"], "twisting_moment": d["twisting_moment"],
@@ -120,7 +130,7 @@ class StateReadback:
                  "angular_velocity": self.clump_angular_velocity, "angular_momentum": self.clump_angular_momentum,
                  "orientation": self.clump_orientation, "rotation": self.clump_rotation, "mass": self.clump_mass,
                  "principal_inertia": self.clump_inertia}
-        return {key: self._per_clump(field) for key, field in names.items()}
+        return dict(zip(names, self._per_clump(*names.values())))
 
     def packing(self):
         """The current spheres as a Packing (clump ids in the fifth column)."""
@@ -147,7 +157,7 @@ class StateReadback:
         energy = 0.5 * np.sum(m * np.sum(v * v, 1)) + 0.5 * np.sum(inertia * np.sum(w * w, 1))
         if self.n_clumps:
             c = self.clump_state()
-            whole = self._per_clump(self.member_count) > 0
+            whole = self._per_clump(self.member_count)[0] > 0
             energy += 0.5 * np.sum((c["mass"] * np.sum(c["velocity"] ** 2, 1))[whole])
             energy += 0.5 * np.sum(np.sum(c["angular_momentum"] * c["angular_velocity"], 1)[whole])
         return float(energy)

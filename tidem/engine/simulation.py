@@ -74,6 +74,7 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
             self._place_members_now()
         self._need_rebuild = np.ones(self.n_members, bool)  # per member: rebuild its rows before the next step
         self._frozen = np.zeros(self.n_members, bool)  # see freeze_member
+        self._copy_kernels = {}  # the read-backs' compiled copy kernels (tidem/engine/field_copy.py)
 
     @property
     def time(self) -> float:
