@@ -3,9 +3,9 @@
 A field's own from_numpy / to_numpy compiles a kernel for that field (about 0.1 s each with
 Taichi's fast compilation, docs/speed.md), and a simulation has some sixty fields: its set-up
 and its first read-backs were mostly those compilations. Here one kernel copies a whole list
-of fields of the real (float64) and int32 types, scalars, vectors or matrices of any shape,
-through two flat arrays in row-major order; a field of another type, or of one element
-(0-D), keeps its own copy.
+of fields of the real (float64) and int32 types, scalars or vectors, of any shape, through
+two flat arrays in row-major order; a field of another type, of matrices or of one element
+(0-D) keeps its own copy.
 """
 
 import numpy as np
@@ -28,16 +28,16 @@ def value_shape(field) -> tuple:
 
 
 def _copyable(field) -> bool:
-    return field.dtype in (real, ti.i32) and len(field.shape) > 0
+    return field.dtype in (real, ti.i32) and len(field.shape) > 0 and element(field)[1] == 1
 
 
 def _plan(fields) -> tuple[tuple, int, int]:
-    """Each copyable field's (field, in the ints?, first value, rows, columns), and the two
-    flat arrays' sizes."""
+    """Each copyable field's (field, in the ints?, first value, vector length: 0 for a
+    scalar), and the two flat arrays' sizes."""
     plan, sizes = [], [0, 0]
     for field in fields:
         ints = field.dtype == ti.i32
-        plan.append((field, ints, sizes[ints]) + element(field))
+        plan.append((field, ints, sizes[ints], element(field)[0]))
         sizes[ints] += int(np.prod(value_shape(field), dtype=np.int64))
     return tuple(plan), sizes[0], sizes[1]
 
@@ -49,17 +49,17 @@ def _kernel(plan: tuple, into_fields: bool):
     def copy(reals: ti.types.ndarray(dtype=real, ndim=1), ints: ti.types.ndarray(dtype=ti.i32, ndim=1)):
         for block in ti.static(range(0, len(plan), UNROLL)):
             for j in ti.static(range(block, min(block + UNROLL, len(plan)))):
-                field, from_ints, first, rows, cols = ti.static(*plan[j])
-                size = ti.static(max(rows, 1) * cols)
+                field, from_ints, first, rows = ti.static(*plan[j])
+                size = ti.static(max(rows, 1))
                 for I in ti.grouped(ti.ndrange(*field.shape)):
                     k = 0
                     for d in ti.static(range(len(field.shape))):
                         k = k * field.shape[d] + I[d]
                     for c in ti.static(range(size)):
                         if ti.static(from_ints):
-                            _copy(ints, first + k * size + c, field, I, rows, cols, c, into_fields)
+                            _copy(ints, first + k * size + c, field, I, rows, c, into_fields)
                         else:
-                            _copy(reals, first + k * size + c, field, I, rows, cols, c, into_fields)
+                            _copy(reals, first + k * size + c, field, I, rows, c, into_fields)
 
     return copy
 
@@ -83,7 +83,7 @@ def write(pairs) -> None:
                 member.from_numpy(value)
     plan, real_size, int_size = _plan([field for field, _ in flat])
     reals, ints = np.empty(real_size), np.empty(int_size, np.int32)
-    for (field, value), (_, from_ints, first, _, _) in zip(flat, plan):
+    for (field, value), (_, from_ints, first, _) in zip(flat, plan):
         into = ints if from_ints else reals
         into[first:first + value.size] = value.reshape(-1)
     _kernel(plan, True)(reals, ints)
@@ -101,25 +101,21 @@ def read(fields, kernels: dict) -> list[np.ndarray]:
     reals, ints = np.empty(real_size), np.empty(int_size, np.int32)
     kernels[key](reals, ints)
     values = {}
-    for field, from_ints, first, _, _ in plan:
+    for field, from_ints, first, _ in plan:
         shape = value_shape(field)
         values[id(field)] = (ints if from_ints else reals)[first:first + int(np.prod(shape, dtype=np.int64))].reshape(shape)
     return [values[id(field)] if id(field) in values else field.to_numpy() for field in fields]
 
 
 @ti.func
-def _copy(flat: ti.template(), at, field: ti.template(), I, rows: ti.template(), cols: ti.template(),
-          c: ti.template(), into_field: ti.template()):
-    """Component c (row-major) of field's element I from flat[at] (into_field) or to it."""
+def _copy(flat: ti.template(), at, field: ti.template(), I, rows: ti.template(), c: ti.template(),
+          into_field: ti.template()):
+    """Component c of field's element I (rows 0: a scalar) from flat[at] (into_field) or to it."""
     if ti.static(into_field and rows == 0):
         field[I] = flat[at]
-    elif ti.static(into_field and cols == 1):
-        field[I][c] = flat[at]
     elif ti.static(into_field):
-        field[I][c // cols, c % cols] = flat[at]
+        field[I][c] = flat[at]
     elif ti.static(rows == 0):
         flat[at] = field[I]
-    elif ti.static(cols == 1):
-        flat[at] = field[I][c]
     else:
-        flat[at] = field[I][c // cols, c % cols]
+        flat[at] = field[I][c]
