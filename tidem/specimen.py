@@ -21,9 +21,10 @@ denser the lower the preparation friction (soil.preparation_friction_deg): a sta
 ratio looser than the case's densest is reached at the case's own preparation friction; a
 denser one (reachable_specimens) by lowering that friction, bisected between 0 and the case's
 value on the case's own packing seed (PREPARATION_BUILDS sample builds at most, each cached
-for the runs), to the largest friction that reaches it within the build's own tolerance
-(PREPARATION_TOLERANCE); past the densest the preparation makes at 0, the sample is built as
-dense as it goes. The diagnosis's report sets the stated state beside the one reached.
+for the runs) for the largest friction whose build comes within PREPARATION_AIM of it; of the
+builds made, the one with the largest friction within PREPARATION_AIM is taken, else the
+nearest (the largest friction of equals); past the densest the preparation makes at 0, the sample is built as dense as it
+goes. The diagnosis's report sets the stated state beside the one reached.
 """
 from __future__ import annotations
 
@@ -37,8 +38,8 @@ from tidem.observed import Observed
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
-PREPARATION_TOLERANCE = 0.02   # of the void ratio, as geometry/sample.py's void_ratio_reached
-PREPARATION_BUILDS = 6         # sample builds at most per stated state denser than the case's densest
+PREPARATION_AIM = 0.005  # of the void ratio: how near the stated one a denser preparation's build aims
+PREPARATION_BUILDS = 6   # sample builds at most per stated state denser than the case's densest
 
 
 def case_void_ratio(case: Case, state: dict) -> float:
@@ -76,16 +77,15 @@ def specimen_overrides(case: Case, observed: Observed) -> dict[float, dict]:
     return overrides
 
 
-def _reaches(case_data: dict, state: dict, friction_deg: float | None) -> tuple[bool, float]:
-    """Whether the case's sample with `state` (and the preparation friction, if given) is built
-    to the state's void ratio within PREPARATION_TOLERANCE, and the soil void ratio it reached."""
+def _reached(case_data: dict, state: dict, friction_deg: float | None) -> float:
+    """The soil void ratio that the case's sample with `state` (and the preparation friction,
+    if given; else the case's own) reaches on the case's packing seed."""
     from geometry.sample import cached_sample
     from tidem.engine import backend
     overrides = state if friction_deg is None else {**state, "soil.preparation_friction_deg": friction_deg}
     backend.init("cpu")
     sample, _, _ = cached_sample(RunSpec(case_data, overrides).case())
-    reached = sample.report["soil_matrix_void_ratio"]
-    return reached <= state["soil.void_ratio"] + PREPARATION_TOLERANCE, reached
+    return sample.report["soil_matrix_void_ratio"]
 
 
 def reachable_specimens(case_data: dict, specimens: dict[float, dict]) -> dict[float, dict]:
@@ -97,23 +97,34 @@ def reachable_specimens(case_data: dict, specimens: dict[float, dict]) -> dict[f
         key = json.dumps(state, sort_keys=True)
         if key not in found:
             found[key] = dict(state)
-            if "soil.void_ratio" in state and not _reaches(case_data, state, None)[0]:
-                found[key]["soil.preparation_friction_deg"] = denser_preparation(case_data, state)
+            friction = denser_preparation(case_data, state) if "soil.void_ratio" in state else None
+            if friction is not None:
+                found[key]["soil.preparation_friction_deg"] = friction
         out[sigma] = found[key]
     return out
 
 
-def denser_preparation(case_data: dict, state: dict) -> float:
-    """The largest preparation friction (deg) in [0, the case's] that reaches the state's void
-    ratio, by bisection (PREPARATION_BUILDS builds with the case's own); 0 when even that does
-    not (as dense as the preparation goes)."""
-    low, high = 0.0, RunSpec(case_data, state).case().soil.preparation_friction_deg
-    if not _reaches(case_data, state, low)[0]:
+def denser_preparation(case_data: dict, state: dict) -> float | None:
+    """The preparation friction (deg) in [0, the case's] that builds the state's void ratio
+    (module docstring): None when the case's own build comes within PREPARATION_AIM of it or is
+    the nearest of the builds; 0 when even the frictionless build stays looser (as dense as the
+    preparation goes)."""
+    target = state["soil.void_ratio"]
+    case_friction = RunSpec(case_data, state).case().soil.preparation_friction_deg
+    reached = {case_friction: _reached(case_data, state, None)}
+    if reached[case_friction] <= target + PREPARATION_AIM:
+        return None
+    low, high = 0.0, case_friction
+    reached[low] = _reached(case_data, state, low)
+    if reached[low] > target + PREPARATION_AIM:
         return low
     for _ in range(PREPARATION_BUILDS - 2):
         middle = 0.5 * (low + high)
-        low, high = (middle, high) if _reaches(case_data, state, middle)[0] else (low, middle)
-    return low
+        reached[middle] = _reached(case_data, state, middle)
+        low, high = (middle, high) if reached[middle] <= target + PREPARATION_AIM else (low, middle)
+    within = [f for f, e in reached.items() if abs(e - target) <= PREPARATION_AIM]
+    best = max(within) if within else min(reached, key=lambda f: (abs(reached[f] - target), -f))
+    return None if best == case_friction else best
 
 
 def specimen_specs(case_data: dict, overrides: dict, sigmas, specimens: dict) -> list[RunSpec]:

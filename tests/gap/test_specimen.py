@@ -10,7 +10,7 @@ from tidem.case import CaseError
 from tidem.gap.model import ModelRuns
 from tidem.gap.twin import make_twin
 from tidem.observed import Observed, read_observed
-from tidem.specimen import (PREPARATION_TOLERANCE, case_void_ratio, reachable_specimens, specimen_overrides,
+from tidem.specimen import (PREPARATION_AIM, case_void_ratio, reachable_specimens, specimen_overrides,
                             specimen_specs, state_rows)
 from tidem.sweep.spec import RunSpec
 
@@ -89,36 +89,54 @@ def test_a_looser_twins_stated_state_is_what_the_models_sample_reaches(tmp_path)
     assert json.loads(json.dumps(rows))  # diagnosis.json keeps them
 
 
-def test_the_preparation_friction_is_bisected_to_the_largest_that_reaches_a_denser_state(monkeypatch):
-    """A preparation whose densest void ratio is 0.70 + 0.01 / deg of friction (the case's 5 deg:
-    0.75), each build reaching max(target, densest): a stated 0.72 is reached from 4.0 deg down;
-    four bisection steps after the case's build and the frictionless one land on 3.75 deg,
-    whose 0.7375 is within 0.02; 0.60 is past the frictionless 0.70 (0 deg, as dense as it goes);
-    0.80 needs no change; two stresses of one state share one search."""
+def _stand_in_builds(monkeypatch, law) -> list:
+    """Sample builds replaced by `law(target, friction) -> void ratio reached`, aimed within
+    0.005; returns the list of the frictions built, in order."""
     import tidem.specimen as specimen
     builds = []
 
-    def reaches(case_data, state, friction_deg):
+    def reached(case_data, state, friction_deg):
         friction = RunSpec(case_data).case().soil.preparation_friction_deg if friction_deg is None else friction_deg
         builds.append(friction)
-        e = max(state["soil.void_ratio"], 0.70 + 0.01 * friction)
-        return e <= state["soil.void_ratio"] + PREPARATION_TOLERANCE, e
+        return law(state["soil.void_ratio"], friction)
 
-    monkeypatch.setattr(specimen, "_reaches", reaches)
-    denser, past, looser = ({"soil.void_ratio": e} for e in (0.72, 0.60, 0.80))
+    monkeypatch.setattr(specimen, "_reached", reached)
+    monkeypatch.setattr(specimen, "PREPARATION_AIM", 0.005)
+    return builds
+
+
+def test_the_preparation_friction_is_bisected_to_the_largest_that_builds_a_denser_state(monkeypatch):
+    """A preparation whose densest void ratio is 0.70 + 0.01 / deg of friction (the case's 5 deg:
+    0.75), each build reaching max(target, densest): a stated 0.723 is built exactly from 2.3 deg
+    down and within 0.005 up to 2.8 deg; four bisection steps after the case's build and the
+    frictionless one try 2.5 (0.725), 3.75, 3.125 and 2.8125 (0.728125, just outside), so 2.5 deg
+    is taken; 0.60 is past the frictionless 0.70 (0 deg, as dense as it goes); 0.80 needs no
+    change; two stresses of one state share one search."""
+    builds = _stand_in_builds(monkeypatch, lambda target, friction: max(target, 0.70 + 0.01 * friction))
+    denser, past, looser = ({"soil.void_ratio": e} for e in (0.723, 0.60, 0.80))
     built = reachable_specimens(TINY, {20.0: denser, 30.0: dict(denser), 40.0: past, 50.0: looser,
                                        60.0: {"box.height": 0.12}})
-    assert built[20.0] == built[30.0] == {**denser, "soil.preparation_friction_deg": 3.75}
-    assert builds[:6] == [5.0, 0.0, 2.5, 3.75, 4.375, 4.0625] and len(builds) == 6 + 2 + 1
+    assert built[20.0] == built[30.0] == {**denser, "soil.preparation_friction_deg": 2.5}
+    assert builds[:6] == [5.0, 0.0, 2.5, 3.75, 3.125, 2.8125] and len(builds) == 6 + 2 + 1
     assert built[40.0] == {**past, "soil.preparation_friction_deg": 0.0}
     assert built[50.0] == looser and built[60.0] == {"box.height": 0.12}
+
+
+def test_when_no_build_comes_within_the_aim_the_nearest_with_the_largest_friction_is_taken(monkeypatch):
+    """A preparation that jumps from 0.70 (below 3 deg) to 0.75: a stated 0.72 is missed by
+    0.02 below and 0.03 above, so of the builds at 0, 2.5 and 2.8125 deg (all 0.70) the largest
+    friction is taken; a stated 0.752 is within the aim of the case's own build: no change."""
+    builds = _stand_in_builds(monkeypatch, lambda target, friction: 0.70 if friction < 3.0 else 0.75)
+    built = reachable_specimens(TINY, {20.0: {"soil.void_ratio": 0.72}, 30.0: {"soil.void_ratio": 0.752}})
+    assert built[20.0]["soil.preparation_friction_deg"] == 2.8125 and len(builds) == 6 + 1
+    assert built[30.0] == {"soil.void_ratio": 0.752}
 
 
 @pytest.mark.slow  # up to seven builds of a tiny sample: about 4 min on one thread
 def test_a_stated_void_ratio_denser_than_the_preparation_reaches_is_built_with_less_preparation_friction():
     """The tiny sample prepared with 30 deg of friction stops at its densest state e30, a
     frictionless preparation at e0 < e30. A state halfway between is reached by lowering the
-    preparation friction (bisected), within the build's tolerance."""
+    preparation friction (bisected), within the search's aim (PREPARATION_AIM)."""
     from geometry.sample import cached_sample
     from tidem.engine import backend
     backend.init("cpu")
@@ -128,8 +146,8 @@ def test_a_stated_void_ratio_denser_than_the_preparation_reaches_is_built_with_l
         return cached_sample(RunSpec(rough, overrides).case())[0].report["soil_matrix_void_ratio"]
 
     e30, e0 = reached({}), reached({"soil.preparation_friction_deg": 0.0})
-    assert e0 < e30 - 2 * PREPARATION_TOLERANCE, (e0, e30)
+    assert e0 < e30 - 0.04, (e0, e30)
     middle = {"soil.void_ratio": 0.5 * (e0 + e30)}
     built = reachable_specimens(rough, {20.0: middle})[20.0]
     assert 0.0 < built["soil.preparation_friction_deg"] < 30.0
-    assert abs(reached(built) - middle["soil.void_ratio"]) <= PREPARATION_TOLERANCE
+    assert abs(reached(built) - middle["soil.void_ratio"]) <= PREPARATION_AIM
