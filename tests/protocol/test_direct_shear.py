@@ -215,3 +215,40 @@ def test_a_run_of_small_samples_is_an_ensemble_unless_it_resumes_or_has_one_stre
     assert not ensemble_pays(586, 3, resume=True)  # a stopped run's checkpoints are used
     assert not ensemble_pays(586, 1, resume=False)
     assert not ensemble_pays(4_000, 3, resume=False)  # 12,000 spheres: long enough for checkpoints to count
+
+
+@pytest.mark.parametrize("ensemble", [False, True])
+def test_a_normal_stress_that_goes_unstable_is_named_and_what_was_written_stays(tmp_path, monkeypatch, ensemble):
+    """A NaN put into one sphere of the 30 kPa test once its shear has logged two rows (as a
+    time step too large for the stiffness would make one) stops `run_case` with InstabilityError
+    naming that stress (and in an ensemble its member); what was written stays readable: the
+    12 kPa test's files, the 30 kPa test's consolidation and its log up to the NaN, and no
+    result for it (nor the run's summary.json)."""
+    from tidem.engine import InstabilityError, Simulation
+    case = parse_case({**TINY, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
+                                        "shear_strain_end": 0.02}})
+    out = tmp_path / "run"
+    log = out / "sigma_30" / "shear.csv"
+    real_run = Simulation.run
+
+    def run_with_a_nan(sim, steps, **kwargs):
+        if log.exists() and len(pd.read_csv(log)) >= 3:
+            sim.set_velocity([sim.members[-1].first], [[np.nan, 0.0, 0.0]])
+        real_run(sim, steps, **kwargs)
+
+    monkeypatch.setattr(Simulation, "run", run_with_a_nan)
+    with pytest.raises(InstabilityError) as stopped:
+        run_case(case, out, quiet=True, ensemble=ensemble)
+    message = str(stopped.value)
+    if ensemble:
+        assert message.startswith("sigma 30 kPa, run as ensemble members [1]: ensemble member 1:"), message
+        assert stopped.value.members == [1]
+    else:
+        assert message.startswith("sigma 30 kPa: the state became NaN or infinite at step "), message
+        assert stopped.value.members == [0]
+        assert json.loads((out / "sigma_12" / "result.json").read_text())["peak_shear_stress"] > 0
+    assert len(pd.read_csv(out / "sigma_12" / "shear.csv")) >= 2  # its start and at least one row
+    assert json.loads((out / "sigma_30" / "consolidation.json").read_text())
+    logged = pd.read_csv(log)
+    assert len(logged) >= 3 and np.isfinite(logged.to_numpy(dtype=float)).all()
+    assert not (out / "sigma_30" / "result.json").exists() and not (out / "summary.json").exists()
