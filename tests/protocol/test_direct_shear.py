@@ -210,11 +210,58 @@ def test_normal_stresses_run_as_an_ensemble_give_the_separate_runs_curves_bitwis
     assert runs[True]["ensemble"] and not runs[False]["ensemble"]
 
 
-def test_a_run_of_small_samples_is_an_ensemble_unless_it_resumes_or_has_one_stress():
-    assert ensemble_pays(586, 3, resume=False)  # the embedded quick case
-    assert not ensemble_pays(586, 3, resume=True)  # a stopped run's checkpoints are used
-    assert not ensemble_pays(586, 1, resume=False)
-    assert not ensemble_pays(4_000, 3, resume=False)  # 12,000 spheres: long enough for checkpoints to count
+def test_a_run_of_small_samples_is_an_ensemble_unless_it_has_one_stress():
+    assert ensemble_pays(586, 3)  # the embedded quick case
+    assert not ensemble_pays(586, 1)
+    assert not ensemble_pays(4_000, 3)  # 12,000 spheres: compiling is a small share of the run
+
+
+def test_an_interrupted_ensemble_resumes_from_its_checkpoint_to_the_same_curves(tmp_path, monkeypatch):
+    """Two normal stresses as one ensemble, checkpointed whenever both shear and stopped (as by
+    Ctrl-C) right after the second checkpoint, then `resume`d: the resumed run continues each
+    member inside the log interval it was saved in and writes the uninterrupted ensemble's
+    shear.csv byte for byte and the same results; the checkpoint is gone once the run is done."""
+    import tidem.protocol.direct_shear as direct_shear
+    case = parse_case({**TINY, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
+                                        "shear_strain_end": 0.03}})
+    whole = run_case(case, tmp_path / "whole", quiet=True, ensemble=True)
+    monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
+    real_save, saved = checkpoint_io.save, []
+
+    def save_then_stop(sim, path, extra=None):
+        real_save(sim, path, extra)
+        saved.append(extra)
+        if len(saved) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint_io, "save", save_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        run_case(case, tmp_path / "part", quiet=True, ensemble=True)
+    members = saved[-1]["members"]
+    assert saved[-1]["normal_stresses_kpa"] == [12.0, 30.0] and all(m is not None for m in members)
+    assert any(m["remaining"] < max(b["remaining"] for b in members) for m in members)  # one inside its interval
+    assert (tmp_path / "part" / direct_shear.ENSEMBLE_CHECKPOINT).exists()
+    with np.load(tmp_path / "part" / direct_shear.ENSEMBLE_CHECKPOINT) as state:
+        steps_saved = int(state["clock"][0])
+    monkeypatch.setattr(checkpoint_io, "save", real_save)
+    from tidem.engine import Simulation
+    real_run, steps_run = Simulation.run, []
+
+    def counted_run(sim, steps, **kwargs):
+        steps_run.append(steps)
+        real_run(sim, steps, **kwargs)
+
+    monkeypatch.setattr(Simulation, "run", counted_run)
+    resumed = run_case(case, tmp_path / "part", quiet=True, resume=True)
+    assert resumed["ensemble"] and 0 < steps_saved
+    assert sum(steps_run) == max(test["steps"] for test in whole["tests"]) - steps_saved  # from the checkpoint on
+    for sigma in ("sigma_12", "sigma_30"):
+        assert ((tmp_path / "part" / sigma / "shear.csv").read_bytes()
+                == (tmp_path / "whole" / sigma / "shear.csv").read_bytes())
+    for alone, member in zip(whole["tests"], resumed["tests"]):
+        del alone["wall_seconds_this_process"], member["wall_seconds_this_process"]
+        assert member == alone
+    assert not (tmp_path / "part" / direct_shear.ENSEMBLE_CHECKPOINT).exists()
 
 
 @pytest.mark.parametrize("ensemble", [False, True])

@@ -39,6 +39,13 @@ def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
         np.savez(tmp, **arrays)
 
 
+def saved_extra(path: str | os.PathLike) -> dict:
+    """The `extra` dict of a checkpoint saved by :func:`save`, read without a Simulation (to
+    build the one it belongs to)."""
+    with np.load(path) as data:
+        return json.loads(str(data["extra"])) if "extra" in data.files else {}
+
+
 def load(sim, path: str | os.PathLike) -> dict:
     """Restore a state saved by :func:`save` into a Simulation of the same scene; returns
     the saved `extra` dict."""

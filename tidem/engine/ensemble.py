@@ -162,10 +162,13 @@ def run_alone(sim, protocol: Generator):
         return done.value
 
 
-def run_together(sim, views: Sequence[MemberView], protocols: Sequence[Generator]) -> list:
+def run_together(sim, views: Sequence[MemberView], protocols: Sequence[Generator], between=None) -> list:
     """Drive each member's protocol (as :func:`run_alone`) on one ensemble Simulation: the
     ensemble runs until the next member's request is met, so each member gets exactly the
     steps it asks for; a finished member is frozen where it is (Simulation.freeze_member).
+    `between`, if given, is called after each run, once every member whose request was met
+    has made its next one, with {member index: steps left of its request} of the members
+    still running (a checkpoint taken there resumes each member inside its request).
     Returns the results in member order."""
     results, waiting = [None] * len(protocols), {}
 
@@ -186,4 +189,6 @@ def run_together(sim, views: Sequence[MemberView], protocols: Sequence[Generator
             waiting[k] -= steps
             if waiting[k] == 0:
                 resume(k, False)
+        if between is not None and waiting:
+            between({views[k].k: left for k, left in waiting.items()})
     return results

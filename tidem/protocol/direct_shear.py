@@ -34,6 +34,7 @@ from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
                "shear_stress_lower", "inertial_number"]
 CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a shear stage
+ENSEMBLE_CHECKPOINT = "ensemble_checkpoint.npz"  # in the run folder: an ensemble's checkpoint
 ENSEMBLE_MAX_SPHERES = 10_000  # the normal stresses' spheres in all up to which they run as one ensemble
 
 
@@ -63,6 +64,7 @@ class DirectShearTest:
         # with density scaling the test's own inertial number is I sqrt(density_scale)
         self.shear_speed = case.test.inertial_number * box.height / (d_mean * math.sqrt(case.soil.density / normal_stress))
         self.d_mean = d_mean
+        self.shear_state = None  # the shear's state while it runs (shearing)
 
     @classmethod
     def ensemble(cls, case: Case, sample: Sample, normal_stresses) -> tuple[Simulation, list[DirectShearTest]]:
@@ -148,7 +150,8 @@ class DirectShearTest:
         return run_alone(self.sim, self.shearing(out_csv, progress, checkpoint, checkpoint_every_s, snapshots))
 
     def shearing(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
-                 checkpoint_every_s: float = CHECKPOINT_EVERY_S, snapshots: Path | None = None):
+                 checkpoint_every_s: float = CHECKPOINT_EVERY_S, snapshots: Path | None = None,
+                 continue_from: dict | None = None):
         """The shear as a protocol (a generator that yields the steps to run next and returns
         the logged curve): the boxes move apart at the shear speed to the end strain, logged to out_csv.
 
@@ -157,9 +160,12 @@ class DirectShearTest:
         short run saves none: its first save would cost more than running it again,
         since Taichi compiles a read-back kernel per field); if that file exists
         already, the shear continues from it instead, and (the engine being deterministic) the curve is
-        the same as that of an uninterrupted shear. With `snapshots` (a folder), a
-        snapshot (tidem/analysis/snapshot.py) is written at the start, every
-        [test] snapshot_every_strain and at the end.
+        the same as that of an uninterrupted shear. `continue_from` ({"shear": self.shear_state,
+        "remaining": steps left of the request it was inside}, as an ensemble's checkpoint keeps
+        it, whose state the caller has loaded into the Simulation) continues from there in the
+        same way. With `snapshots` (a folder), a snapshot (tidem/analysis/snapshot.py) is
+        written at the start, every [test] snapshot_every_strain and at the end. While it runs,
+        self.shear_state is its state (JSON-able: log rows, steps done).
         """
         t, sim = self.case.test, self.sim
         end_disp = t.shear_strain_end * self.box.length
@@ -167,10 +173,14 @@ class DirectShearTest:
         log_steps = max(1, int(round(t.log_every_strain * self.box.length / (self.shear_speed * sim.dt))))
         inertial = (self.shear_speed / self.box.height * self.d_mean
                     * math.sqrt(self.case.soil.density * self.case.test.density_scale / self.normal_stress))
-        if checkpoint is not None and checkpoint.exists():
-            state = checkpoint_io.load(sim, checkpoint)
+        pending = None  # steps left of the request a continued state was saved inside
+        if continue_from is not None or (checkpoint is not None and checkpoint.exists()):
+            if continue_from is not None:
+                source, state, pending = "the ensemble's checkpoint", continue_from["shear"], continue_from["remaining"]
+            else:
+                source, state = f"checkpoint {checkpoint}", checkpoint_io.load(sim, checkpoint)
             if state.get("normal_stress") != self.normal_stress:
-                raise ValueError(f"checkpoint {checkpoint} belongs to another test: normal stress "
+                raise ValueError(f"{source} belongs to another test: normal stress "
                                  f"{state.get('normal_stress')} Pa, not {self.normal_stress} Pa")
         else:
             half = 0.5 * self.shear_speed
@@ -181,6 +191,7 @@ class DirectShearTest:
             state = {"normal_stress": self.normal_stress, "start_disp": sim.wall_displacements().tolist(),
                      "step0": sim.step_count, "time0": sim.time, "done": 0}
             state["rows"] = [self._row(state, inertial)]
+        self.shear_state = state
         rows = state["rows"]
         snapshot_rows = max(1, int(round(t.snapshot_every_strain / t.log_every_strain)))
         if snapshots is not None:
@@ -191,7 +202,8 @@ class DirectShearTest:
         saved = clock
         while state["done"] < steps_total:
             n = min(log_steps, steps_total - state["done"])
-            yield n
+            yield n if pending is None else pending
+            pending = None
             self.crush_blocks()
             state["done"] += n
             rows.append(self._row(state, inertial))
@@ -266,11 +278,11 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     """The whole test: sample, then each normal stress; returns and writes summary.json.
 
     resume: continue a run in `out` that stopped (crash, Ctrl-C): finished normal
-    stresses are kept, an unfinished one continues from its checkpoint. Without
-    resume, earlier results in `out` are replaced. ensemble: the normal stresses run
-    together as the members of one Simulation (tidem/engine/ensemble.py; bitwise the same
-    curves, no checkpoints: an unfinished stress of an ensemble resumes from its start);
-    None: so when it pays (:func:`ensemble_pays`).
+    stresses are kept, unfinished ones continue from their checkpoints (an ensemble's from
+    its own). Without resume, earlier results in `out` are replaced. ensemble: the normal
+    stresses run together as the members of one Simulation (tidem/engine/ensemble.py;
+    bitwise the same curves); None: so when it pays (:func:`ensemble_pays`), or as the
+    resumed run left its checkpoints.
     """
     out.mkdir(parents=True, exist_ok=True)
     settings = json.loads(json.dumps(asdict(case), default=list))
@@ -289,10 +301,13 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
         if (folder / name).exists():
             shutil.copyfile(folder / name, out / name)
     stresses = list(normal_stresses_kpa or case.test.normal_stresses_kpa)
+    run_dirs = [out / f"sigma_{sigma_kpa:g}" for sigma_kpa in stresses]
     if ensemble is None:
-        ensemble = ensemble_pays(len(sample.packing.radii), len(stresses), resume)
+        ensemble = _resumed_as_ensemble(out, run_dirs) if resume else None
+    if ensemble is None:
+        ensemble = ensemble_pays(len(sample.packing.radii), len(stresses))
     run = _run_together if ensemble else _run_each
-    results = run(case, sample, stresses, [out / f"sigma_{sigma_kpa:g}" for sigma_kpa in stresses], resume, say)
+    results = run(case, sample, stresses, run_dirs, resume, say)
     summary = {"case": case.name, "measured": measured(), "settings": settings, "sample": sample.report,
                "sample_folder": str(folder), "ensemble": bool(ensemble), "tests": results}
     if len(results) >= 2:
@@ -302,13 +317,23 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     return summary
 
 
-def ensemble_pays(spheres: int, stresses: int, resume: bool) -> bool:
+def ensemble_pays(spheres: int, stresses: int) -> bool:
     """Whether a run's normal stresses go faster as one ensemble: two or more, at most
     ENSEMBLE_MAX_SPHERES spheres in all (the quick soil case's three stresses, 586 spheres
     each: the whole run 1.24-1.46x faster on 2 CPU cores, kernels compiled once instead of
-    three times, docs/speed.md), where a run lasts minutes and a checkpoint would save
-    little, and not when resuming (a stopped run's checkpoints are used)."""
-    return stresses >= 2 and spheres * stresses <= ENSEMBLE_MAX_SPHERES and not resume
+    three times, docs/speed.md); beyond, compiling is a small share of a run, and one stress
+    after the other gives each result sooner."""
+    return stresses >= 2 and spheres * stresses <= ENSEMBLE_MAX_SPHERES
+
+
+def _resumed_as_ensemble(out: Path, run_dirs: list) -> bool | None:
+    """How a resumed run continues: as an ensemble where it left an ensemble's checkpoint, one
+    simulation per stress where it left a stress's own; None where it left none."""
+    if (out / ENSEMBLE_CHECKPOINT).exists():
+        return True
+    if any((run_dir / "checkpoint.npz").exists() for run_dir in run_dirs):
+        return False
+    return None
 
 
 def _finished(run_dir: Path, resume: bool) -> dict | None:
@@ -343,45 +368,90 @@ def _run_each(case: Case, sample: Sample, stresses: list, run_dirs: list, resume
 
 
 def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, resume: bool, say) -> list:
-    """The normal stresses (kPa) not finished before, as the members of one ensemble."""
+    """The normal stresses (kPa) not finished before, as the members of one ensemble, with
+    its checkpoint (ENSEMBLE_CHECKPOINT beside the run folders) saved at the first point
+    after every CHECKPOINT_EVERY_S of wall time at which all its running members shear; with
+    resume, continued from that checkpoint when it holds every unfinished stress."""
     results = [_finished(run_dir, resume) for run_dir in run_dirs]
     todo = [k for k, result in enumerate(results) if result is None]
     for k in set(range(len(stresses))) - set(todo):
         say(f"sigma {stresses[k]:g} kPa: finished before, kept\n")
-    for k in todo:  # an ensemble keeps no checkpoints: an older run's would not match its curve
+    for k in todo:  # a stress's own checkpoint would not match the ensemble's state
         (run_dirs[k] / "checkpoint.npz").unlink(missing_ok=True)
-    if todo:
-        sim, tests = DirectShearTest.ensemble(case, sample, [stresses[k] * 1e3 for k in todo])
-        say(f"ensemble: {len(todo)} normal stresses, {sim.n} spheres in one simulation\n")
-        protocols = [_stress_protocol(case, test, stresses[k], run_dirs[k], say, None)
-                     for k, test in zip(todo, tests)]
-        try:
-            done = run_together(sim, [test.sim for test in tests], protocols)
-        except InstabilityError as err:
-            unstable = ", ".join(f"{stresses[todo[m]]:g}" for m in err.members)
-            raise InstabilityError(f"sigma {unstable} kPa, run as ensemble members {err.members}: {err}",
-                                   err.members) from err
-        for k, result in zip(todo, done):
-            results[k] = result
+    checkpoint = run_dirs[0].parent / ENSEMBLE_CHECKPOINT
+    saved = _saved_ensemble(checkpoint, [stresses[k] for k in todo]) if resume and todo else None
+    if saved is None:
+        checkpoint.unlink(missing_ok=True)
+    if not todo:
+        return results
+    members = saved["normal_stresses_kpa"] if saved is not None else [stresses[k] for k in todo]
+    sim, tests = DirectShearTest.ensemble(case, sample, [sigma * 1e3 for sigma in members])
+    running = [members.index(stresses[k]) for k in todo]
+    if saved is not None:
+        checkpoint_io.load(sim, checkpoint)
+        say(f"ensemble: {len(members)} normal stresses, {sim.n} spheres, resumed from {checkpoint.name}\n")
+        for m in set(range(len(members))) - set(running):
+            sim.freeze_member(m)  # finished since that checkpoint
+    else:
+        say(f"ensemble: {len(members)} normal stresses, {sim.n} spheres in one simulation\n")
+    protocols = [_stress_protocol(case, tests[m], members[m], run_dirs[k], say, None,
+                                  saved["members"][m] if saved is not None else None)
+                 for k, m in zip(todo, running)]
+    last_save = [time.perf_counter()]
+
+    def save_when_due(remaining: dict) -> None:
+        if time.perf_counter() - last_save[0] < CHECKPOINT_EVERY_S:
+            return
+        if any(tests[m].shear_state is None for m in remaining):
+            return  # a member still consolidating: its protocol cannot be saved
+        states = [{"shear": tests[m].shear_state, "remaining": remaining[m]} if m in remaining else None
+                  for m in range(len(members))]
+        checkpoint_io.save(sim, checkpoint, {"normal_stresses_kpa": members, "members": states})
+        last_save[0] = time.perf_counter()
+
+    try:
+        done = run_together(sim, [tests[m].sim for m in running], protocols, between=save_when_due)
+    except InstabilityError as err:
+        unstable = ", ".join(f"{members[m]:g}" for m in err.members)
+        raise InstabilityError(f"sigma {unstable} kPa, run as ensemble members {err.members}: {err}",
+                               err.members) from err
+    for k, result in zip(todo, done):
+        results[k] = result
+    checkpoint.unlink(missing_ok=True)
     return results
 
 
+def _saved_ensemble(checkpoint: Path, left: list) -> dict | None:
+    """The `extra` of an ensemble's checkpoint (its members' normal stresses in kPa and each
+    running member's shear state) when it holds a shear state for each stress (kPa) left,
+    else None (no checkpoint, or one of another set of stresses)."""
+    if not checkpoint.exists():
+        return None
+    saved = checkpoint_io.saved_extra(checkpoint)
+    members = saved["normal_stresses_kpa"]
+    if all(sigma in members and saved["members"][members.index(sigma)] is not None for sigma in left):
+        return saved
+    return None
+
+
 def _stress_protocol(case: Case, test: DirectShearTest, sigma_kpa: float, run_dir: Path, say,
-                     checkpoint: Path | None):
+                     checkpoint: Path | None, continue_from: dict | None = None):
     """One normal stress in run_dir as a protocol (tidem.engine.ensemble.run_alone):
     consolidation, shear, result.json when done, checkpoint.npz while running (with a
-    checkpoint path)."""
+    checkpoint path); continue_from: its shear as an ensemble's checkpoint kept it
+    (DirectShearTest.shearing), None for a member not yet shearing then."""
     prefix = f"sigma {sigma_kpa:g} kPa: "
     started = time.perf_counter()
     consolidation_file = run_dir / "consolidation.json"
-    if checkpoint is not None and checkpoint.exists():
+    if continue_from is not None or (checkpoint is not None and checkpoint.exists()):
         say(prefix + "resuming from the checkpoint\n")
         consolidation = json.loads(consolidation_file.read_text())
     else:
         consolidation = yield from test.consolidation(progress=lambda m: say(prefix + m))
         atomic_write_text(consolidation_file, json.dumps(consolidation))
     frame = yield from test.shearing(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint,
-                                     snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None)
+                                     snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None,
+                                     continue_from=continue_from)
     result = curve_summary(frame, sigma_kpa * 1e3)
     result.update({"consolidation": consolidation, "shear_speed": test.shear_speed, "dt": test.sim.dt,
                    "steps": test.sim.step_count, "wall_seconds_this_process": time.perf_counter() - started,
