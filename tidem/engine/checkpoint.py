@@ -15,20 +15,30 @@ from pathlib import Path
 import numpy as np
 import taichi as ti
 
+from tidem.engine import field_copy
 from tidem.engine.fields import state_fields
 from tidem.io_atomic import atomic_path
 
 
+def _leaves(sim) -> dict:
+    """The state fields (tidem.engine.fields.state_fields) with each struct field's members
+    as fields of their own, named <field>.<member>: the arrays a checkpoint holds."""
+    leaves = {}
+    for name, field in state_fields(sim).items():
+        if isinstance(field, ti.StructField):
+            leaves.update({f"{name}.{key}": field.get_member_field(key) for key in field.keys})
+        else:
+            leaves[name] = field
+    return leaves
+
+
 def save(sim, path: str | os.PathLike, extra: dict | None = None) -> None:
     """Write the simulation's state to path (.npz), with `extra` (a JSON-able dict of the
-    caller's own state) in the same file, so the two can never disagree."""
-    arrays = {"extra": np.array(json.dumps(extra or {}))}
-    for name, field in state_fields(sim).items():
-        data = field.to_numpy()
-        if isinstance(data, dict):
-            arrays.update({f"{name}.{member}": value for member, value in data.items()})
-        else:
-            arrays[name] = data
+    caller's own state) in the same file, so the two can never disagree. The fields are read
+    by one kernel (tidem/engine/field_copy.py), compiled at the first save."""
+    leaves = _leaves(sim)
+    arrays = dict(zip(leaves, field_copy.read(leaves.values(), sim._copy_kernels)))
+    arrays["extra"] = np.array(json.dumps(extra or {}))
     arrays["clock"] = np.array([sim.step_count, sim.rebuild_count])
     arrays["member_time"] = np.array(sim.member_time)  # each member's clock (one for a plain scene)
     arrays["member_steps"] = np.array(sim.member_steps)
@@ -47,16 +57,11 @@ def saved_extra(path: str | os.PathLike) -> dict:
 
 
 def load(sim, path: str | os.PathLike) -> dict:
-    """Restore a state saved by :func:`save` into a Simulation of the same scene; returns
-    the saved `extra` dict."""
+    """Restore a state saved by :func:`save` into a Simulation of the same scene (the fields
+    written by one kernel); returns the saved `extra` dict."""
     with np.load(path) as data:
         try:
-            for name, field in state_fields(sim).items():
-                if isinstance(field, ti.StructField):
-                    field.from_numpy({key.split(".", 1)[1]: data[key] for key in data.files
-                                      if key.startswith(name + ".")})
-                else:
-                    field.from_numpy(data[name])
+            field_copy.write([(field, data[name]) for name, field in _leaves(sim).items()])
             steps, rebuilds = data["clock"]
             member_time, member_steps, need = data["member_time"], data["member_steps"], data["need_rebuild"]
             frozen = data["frozen"]

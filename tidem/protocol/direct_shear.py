@@ -157,8 +157,8 @@ class DirectShearTest:
 
         With `checkpoint` (an .npz path) the whole state is saved there at the first
         log row after every checkpoint_every_s seconds of wall time (0: every row; a
-        short run saves none: its first save would cost more than running it again,
-        since Taichi compiles a read-back kernel per field); if that file exists
+        short run saves none: its first save compiles the kernel that reads the state,
+        4 s on the quick case's sample, tidem/engine/checkpoint.py); if that file exists
         already, the shear continues from it instead, and (the engine being deterministic) the curve is
         the same as that of an uninterrupted shear. `continue_from` ({"shear": self.shear_state,
         "remaining": steps left of the request it was inside}, as an ensemble's checkpoint keeps
