@@ -188,43 +188,22 @@ def test_the_gap_opens_the_box_walls_at_the_shear_plane():
     assert walls["plate_x0"].vertices[:, 2].min() == pytest.approx(0.102)
 
 
-def test_normal_stresses_run_as_an_ensemble_give_the_separate_runs_curves_bitwise(tmp_path):
+def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_separate_runs_curves_bitwise(
+        tmp_path, monkeypatch):
     """`tidem run --ensemble` (tidem/engine/ensemble.py): two normal stresses as the members of
     one simulation, each consolidating, bonding and shearing to its own schedule (cohesion and
-    rolling moments on), write the shear.csv of the runs one after the other byte for byte, and
-    the same results. (Members of different time steps with clumps: tests/engine/test_ensemble.py,
-    among the slow tests.)"""
+    rolling moments on), checkpointed whenever both shear, stopped (as by Ctrl-C) right after
+    the second checkpoint and resumed: the resumed run continues each member inside the log
+    interval it was saved in, runs exactly the steps left, and writes the shear.csv of the runs
+    one after the other byte for byte and the same results; its checkpoint is gone once it is
+    done. (Members of different time steps with clumps: tests/engine/test_ensemble.py, among the
+    slow tests.)"""
+    import tidem.protocol.direct_shear as direct_shear
+    from tidem.engine import Simulation
     soil = {**TINY["soil"], "cohesion_kpa": 5.0, "rolling": True}
     case = parse_case({**TINY, "soil": soil, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
                                                       "shear_strain_end": 0.06}})
-    runs = {ensemble: run_case(case, tmp_path / str(ensemble), quiet=True, ensemble=ensemble)
-            for ensemble in (False, True)}
-    for sigma in ("sigma_12", "sigma_30"):
-        assert ((tmp_path / "True" / sigma / "shear.csv").read_bytes()
-                == (tmp_path / "False" / sigma / "shear.csv").read_bytes())
-    assert runs[False]["tests"][0]["steps"] != runs[False]["tests"][1]["steps"]  # their own schedules
-    for alone, member in zip(runs[False]["tests"], runs[True]["tests"]):
-        del alone["wall_seconds_this_process"], member["wall_seconds_this_process"]
-        assert member == alone
-    assert runs[True]["envelope"] == runs[False]["envelope"]
-    assert runs[True]["ensemble"] and not runs[False]["ensemble"]
-
-
-def test_a_run_of_small_samples_is_an_ensemble_unless_it_has_one_stress():
-    assert ensemble_pays(586, 3)  # the embedded quick case
-    assert not ensemble_pays(586, 1)
-    assert not ensemble_pays(4_000, 3)  # 12,000 spheres: compiling is a small share of the run
-
-
-def test_an_interrupted_ensemble_resumes_from_its_checkpoint_to_the_same_curves(tmp_path, monkeypatch):
-    """Two normal stresses as one ensemble, checkpointed whenever both shear and stopped (as by
-    Ctrl-C) right after the second checkpoint, then `resume`d: the resumed run continues each
-    member inside the log interval it was saved in and writes the uninterrupted ensemble's
-    shear.csv byte for byte and the same results; the checkpoint is gone once the run is done."""
-    import tidem.protocol.direct_shear as direct_shear
-    case = parse_case({**TINY, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
-                                        "shear_strain_end": 0.03}})
-    whole = run_case(case, tmp_path / "whole", quiet=True, ensemble=True)
+    alone = run_case(case, tmp_path / "alone", quiet=True, ensemble=False)
     monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
     real_save, saved = checkpoint_io.save, []
 
@@ -235,16 +214,15 @@ def test_an_interrupted_ensemble_resumes_from_its_checkpoint_to_the_same_curves(
             raise KeyboardInterrupt
 
     monkeypatch.setattr(checkpoint_io, "save", save_then_stop)
+    out = tmp_path / "ensemble"
     with pytest.raises(KeyboardInterrupt):
-        run_case(case, tmp_path / "part", quiet=True, ensemble=True)
+        run_case(case, out, quiet=True, ensemble=True)
     members = saved[-1]["members"]
     assert saved[-1]["normal_stresses_kpa"] == [12.0, 30.0] and all(m is not None for m in members)
     assert any(m["remaining"] < max(b["remaining"] for b in members) for m in members)  # one inside its interval
-    assert (tmp_path / "part" / direct_shear.ENSEMBLE_CHECKPOINT).exists()
-    with np.load(tmp_path / "part" / direct_shear.ENSEMBLE_CHECKPOINT) as state:
+    with np.load(out / direct_shear.ENSEMBLE_CHECKPOINT) as state:
         steps_saved = int(state["clock"][0])
     monkeypatch.setattr(checkpoint_io, "save", real_save)
-    from tidem.engine import Simulation
     real_run, steps_run = Simulation.run, []
 
     def counted_run(sim, steps, **kwargs):
@@ -252,16 +230,23 @@ def test_an_interrupted_ensemble_resumes_from_its_checkpoint_to_the_same_curves(
         real_run(sim, steps, **kwargs)
 
     monkeypatch.setattr(Simulation, "run", counted_run)
-    resumed = run_case(case, tmp_path / "part", quiet=True, resume=True)
-    assert resumed["ensemble"] and 0 < steps_saved
-    assert sum(steps_run) == max(test["steps"] for test in whole["tests"]) - steps_saved  # from the checkpoint on
+    resumed = run_case(case, out, quiet=True, resume=True)
+    assert resumed["ensemble"] and not alone["ensemble"] and 0 < steps_saved
+    assert alone["tests"][0]["steps"] != alone["tests"][1]["steps"]  # their own schedules
+    assert sum(steps_run) == max(test["steps"] for test in alone["tests"]) - steps_saved  # from the checkpoint on
     for sigma in ("sigma_12", "sigma_30"):
-        assert ((tmp_path / "part" / sigma / "shear.csv").read_bytes()
-                == (tmp_path / "whole" / sigma / "shear.csv").read_bytes())
-    for alone, member in zip(whole["tests"], resumed["tests"]):
-        del alone["wall_seconds_this_process"], member["wall_seconds_this_process"]
-        assert member == alone
-    assert not (tmp_path / "part" / direct_shear.ENSEMBLE_CHECKPOINT).exists()
+        assert (out / sigma / "shear.csv").read_bytes() == (tmp_path / "alone" / sigma / "shear.csv").read_bytes()
+    for one, member in zip(alone["tests"], resumed["tests"]):
+        del one["wall_seconds_this_process"], member["wall_seconds_this_process"]
+        assert member == one
+    assert resumed["envelope"] == alone["envelope"]
+    assert not (out / direct_shear.ENSEMBLE_CHECKPOINT).exists()
+
+
+def test_a_run_of_small_samples_is_an_ensemble_unless_it_has_one_stress():
+    assert ensemble_pays(586, 3)  # the embedded quick case
+    assert not ensemble_pays(586, 1)
+    assert not ensemble_pays(4_000, 3)  # 12,000 spheres: compiling is a small share of the run
 
 
 @pytest.mark.parametrize("ensemble", [False, True])
