@@ -285,12 +285,12 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     resumed run left its checkpoints.
     """
     out.mkdir(parents=True, exist_ok=True)
-    settings = json.loads(json.dumps(asdict(case), default=list))
+    settings = _settings(case)
     case_file = out / "case.json"
     if resume:
         if not case_file.exists():
             raise ValueError(f"--resume: {out} holds no run to resume (no case.json)")
-        if json.loads(case_file.read_text()) != settings:
+        if not holds_run_of(out, case):
             raise ValueError(f"--resume: the case differs from the one {out} was run with; "
                              f"run it without --resume or into another --out")
     atomic_write_text(case_file, json.dumps(settings, indent=2))
@@ -315,6 +315,18 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
                                            np.array([r["peak_shear_stress"] for r in results]))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
     return summary
+
+
+def _settings(case: Case) -> dict:
+    """The case as its run folder's case.json holds it."""
+    return json.loads(json.dumps(asdict(case), default=list))
+
+
+def holds_run_of(out: Path, case: Case) -> bool:
+    """Whether the folder `out` holds a run of this case, finished or stopped (its case.json
+    is the case's), which run_case can resume."""
+    case_file = Path(out) / "case.json"
+    return case_file.exists() and json.loads(case_file.read_text()) == _settings(case)
 
 
 def ensemble_pays(spheres: int, stresses: int) -> bool:

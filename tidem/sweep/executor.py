@@ -11,8 +11,8 @@ Under load: the worker holds a lock on CACHE/<key>/run.lock while it runs a spec
 writes the record itself, so two sweeps sharing one cache at the same time never run
 the same spec twice (the second waits, then reads the first's record); a local worker
 process that dies (killed, out of memory) breaks only its pool: the runs not finished are
-submitted again to a fresh pool, up to POOL_RESTARTS times, and a run cut short starts
-again from its beginning.
+submitted again to a fresh pool, up to POOL_RESTARTS times, and a run cut short continues
+from its finished stresses and checkpoints (run_spec), to the curves it would have given.
 """
 from __future__ import annotations
 
@@ -37,17 +37,21 @@ except ImportError:  # not POSIX: runs are not locked against a second sweep on 
 def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None = None,
              ensemble: bool | None = None) -> dict:
     """Run one specification in this process (a pool or Dask worker): the direct shear test
-    into run_dir; returns its record (key, overrides, tests, envelope, wall seconds).
+    into run_dir, resumed from what a run of it cut short left there (run_case's resume: its
+    finished stresses and checkpoints); returns its record (key, overrides, tests, envelope,
+    wall seconds).
     ensemble: its normal stresses as one ensemble (tidem/engine/ensemble.py: the same curves,
     bitwise); None: always on a GPU, which it fills better, and on the CPU where run_case's
     rule says it pays (tidem.protocol.direct_shear.ensemble_pays)."""
     from tidem.engine import backend
     backend.init(arch, threads=threads)
-    from tidem.protocol.direct_shear import run_case
+    from tidem.protocol.direct_shear import holds_run_of, run_case
     if ensemble is None and backend.current() != "cpu":
         ensemble = True
     started = time.perf_counter()
-    summary = run_case(spec.case(), Path(run_dir), list(spec.sigmas()), quiet=True, ensemble=ensemble)
+    case = spec.case()
+    summary = run_case(case, Path(run_dir), list(spec.sigmas()), quiet=True, resume=holds_run_of(run_dir, case),
+                       ensemble=ensemble)
     return {"key": spec.key(), "overrides": spec.overrides, "status": "done", "tests": summary["tests"],
             "envelope": summary.get("envelope"), "wall_seconds": time.perf_counter() - started}
 
