@@ -409,20 +409,9 @@ def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, re
     protocols = [_stress_protocol(case, tests[m], members[m], run_dirs[k], say, None,
                                   saved["members"][m] if saved is not None else None)
                  for k, m in zip(todo, running)]
-    last_save = [time.perf_counter()]
-
-    def save_when_due(remaining: dict) -> None:
-        if time.perf_counter() - last_save[0] < CHECKPOINT_EVERY_S:
-            return
-        if any(tests[m].shear_state is None for m in remaining):
-            return  # a member still consolidating: its protocol cannot be saved
-        states = [{"shear": tests[m].shear_state, "remaining": remaining[m]} if m in remaining else None
-                  for m in range(len(members))]
-        checkpoint_io.save(sim, checkpoint, {"normal_stresses_kpa": members, "members": states})
-        last_save[0] = time.perf_counter()
-
     try:
-        done = run_together(sim, [tests[m].sim for m in running], protocols, between=save_when_due)
+        done = run_together(sim, [tests[m].sim for m in running], protocols,
+                            between=_ensemble_saver(sim, tests, members, checkpoint))
     except InstabilityError as err:
         unstable = ", ".join(f"{members[m]:g}" for m in err.members)
         raise InstabilityError(f"sigma {unstable} kPa, run as ensemble members {err.members}: {err}",
@@ -431,6 +420,25 @@ def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, re
         results[k] = result
     checkpoint.unlink(missing_ok=True)
     return results
+
+
+def _ensemble_saver(sim, tests: list, members: list, checkpoint: Path):
+    """run_together's `between` for an ensemble of `tests` (normal stresses `members`, kPa):
+    saves the checkpoint at the first call after every CHECKPOINT_EVERY_S of wall time at
+    which every running member shears (a consolidating one's protocol is not data)."""
+    last_save = time.perf_counter()
+
+    def save_when_due(remaining: dict) -> None:
+        nonlocal last_save
+        if time.perf_counter() - last_save < CHECKPOINT_EVERY_S:
+            return
+        if any(tests[m].shear_state is None for m in remaining):
+            return
+        states = [{"shear": tests[m].shear_state, "remaining": remaining[m]} if m in remaining else None
+                  for m in range(len(members))]
+        checkpoint_io.save(sim, checkpoint, {"normal_stresses_kpa": members, "members": states})
+        last_save = time.perf_counter()
+    return save_when_due
 
 
 def _saved_ensemble(checkpoint: Path, left: list) -> dict | None:
