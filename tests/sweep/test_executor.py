@@ -83,20 +83,31 @@ def test_a_worker_killed_mid_run_does_not_stop_the_sweep(tmp_path):
     before = {p.pid for p in multiprocessing.active_children()}  # e.g. a Dask cluster's processes winding down
     thread, result = _in_thread(run_sweep, specs, tmp_path, jobs=2)
 
-    def shearing():  # a run has begun its shear log and not finished
-        return any((tmp_path / s.key() / "run" / "sigma_20" / "shear.csv").exists()
-                   and not (tmp_path / s.key() / "record.json").exists() for s in specs)
+    def shearing():  # the runs that have begun their shear log and not finished
+        return [s for s in specs if (tmp_path / s.key() / "run" / "sigma_20" / "shear.csv").exists()
+                and not (tmp_path / s.key() / "record.json").exists()]
     started = time.monotonic()
     while not shearing() and time.monotonic() - started < 120:
         time.sleep(0.05)
     workers = [p for p in multiprocessing.active_children() if p.pid not in before]
-    assert shearing() and workers, "no run was caught in its shear"
-    os.kill(workers[0].pid, signal.SIGKILL)
+    cut_short = shearing()
+    assert cut_short and workers, "no run was caught in its shear"
+    os.kill(workers[0].pid, signal.SIGKILL)  # it breaks the pool: every run not finished is cut short
     thread.join()
     records = result["value"]
     assert [r["status"] for r in records] == ["done", "done"]
     for spec in specs:  # every run whole: its curve reaches the end strain
         assert json.loads((tmp_path / spec.key() / "record.json").read_text())["tests"][0]["final_shear_strain"] >= 0.08
+    # a run cut short, run again in the folder it left, gives the curve of a run never cut short
+    from tidem.sweep.executor import run_spec
+    spec = cut_short[0]
+    clean = run_spec(spec, str(tmp_path / "clean"))
+    again = json.loads((tmp_path / spec.key() / "record.json").read_text())
+    assert ((tmp_path / spec.key() / "run" / "sigma_20" / "shear.csv").read_bytes()
+            == (tmp_path / "clean" / "sigma_20" / "shear.csv").read_bytes())
+    for one, other in zip(again["tests"], clean["tests"]):
+        del one["wall_seconds_this_process"], other["wall_seconds_this_process"]
+        assert json.loads(json.dumps(one, default=float)) == json.loads(json.dumps(other, default=float))
 
 
 def test_two_sweeps_sharing_one_cache_run_each_spec_once(tmp_path):
