@@ -281,8 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-render", action="store_true", help="skip the renders, animations and report")
     run.add_argument("--ensemble", action=argparse.BooleanOptionalAction, default=None,
                      help="run the normal stresses together as one simulation's members (the same curves, one "
-                          "checkpoint for all); default: when they have at most 10,000 spheres in all, or as the "
-                          "resumed run left its checkpoints")
+                          "checkpoint for all); default: when they have at most 10,000 spheres in all; a resumed run "
+                          "continues as its checkpoints were left")
     run.add_argument("--seeds", type=int, default=1, metavar="N",
                      help="N packings of the case (seeds seed .. seed+N-1), each in OUT/seed_<s>/; mean and "
                           "standard deviation per normal stress, the envelope's 95 %% intervals")

@@ -193,7 +193,8 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
     """`tidem run --ensemble` (tidem/engine/ensemble.py): two normal stresses as the members of
     one simulation, each consolidating, bonding and shearing to its own schedule (cohesion and
     rolling moments on), checkpointed whenever both shear, stopped (as by Ctrl-C) right after
-    the second checkpoint and resumed: the resumed run continues each member inside the log
+    the second checkpoint and resumed (asked for one simulation per stress, which the ensemble's
+    checkpoint overrides): the resumed run continues each member inside the log
     interval it was saved in, runs exactly the steps left, and writes the shear.csv of the runs
     one after the other byte for byte and the same results; its checkpoint is gone once it is
     done. (Members of different time steps with clumps: tests/engine/test_ensemble.py, among the
@@ -230,7 +231,7 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
         real_run(sim, steps, **kwargs)
 
     monkeypatch.setattr(Simulation, "run", counted_run)
-    resumed = run_case(case, out, quiet=True, resume=True)
+    resumed = run_case(case, out, quiet=True, resume=True, ensemble=False)  # the checkpoint decides
     assert resumed["ensemble"] and not alone["ensemble"] and 0 < steps_saved
     assert alone["tests"][0]["steps"] != alone["tests"][1]["steps"]  # their own schedules
     assert sum(steps_run) == max(test["steps"] for test in alone["tests"]) - steps_saved  # from the checkpoint on

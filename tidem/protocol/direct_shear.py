@@ -281,8 +281,8 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     stresses are kept, unfinished ones continue from their checkpoints (an ensemble's from
     its own). Without resume, earlier results in `out` are replaced. ensemble: the normal
     stresses run together as the members of one Simulation (tidem/engine/ensemble.py;
-    bitwise the same curves); None: so when it pays (:func:`ensemble_pays`), or as the
-    resumed run left its checkpoints.
+    bitwise the same curves); None: so when it pays (:func:`ensemble_pays`). A resumed run
+    continues as its checkpoints were left, whatever `ensemble` asks.
     """
     out.mkdir(parents=True, exist_ok=True)
     settings = _settings(case)
@@ -302,9 +302,13 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
             shutil.copyfile(folder / name, out / name)
     stresses = list(normal_stresses_kpa or case.test.normal_stresses_kpa)
     run_dirs = [out / f"sigma_{sigma_kpa:g}" for sigma_kpa in stresses]
-    if ensemble is None:
-        ensemble = _resumed_as_ensemble(out, run_dirs) if resume else None
-    if ensemble is None:
+    left = _resumed_as_ensemble(out, run_dirs) if resume else None
+    if left is not None and ensemble is not None and left != ensemble:
+        say(f"--resume: the stopped run left {'an ensemble' if left else 'one simulation per stress'}'s checkpoints; "
+            f"it continues from them so (the same curves)\n")
+    if left is not None:
+        ensemble = left
+    elif ensemble is None:
         ensemble = ensemble_pays(len(sample.packing.radii), len(stresses))
     run = _run_together if ensemble else _run_each
     results = run(case, sample, stresses, run_dirs, resume, say)
