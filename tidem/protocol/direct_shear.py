@@ -304,8 +304,8 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     run_dirs = [out / f"sigma_{sigma_kpa:g}" for sigma_kpa in stresses]
     left = _resumed_as_ensemble(out, run_dirs) if resume else None
     if left is not None and ensemble is not None and left != ensemble:
-        say(f"--resume: the stopped run left {'an ensemble' if left else 'one simulation per stress'}'s checkpoints; "
-            f"it continues from them so (the same curves)\n")
+        kept = "its ensemble's checkpoint" if left else "its stresses' own checkpoints"
+        say(f"--resume: the stopped run left {kept}; it continues from them as it was run (the same curves)\n")
     if left is not None:
         ensemble = left
     elif ensemble is None:
