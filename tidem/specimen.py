@@ -23,8 +23,9 @@ denser one (reachable_specimens) by lowering that friction, bisected between 0 a
 value on the case's own packing seed (PREPARATION_BUILDS sample builds at most, each cached
 for the runs) for the largest friction whose build comes within PREPARATION_AIM of it; of the
 builds made, the one with the largest friction within PREPARATION_AIM is taken, else the
-nearest (the largest friction of equals); past the densest the preparation makes at 0, the sample is built as dense as it
-goes. The diagnosis's report sets the stated state beside the one reached.
+nearest (the largest friction of equals); past the densest the preparation makes at 0, the
+sample is built as dense as it goes. The diagnosis's report sets the stated state beside the
+one reached.
 """
 from __future__ import annotations
 

@@ -463,7 +463,7 @@ def _stress_protocol(case: Case, test: DirectShearTest, sigma_kpa: float, run_di
     """One normal stress in run_dir as a protocol (tidem.engine.ensemble.run_alone):
     consolidation, shear, result.json when done, checkpoint.npz while running (with a
     checkpoint path); continue_from: its shear as an ensemble's checkpoint kept it
-    (DirectShearTest.shearing), None for a member not yet shearing then."""
+    (DirectShearTest.shearing); None: from its start, or from its own checkpoint."""
     prefix = f"sigma {sigma_kpa:g} kPa: "
     started = time.perf_counter()
     consolidation_file = run_dir / "consolidation.json"
