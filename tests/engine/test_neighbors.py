@@ -3,6 +3,7 @@ The scenes keep their spheres in the given order (Scene.sphere_order), so a row'
 sphere's id."""
 import numpy as np
 import pytest
+import trimesh
 from scipy.spatial import cKDTree
 
 from geometry.cloud import random_cloud
@@ -93,3 +94,46 @@ def test_a_full_wall_table_is_an_error_naming_the_capacity():
     sim = Simulation(scene)
     sim.rebuild_neighbors()  # four entries hold them: one sphere's row may exceed the average
     assert sim.wall_count.to_numpy().tolist() == [0, 3] and sim.wall_start.to_numpy().tolist() == [0, 0]
+
+
+def test_wall_rows_hold_every_face_within_the_skin_of_tilted_and_folded_walls():
+    """A rebuild skips a face when the sphere lies beyond reach of the plane of the face's first
+    triangle by more than the face's other corners stray from it; its rows must still hold
+    exactly the faces whose nearest point lies within the radius plus the skin (brute force:
+    trimesh's closest points on every triangle). Walls: a box turned about two axes, and a
+    quad folded by 0.2 mm that trimesh takes as one face, with a probe sphere within reach of
+    the folded half but beyond reach of the first triangle's plane."""
+    skin = 0.003
+    scene = Scene(gravity=(0, 0, 0), sphere_order="given", skin=skin, max_wall_contacts=8)
+    m = scene.add_material(Material())
+    tilted = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    tilted.apply_transform(trimesh.transformations.euler_matrix(0.3, 0.5, 0.0))
+    tilted.apply_translation((0.3, 0.1, 0.1))
+    corners = np.array([[0, 0, 0], [0.2, 0, 0], [0.2, 0.2, 0], [0, 0.2, 2e-4]])  # (0, 2, 3) rises 1e-3 (y - x)
+    folded = trimesh.Trimesh(corners, np.array([[0, 1, 2], [0, 2, 3]]), process=False)
+    bodies = [walls.from_trimesh("tilted", tilted, m), walls.from_trimesh("folded", folded, m)]
+    assert len(bodies[1].faces()) == 1
+    for body in bodies:
+        scene.add_wall(body)
+    cloud = random_cloud((-0.05, -0.05, -0.05), (0.45, 0.3, 0.3), (0.004, 0.008), 1500, seed=3)
+    scene.add_spheres(cloud.centers, cloud.radii, m)
+    r = 0.006  # above (0.02, 0.18) the folded half lies at 1.6e-4 m: the probe is 5e-5 m inside reach
+    scene.add_sphere((0.02, 0.18, 1.6e-4 + r + skin - 5e-5), r, m)
+    sim = Simulation(scene)
+    sim.rebuild_neighbors()
+    x, radius = sim.positions(), sim.radii()
+    expected, f = set(), 0
+    for body in bodies:
+        for group in body.faces():
+            nearest = np.full(len(x), np.inf)
+            for t in group:
+                triangle = np.repeat(body.vertices[body.triangles[t]][None], len(x), axis=0)
+                nearest = np.minimum(nearest, np.linalg.norm(trimesh.triangles.closest_point(triangle, x) - x, axis=1))
+            expected |= {(int(i), f) for i in np.flatnonzero(nearest < radius + skin)}
+            f += 1
+    starts, counts = sim.wall_start.to_numpy(), sim.wall_count.to_numpy()
+    partner = sim.wall_contacts.frictional.partner.to_numpy()
+    found = {(i, int(partner[e])) for i in range(sim.n) for e in range(starts[i], starts[i] + counts[i])}
+    probe = sim.n - 1
+    assert (probe, f - 1) in expected and len(expected) > 100
+    assert found == expected

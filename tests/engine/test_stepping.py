@@ -107,6 +107,21 @@ def bed(order: str) -> Packing:
     return cloud
 
 
+def test_the_lane_crossing_counts_the_entries_whose_spheres_lie_in_different_shares():
+    """The count that chooses the launch (Simulation._count_crossing, made in place at every
+    rebuild) equals the count over the rows read back; a shuffled bed crosses about half."""
+    scene = bench_scene(bed("shuffled"))
+    scene.sphere_order = "given"
+    sim = Simulation(scene, stepping="serial")
+    sim.run(50)
+    counts = sim.sphere_count.to_numpy()
+    rows = np.repeat(np.arange(sim.n), counts)
+    partner = sim.sphere_contacts.frictional.partner.to_numpy()[:len(rows)]
+    crossing, entries = (int(v) for v in sim._count_crossing(700))
+    assert entries == len(rows) > 1000 and crossing == np.sum(rows // 700 != partner // 700)
+    assert 0.3 < crossing / entries < 0.7
+
+
 @pytest.mark.slow  # the lanes' bitwise state on a bed is also asserted by test_reference_state.py
 @pytest.mark.two_threads
 def test_lanes_share_a_bed_bitwise_and_are_chosen_only_for_an_ordered_one():

@@ -269,7 +269,7 @@ class FieldAllocation:
 
     def _allocate_walls(self, scene: Scene) -> None:
         walls = scene.walls
-        tri_v, tri_body, face_first, face_count, face_body, face_normal = [], [], [], [], [], []
+        tri_v, tri_body, face_first, face_count, face_body, face_normal, face_slack = [], [], [], [], [], [], []
         wall_member = np.zeros(max(len(walls), 1), np.int32)
         for m, member in enumerate(self.members):
             wall_member[member.wall_first:member.wall_first + member.wall_count] = m
@@ -281,6 +281,8 @@ class FieldAllocation:
                 tri = wall.vertices[wall.triangles[group[0]]]
                 normal = np.cross(tri[1] - tri[0], tri[2] - tri[0])
                 face_normal.append(normal / np.linalg.norm(normal))
+                corners = wall.vertices[wall.triangles[group].ravel()]
+                face_slack.append(float(np.max(np.abs((corners - tri[0]) @ face_normal[-1]))))
                 for t in group:
                     tri_v.append(wall.vertices[wall.triangles[t]])
                     tri_body.append(b)
@@ -296,7 +298,10 @@ class FieldAllocation:
         self.face_first = ti.field(ti.i32, shape=nf)
         self.face_tri_count = ti.field(ti.i32, shape=nf)
         self.face_body = ti.field(ti.i32, shape=nf)
-        self.face_normal = vec3.field(shape=nf)
+        self.face_normal = vec3.field(shape=nf)  # the normal of the face's first triangle
+        # the farthest of the face's corners from that triangle's plane (m; 0 for a flat face,
+        # which trimesh's facets are to within its tolerance): see NeighborSearch._may_reach_face
+        self.face_plane_slack = ti.field(real, shape=nf)
         self.wall_velocity = vec3.field(shape=nb)
         self.wall_force = vec3.field(shape=nb)
         self.wall_torque = vec3.field(shape=nb)
@@ -336,6 +341,7 @@ class FieldAllocation:
             self._initially(self.face_tri_count, np.array(face_count, np.int32))
             self._initially(self.face_body, np.array(face_body, np.int32))
             self._initially(self.face_normal, np.array(face_normal))
+            self._initially(self.face_plane_slack, np.array(face_slack))
             self._initially(self.wall_velocity, np.array([w.velocity for w in walls], float))
             self._initially(self.wall_reference, np.array([w.reference_point for w in walls]))
             self._initially(self.wall_material, np.array([w.material for w in walls], np.int32))

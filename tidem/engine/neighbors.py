@@ -170,10 +170,23 @@ class NeighborSearch:
         m = self.member[i]
         skin = self.member_skin[m]
         for f in range(self.member_face_first[m], self.member_face_first[m + 1]):
-            if (self.position[i] - self._face_point(i, f)).norm() < self.radius[i] + skin:
-                filled = self._offer(self.wall_contacts, self.wall_start, self.wall_count, i, f, row, first, filled,
-                                     write)
+            if self._may_reach_face(i, f, self.radius[i] + skin):
+                if (self.position[i] - self._face_point(i, f)).norm() < self.radius[i] + skin:
+                    filled = self._offer(self.wall_contacts, self.wall_start, self.wall_count, i, f, row, first,
+                                         filled, write)
         return filled
+
+    @ti.func
+    def _may_reach_face(self, i, f, reach):
+        """False when sphere i's centre lies farther than reach (m) from the plane of face f's
+        first triangle, by more than the face's corners stray from that plane and a rounding
+        margin: no point of the face is then within reach, and its nearest point (a search of
+        its triangles) need not be found. Walls translate only, so the plane's normal and the
+        slack stay as built. The test skips only faces the exact test would reject, so the rows
+        come out as before."""
+        v0 = self.tri_vertex[0][self.face_first[f]]
+        plane_distance = ti.abs(self.face_normal[f].dot(self.position[i] - v0))
+        return plane_distance <= reach * (1.0 + 1e-9) + self.face_plane_slack[f]
 
     @ti.func
     def _candidates(self, walls: ti.template(), i, first, kept, write: ti.template()):
