@@ -192,35 +192,46 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
         tmp_path, monkeypatch):
     """`tidem run --ensemble` (tidem/engine/ensemble.py): two normal stresses as the members of
     one simulation, each consolidating, bonding and shearing to its own schedule (cohesion and
-    rolling moments on), checkpointed whenever both shear, stopped (as by Ctrl-C) right after
-    the second checkpoint and resumed (asked for one simulation per stress, which the ensemble's
-    checkpoint overrides): the resumed run continues each member inside the log
-    interval it was saved in, runs exactly the steps left, and writes the shear.csv of the runs
-    one after the other byte for byte and the same results; its checkpoint is gone once it is
-    done. (Members of different time steps with clumps: tests/engine/test_ensemble.py, among the
-    slow tests.)"""
+    rolling moments on), checkpointed after every run of the ensemble. Stopped (as by Ctrl-C)
+    right after the checkpoint at which one member still consolidates and the other shears,
+    resumed (asked for one simulation per stress, which the ensemble's checkpoint overrides),
+    stopped again right after the resumed run's first checkpoint, where both shear, each inside
+    its log interval, and resumed again: the run continues each member where it was saved,
+    runs exactly the steps left, and writes the shear.csv of the runs one after the other byte
+    for byte and the same results; its checkpoint is gone once it is done. (Members of
+    different time steps with clumps: tests/engine/test_ensemble.py, among the slow tests.)"""
     import tidem.protocol.direct_shear as direct_shear
     from tidem.engine import Simulation
     soil = {**TINY["soil"], "cohesion_kpa": 5.0, "rolling": True}
+    # 12 kPa consolidates in one chunk of 1,000 steps, 30 kPa in two
     case = parse_case({**TINY, "soil": soil, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
-                                                      "shear_strain_end": 0.06}})
+                                                      "shear_strain_end": 0.06, "consolidation_tolerance": 3e-4}})
     alone = run_case(case, tmp_path / "alone", quiet=True, ensemble=False)
     monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
     real_save, saved = checkpoint_io.save, []
 
-    def save_then_stop(sim, path, extra=None):
-        real_save(sim, path, extra)
-        saved.append(extra)
-        if len(saved) == 2:
-            raise KeyboardInterrupt
+    def stop_after_a_save(phases: set):
+        """checkpoint_io.save, raising KeyboardInterrupt once its members are in `phases`."""
+        def save_then_stop(sim, path, extra=None):
+            real_save(sim, path, extra)
+            saved.append(extra)
+            if {next(key for key in member if key != "remaining") for member in extra["members"]} == phases:
+                raise KeyboardInterrupt
+        return save_then_stop
 
-    monkeypatch.setattr(checkpoint_io, "save", save_then_stop)
     out = tmp_path / "ensemble"
+    monkeypatch.setattr(checkpoint_io, "save", stop_after_a_save({"shear", "consolidation"}))
     with pytest.raises(KeyboardInterrupt):
         run_case(case, out, quiet=True, ensemble=True)
-    members = saved[-1]["members"]
-    assert saved[-1]["normal_stresses_kpa"] == [12.0, 30.0] and all(m is not None for m in members)
-    assert any(m["remaining"] < max(b["remaining"] for b in members) for m in members)  # one inside its interval
+    assert saved[-1]["normal_stresses_kpa"] == [12.0, 30.0]
+    assert [sorted(member) for member in saved[-1]["members"]] == [["remaining", "shear"],
+                                                                   ["consolidation", "remaining"]]
+    monkeypatch.setattr(checkpoint_io, "save", stop_after_a_save({"shear"}))
+    with pytest.raises(KeyboardInterrupt):
+        run_case(case, out, quiet=True, resume=True, ensemble=False)
+    logs = [pd.read_csv(tmp_path / "alone" / sigma / "shear.csv") for sigma in ("sigma_12", "sigma_30")]
+    intervals = [int(log["step"][1] - log["step"][0]) for log in logs]
+    assert any(member["remaining"] < interval for member, interval in zip(saved[-1]["members"], intervals))
     with np.load(out / direct_shear.ENSEMBLE_CHECKPOINT) as state:
         steps_saved = int(state["clock"][0])
     monkeypatch.setattr(checkpoint_io, "save", real_save)
@@ -242,6 +253,48 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
         assert member == one
     assert resumed["envelope"] == alone["envelope"]
     assert not (out / direct_shear.ENSEMBLE_CHECKPOINT).exists()
+
+
+def test_a_run_stopped_in_its_consolidation_resumes_from_the_consolidations_checkpoint_to_the_same_curve(
+        tiny_sample, tmp_path, monkeypatch):
+    """One simulation per stress: the consolidation saves its checkpoint (sigma_<kPa>/checkpoint.npz)
+    after each check that does not end it; a run stopped (as by Ctrl-C) right after the first
+    resumes with --resume from it, not from the start, and writes the uninterrupted run's
+    consolidation.json and shear.csv byte for byte and its result; no checkpoint is left."""
+    import tidem.protocol.direct_shear as direct_shear
+    from tidem.engine import Simulation
+    case = parse_case({**TINY, "test": {**TINY["test"], "shear_strain_end": 0.02, "unbalanced_force_max": 0.01}})
+    whole = run_case(case, tmp_path / "whole", quiet=True, ensemble=False)  # consolidated in 2 chunks
+    monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
+    real_save, saved = checkpoint_io.save, []
+
+    def save_then_stop(sim, path, extra=None):
+        real_save(sim, path, extra)
+        saved.append(extra)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint_io, "save", save_then_stop)
+    out = tmp_path / "stopped"
+    with pytest.raises(KeyboardInterrupt):
+        run_case(case, out, quiet=True, ensemble=False)
+    assert "consolidation" in saved[0] and not (out / "sigma_20" / "consolidation.json").exists()
+    with np.load(out / "sigma_20" / "checkpoint.npz") as state:
+        steps_saved = int(state["clock"][0])
+    monkeypatch.setattr(checkpoint_io, "save", real_save)
+    real_run, steps_run = Simulation.run, []
+
+    def counted_run(sim, steps, **kwargs):
+        steps_run.append(steps)
+        real_run(sim, steps, **kwargs)
+
+    monkeypatch.setattr(Simulation, "run", counted_run)
+    resumed = run_case(case, out, quiet=True, resume=True)
+    assert 0 < steps_saved < whole["tests"][0]["consolidation"]["steps"]
+    assert sum(steps_run) == whole["tests"][0]["steps"] - steps_saved  # from the checkpoint on
+    for name in ("consolidation.json", "shear.csv"):
+        assert (out / "sigma_20" / name).read_bytes() == (tmp_path / "whole" / "sigma_20" / name).read_bytes()
+    del whole["tests"][0]["wall_seconds_this_process"], resumed["tests"][0]["wall_seconds_this_process"]
+    assert resumed["tests"] == whole["tests"] and not (out / "sigma_20" / "checkpoint.npz").exists()
 
 
 def test_a_run_of_small_samples_is_an_ensemble_unless_it_has_one_stress():

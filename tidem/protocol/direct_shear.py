@@ -33,7 +33,7 @@ from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
                "shear_stress_lower", "inertial_number"]
-CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a shear stage
+CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a consolidation or a shear
 ENSEMBLE_CHECKPOINT = "ensemble_checkpoint.npz"  # in the run folder: an ensemble's checkpoint
 ENSEMBLE_MAX_SPHERES = 10_000  # the normal stresses' spheres in all up to which they run as one ensemble
 
@@ -64,6 +64,7 @@ class DirectShearTest:
         # with density scaling the test's own inertial number is I sqrt(density_scale)
         self.shear_speed = case.test.inertial_number * box.height / (d_mean * math.sqrt(case.soil.density / normal_stress))
         self.d_mean = d_mean
+        self.consolidation_state = None  # the consolidation's state while it runs (consolidation)
         self.shear_state = None  # the shear's state while it runs (shearing)
 
     @classmethod
@@ -112,23 +113,52 @@ class DirectShearTest:
     def measured_normal_stress(self) -> float:
         return float(self.sim.wall_forces()[self.platen, 2] / self.box.area)
 
-    def consolidate(self, max_steps: int = 400_000, chunk: int = 1000, progress=None) -> dict:
-        """Servo the platen down to the target stress until in tolerance and at rest."""
-        return run_alone(self.sim, self.consolidation(max_steps, chunk, progress))
+    def consolidate(self, max_steps: int = 400_000, chunk: int = 1000, progress=None,
+                    checkpoint: Path | None = None, checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> dict:
+        """Servo the platen down to the target stress until in tolerance and at rest
+        (:meth:`consolidation`, run on the test's own Simulation)."""
+        return run_alone(self.sim, self.consolidation(max_steps, chunk, progress, checkpoint, checkpoint_every_s))
 
-    def consolidation(self, max_steps: int = 400_000, chunk: int = 1000, progress=None):
+    def consolidation(self, max_steps: int = 400_000, chunk: int = 1000, progress=None,
+                      checkpoint: Path | None = None, checkpoint_every_s: float = CHECKPOINT_EVERY_S,
+                      continue_from: dict | None = None):
         """:meth:`consolidate` as a protocol: a generator that yields the steps to run next
-        and returns the consolidation's report (tidem.engine.ensemble.run_alone)."""
+        and returns the consolidation's report (tidem.engine.ensemble.run_alone). The stress
+        and the balance are checked after every `chunk` steps.
+
+        With `checkpoint` (an .npz path) the whole state is saved there after the first check
+        that does not end it after every checkpoint_every_s seconds of wall time; if that file
+        exists already, the consolidation continues from it instead, to bitwise the state of an
+        uninterrupted one. `continue_from` ({"consolidation": self.consolidation_state,
+        "remaining": steps left of the chunk it was inside}, as an ensemble's checkpoint keeps
+        it, whose state the caller has loaded into the Simulation) continues from there in the
+        same way. While it runs, self.consolidation_state is its state (JSON-able).
+        """
         t = self.case.test
         sim = self.sim
-        max_speed = 0.02 * self.case.soil.radius_min / sim.dt
-        sim.set_wall_servo("platen", (0, 0, 1), self.target_force, max_speed, t.servo_gain,
-                           t.servo_integral_gain)
-        if t.cohesion_stage == "prepared":
-            sim.set_cohesion_now()
+        pending = None  # steps left of the chunk a continued state was saved inside
+        if continue_from is not None or (checkpoint is not None and checkpoint.exists()):
+            if continue_from is not None:
+                source, state, pending = ("the ensemble's checkpoint", continue_from["consolidation"],
+                                          continue_from["remaining"])
+            else:
+                source, state = f"checkpoint {checkpoint}", checkpoint_io.load(sim, checkpoint).get("consolidation", {})
+            if state.get("normal_stress") != self.normal_stress:
+                raise ValueError(f"{source} holds no consolidation of this test (normal stress "
+                                 f"{self.normal_stress} Pa)")
+        else:  # the servo and a prepared sample's bonds are set once, and the state keeps them
+            max_speed = 0.02 * self.case.soil.radius_min / sim.dt
+            sim.set_wall_servo("platen", (0, 0, 1), self.target_force, max_speed, t.servo_gain,
+                               t.servo_integral_gain)
+            if t.cohesion_stage == "prepared":
+                sim.set_cohesion_now()
+            state = {"normal_stress": self.normal_stress}
+        self.consolidation_state = state
         error, ratio = math.inf, math.inf
+        saved = time.perf_counter()
         while sim.step_count < max_steps:
-            yield chunk
+            yield chunk if pending is None else pending
+            pending = None
             self.crush_blocks()
             error = abs(self.measured_normal_stress() / self.normal_stress - 1.0)
             ratio = sim.unbalanced_force()
@@ -136,11 +166,15 @@ class DirectShearTest:
                 progress(f"consolidation: stress error {error:.1e}, unbalanced force {ratio:.2e}")
             if error < t.consolidation_tolerance and ratio < t.unbalanced_force_max:
                 break
+            if checkpoint is not None and time.perf_counter() - saved >= checkpoint_every_s:
+                checkpoint_io.save(sim, checkpoint, {"consolidation": state})
+                saved = time.perf_counter()
         else:
             raise RuntimeError(f"consolidation at {self.normal_stress / 1e3:g} kPa did not converge in {max_steps} "
                                f"steps (stress error {error:.2e}, unbalanced force {ratio:.2e})")
         if t.cohesion_stage == "consolidated":
             sim.set_cohesion_now()
+        self.consolidation_state = None
         return {"steps": sim.step_count, "stress_error": error, "unbalanced_force": ratio}
 
     def shear(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
@@ -386,7 +420,7 @@ def _run_each(case: Case, sample: Sample, stresses: list, run_dirs: list, resume
 def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, resume: bool, say) -> list:
     """The normal stresses (kPa) not finished before, as the members of one ensemble, with
     its checkpoint (ENSEMBLE_CHECKPOINT beside the run folders) saved at the first point
-    after every CHECKPOINT_EVERY_S of wall time at which all its running members shear; with
+    after every CHECKPOINT_EVERY_S of wall time, its members consolidating or shearing; with
     resume, continued from that checkpoint when it holds every unfinished stress."""
     results = [_finished(run_dir, resume) for run_dir in run_dirs]
     todo = [k for k, result in enumerate(results) if result is None]
@@ -428,18 +462,20 @@ def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, re
 
 def _ensemble_saver(sim, tests: list, members: list, checkpoint: Path):
     """run_together's `between` for an ensemble of `tests` (normal stresses `members`, kPa):
-    saves the checkpoint at the first call after every CHECKPOINT_EVERY_S of wall time at
-    which every running member shears (a consolidating one's protocol is not data)."""
+    saves the checkpoint at the first call after every CHECKPOINT_EVERY_S of wall time, with
+    each running member's consolidation or shear state and the steps left of its request."""
     last_save = time.perf_counter()
+
+    def member_state(test: DirectShearTest, left: int) -> dict:
+        if test.shear_state is not None:
+            return {"shear": test.shear_state, "remaining": left}
+        return {"consolidation": test.consolidation_state, "remaining": left}
 
     def save_when_due(remaining: dict) -> None:
         nonlocal last_save
         if time.perf_counter() - last_save < CHECKPOINT_EVERY_S:
             return
-        if any(tests[m].shear_state is None for m in remaining):
-            return
-        states = [{"shear": tests[m].shear_state, "remaining": remaining[m]} if m in remaining else None
-                  for m in range(len(members))]
+        states = [member_state(tests[m], remaining[m]) if m in remaining else None for m in range(len(members))]
         checkpoint_io.save(sim, checkpoint, {"normal_stresses_kpa": members, "members": states})
         last_save = time.perf_counter()
     return save_when_due
@@ -447,7 +483,7 @@ def _ensemble_saver(sim, tests: list, members: list, checkpoint: Path):
 
 def _saved_ensemble(checkpoint: Path, left: list) -> dict | None:
     """The `extra` of an ensemble's checkpoint (its members' normal stresses in kPa and each
-    running member's shear state) when it holds a shear state for each stress (kPa) left,
+    running member's consolidation or shear state) when it holds a state for each stress (kPa) left,
     else None (no checkpoint, or one of another set of stresses)."""
     if not checkpoint.exists():
         return None
@@ -462,18 +498,30 @@ def _stress_protocol(case: Case, test: DirectShearTest, sigma_kpa: float, run_di
                      checkpoint: Path | None, continue_from: dict | None = None):
     """One normal stress in run_dir as a protocol (tidem.engine.ensemble.run_alone):
     consolidation, shear, result.json when done, checkpoint.npz while running (with a
-    checkpoint path); continue_from: its shear as an ensemble's checkpoint kept it
-    (DirectShearTest.shearing); None: from its start, or from its own checkpoint."""
+    checkpoint path: the consolidation's, then the shear's); continue_from: its consolidation
+    or its shear as an ensemble's checkpoint kept it (DirectShearTest.consolidation,
+    DirectShearTest.shearing); None: from its start, or from its own checkpoint."""
     prefix = f"sigma {sigma_kpa:g} kPa: "
     started = time.perf_counter()
     consolidation_file = run_dir / "consolidation.json"
-    if continue_from is not None or (checkpoint is not None and checkpoint.exists()):
-        say(prefix + "resuming from the checkpoint\n")
+    saved = continue_from
+    if saved is None and checkpoint is not None and checkpoint.exists():
+        saved = checkpoint_io.saved_extra(checkpoint)
+    if saved is not None and "consolidation" not in saved:
+        say(prefix + "resuming the shear from the checkpoint\n")
         consolidation = json.loads(consolidation_file.read_text())
     else:
-        consolidation = yield from test.consolidation(progress=lambda m: say(prefix + m))
+        if saved is not None:
+            say(prefix + "resuming the consolidation from the checkpoint\n")
+        consolidation = yield from test.consolidation(progress=lambda m: say(prefix + m), checkpoint=checkpoint,
+                                                      checkpoint_every_s=CHECKPOINT_EVERY_S,
+                                                      continue_from=continue_from)
         atomic_write_text(consolidation_file, json.dumps(consolidation))
+        if checkpoint is not None:  # the consolidation's: the shear starts from the state now
+            checkpoint.unlink(missing_ok=True)
+        continue_from = None
     frame = yield from test.shearing(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint,
+                                     checkpoint_every_s=CHECKPOINT_EVERY_S,
                                      snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None,
                                      continue_from=continue_from)
     result = curve_summary(frame, sigma_kpa * 1e3)
