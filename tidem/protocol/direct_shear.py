@@ -126,10 +126,10 @@ class DirectShearTest:
         and returns the consolidation's report (tidem.engine.ensemble.run_alone). The stress
         and the balance are checked after every `chunk` steps.
 
-        With `checkpoint` (an .npz path) the whole state is saved there after the first check
-        that does not end it after every checkpoint_every_s seconds of wall time; if that file
-        exists already, the consolidation continues from it instead, to bitwise the state of an
-        uninterrupted one. `continue_from` ({"consolidation": self.consolidation_state,
+        With `checkpoint` (an .npz path), once checkpoint_every_s seconds of wall time have
+        passed since the last save, the whole state is saved there at the next check that does
+        not end the consolidation; if that file exists already, the consolidation continues
+        from it instead, to bitwise the state of an uninterrupted one. `continue_from` ({"consolidation": self.consolidation_state,
         "remaining": steps left of the chunk it was inside}, as an ensemble's checkpoint keeps
         it, whose state the caller has loaded into the Simulation) continues from there in the
         same way. While it runs, self.consolidation_state is its state (JSON-able).
@@ -142,7 +142,8 @@ class DirectShearTest:
                 source, state, pending = ("the ensemble's checkpoint", continue_from["consolidation"],
                                           continue_from["remaining"])
             else:
-                source, state = f"checkpoint {checkpoint}", checkpoint_io.load(sim, checkpoint).get("consolidation", {})
+                source = f"checkpoint {checkpoint}"
+                state = checkpoint_io.load(sim, checkpoint).get("consolidation", {})
             if state.get("normal_stress") != self.normal_stress:
                 raise ValueError(f"{source} holds no consolidation of this test (normal stress "
                                  f"{self.normal_stress} Pa)")
