@@ -110,7 +110,9 @@ def results_table() -> str:
         rows.append(f"| speed, the direct shear test in both engines on the same sample (`benchmarks/shear_test.py`, "
                     f"soil-quick in a box of {t_box(t):g} m, {t['n_particles']:,} spheres, sheared to "
                     f"{100 * t['shear_strain_end']:g} %, {t['threads']} threads both) | {stamp(t)} | whole test "
-                    f"{t['test_ratio']:.1f}x YADE's speed; shear phase {t['shear_ratio']:.1f}x |")
+                    f"{t['test_ratio']:.1f}x" + (f" ({t['test_ratio_cached_kernels']:.1f}x with its kernels cached)"
+                                                  if "test_ratio_cached_kernels" in t else "")
+                    + f" YADE's speed; shear phase {t['shear_ratio']:.1f}x |")
     for path in sorted(SUITE.parent.glob("ensemble_run*.json")):
         e = load(path)
         pairs = "; ".join(f"{'first run' if k == 0 else 'kernels cached'} {r['plain_s']:.1f} s one simulation "
