@@ -40,6 +40,37 @@ def sheared(case, sample, sigma=20e3, tmp_path=None, strain_end=None, snapshots=
     return test, consolidation, frame
 
 
+SAVE = checkpoint_io.save
+
+
+def stop_after_a_checkpoint(monkeypatch, stop=lambda extra: True) -> list:
+    """checkpoint_io.save patched to save, then to raise KeyboardInterrupt (as Ctrl-C right
+    after it) where stop(extra) holds; returns the list of the extras it saves."""
+    saved = []
+
+    def save_then_stop(sim, path, extra=None):
+        SAVE(sim, path, extra)
+        saved.append(extra)
+        if stop(extra):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint_io, "save", save_then_stop)
+    return saved
+
+
+def steps_asked(monkeypatch) -> list:
+    """Simulation.run patched to note the steps of each call; returns the list it fills."""
+    from tidem.engine import Simulation
+    real_run, steps = Simulation.run, []
+
+    def counted_run(sim, n, **kwargs):
+        steps.append(n)
+        real_run(sim, n, **kwargs)
+
+    monkeypatch.setattr(Simulation, "run", counted_run)
+    return steps
+
+
 def inside_box(test, margin=1e-9):
     """Spheres whose centres lie in the (moved) box: lower half for z < H/2, upper above."""
     sim, box = test.sim, test.box
@@ -201,32 +232,24 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
     for byte and the same results; its checkpoint is gone once it is done. (Members of
     different time steps with clumps: tests/engine/test_ensemble.py, among the slow tests.)"""
     import tidem.protocol.direct_shear as direct_shear
-    from tidem.engine import Simulation
     soil = {**TINY["soil"], "cohesion_kpa": 5.0, "rolling": True}
     # 12 kPa consolidates in one chunk of 1,000 steps, 30 kPa in two
     case = parse_case({**TINY, "soil": soil, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
                                                       "shear_strain_end": 0.06, "consolidation_tolerance": 3e-4}})
     alone = run_case(case, tmp_path / "alone", quiet=True, ensemble=False)
     monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
-    real_save, saved = checkpoint_io.save, []
 
-    def stop_after_a_save(phases: set):
-        """checkpoint_io.save, raising KeyboardInterrupt once its members are in `phases`."""
-        def save_then_stop(sim, path, extra=None):
-            real_save(sim, path, extra)
-            saved.append(extra)
-            if {next(key for key in member if key != "remaining") for member in extra["members"]} == phases:
-                raise KeyboardInterrupt
-        return save_then_stop
+    def phases(extra):  # what the running members of a saved ensemble do
+        return {next(key for key in member if key != "remaining") for member in extra["members"] if member}
 
     out = tmp_path / "ensemble"
-    monkeypatch.setattr(checkpoint_io, "save", stop_after_a_save({"shear", "consolidation"}))
+    saved = stop_after_a_checkpoint(monkeypatch, lambda extra: phases(extra) == {"shear", "consolidation"})
     with pytest.raises(KeyboardInterrupt):
         run_case(case, out, quiet=True, ensemble=True)
     assert saved[-1]["normal_stresses_kpa"] == [12.0, 30.0]
     assert [sorted(member) for member in saved[-1]["members"]] == [["remaining", "shear"],
                                                                    ["consolidation", "remaining"]]
-    monkeypatch.setattr(checkpoint_io, "save", stop_after_a_save({"shear"}))
+    saved = stop_after_a_checkpoint(monkeypatch, lambda extra: phases(extra) == {"shear"})
     with pytest.raises(KeyboardInterrupt):
         run_case(case, out, quiet=True, resume=True, ensemble=False)
     logs = [pd.read_csv(tmp_path / "alone" / sigma / "shear.csv") for sigma in ("sigma_12", "sigma_30")]
@@ -234,14 +257,8 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
     assert any(member["remaining"] < interval for member, interval in zip(saved[-1]["members"], intervals))
     with np.load(out / direct_shear.ENSEMBLE_CHECKPOINT) as state:
         steps_saved = int(state["clock"][0])
-    monkeypatch.setattr(checkpoint_io, "save", real_save)
-    real_run, steps_run = Simulation.run, []
-
-    def counted_run(sim, steps, **kwargs):
-        steps_run.append(steps)
-        real_run(sim, steps, **kwargs)
-
-    monkeypatch.setattr(Simulation, "run", counted_run)
+    monkeypatch.setattr(checkpoint_io, "save", SAVE)
+    steps_run = steps_asked(monkeypatch)
     resumed = run_case(case, out, quiet=True, resume=True, ensemble=False)  # the checkpoint decides
     assert resumed["ensemble"] and not alone["ensemble"] and 0 < steps_saved
     assert alone["tests"][0]["steps"] != alone["tests"][1]["steps"]  # their own schedules
@@ -262,32 +279,18 @@ def test_a_run_stopped_in_its_consolidation_resumes_from_the_consolidations_chec
     resumes with --resume from it, not from the start, and writes the uninterrupted run's
     consolidation.json and shear.csv byte for byte and its result; no checkpoint is left."""
     import tidem.protocol.direct_shear as direct_shear
-    from tidem.engine import Simulation
     case = parse_case({**TINY, "test": {**TINY["test"], "shear_strain_end": 0.02, "unbalanced_force_max": 0.01}})
     whole = run_case(case, tmp_path / "whole", quiet=True, ensemble=False)  # consolidated in 2 chunks
     monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
-    real_save, saved = checkpoint_io.save, []
-
-    def save_then_stop(sim, path, extra=None):
-        real_save(sim, path, extra)
-        saved.append(extra)
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(checkpoint_io, "save", save_then_stop)
+    saved = stop_after_a_checkpoint(monkeypatch)
     out = tmp_path / "stopped"
     with pytest.raises(KeyboardInterrupt):
         run_case(case, out, quiet=True, ensemble=False)
     assert "consolidation" in saved[0] and not (out / "sigma_20" / "consolidation.json").exists()
     with np.load(out / "sigma_20" / "checkpoint.npz") as state:
         steps_saved = int(state["clock"][0])
-    monkeypatch.setattr(checkpoint_io, "save", real_save)
-    real_run, steps_run = Simulation.run, []
-
-    def counted_run(sim, steps, **kwargs):
-        steps_run.append(steps)
-        real_run(sim, steps, **kwargs)
-
-    monkeypatch.setattr(Simulation, "run", counted_run)
+    monkeypatch.setattr(checkpoint_io, "save", SAVE)
+    steps_run = steps_asked(monkeypatch)
     resumed = run_case(case, out, quiet=True, resume=True)
     assert 0 < steps_saved < whole["tests"][0]["consolidation"]["steps"]
     assert sum(steps_run) == whole["tests"][0]["steps"] - steps_saved  # from the checkpoint on

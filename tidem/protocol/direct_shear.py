@@ -129,10 +129,11 @@ class DirectShearTest:
         With `checkpoint` (an .npz path), once checkpoint_every_s seconds of wall time have
         passed since the last save, the whole state is saved there at the next check that does
         not end the consolidation; if that file exists already, the consolidation continues
-        from it instead, to bitwise the state of an uninterrupted one. `continue_from` ({"consolidation": self.consolidation_state,
-        "remaining": steps left of the chunk it was inside}, as an ensemble's checkpoint keeps
-        it, whose state the caller has loaded into the Simulation) continues from there in the
-        same way. While it runs, self.consolidation_state is its state (JSON-able).
+        from it instead, to bitwise the state of an uninterrupted one. `continue_from`
+        ({"consolidation": self.consolidation_state, "remaining": steps left of the chunk it
+        was inside}, as an ensemble's checkpoint keeps it, whose state the caller has loaded
+        into the Simulation) continues from there in the same way. While it runs,
+        self.consolidation_state is its state (JSON-able).
         """
         t = self.case.test
         sim = self.sim
@@ -484,8 +485,8 @@ def _ensemble_saver(sim, tests: list, members: list, checkpoint: Path):
 
 def _saved_ensemble(checkpoint: Path, left: list) -> dict | None:
     """The `extra` of an ensemble's checkpoint (its members' normal stresses in kPa and each
-    running member's consolidation or shear state) when it holds a state for each stress (kPa) left,
-    else None (no checkpoint, or one of another set of stresses)."""
+    running member's consolidation or shear state) when it holds a state for each stress (kPa)
+    left, else None (no checkpoint, or one of another set of stresses)."""
     if not checkpoint.exists():
         return None
     saved = checkpoint_io.saved_extra(checkpoint)
