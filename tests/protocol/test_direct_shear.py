@@ -226,8 +226,8 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
     rolling moments on), checkpointed after every run of the ensemble. Stopped (as by Ctrl-C)
     right after the checkpoint at which one member still consolidates and the other shears,
     resumed (asked for one simulation per stress, which the ensemble's checkpoint overrides),
-    stopped again right after the resumed run's first checkpoint, where both shear, each inside
-    its log interval, and resumed again: the run continues each member where it was saved,
+    stopped again right after the resumed run's first checkpoint, where both shear and one is
+    inside a log interval, and resumed again: the run continues each member where it was saved,
     runs exactly the steps left, and writes the shear.csv of the runs one after the other byte
     for byte and the same results; its checkpoint is gone once it is done. (Members of
     different time steps with clumps: tests/engine/test_ensemble.py, among the slow tests.)"""
