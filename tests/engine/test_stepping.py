@@ -145,6 +145,9 @@ import sys
 import numpy as np
 from tidem.engine import backend
 backend.init("cpu")
+if sys.argv[2] == "cfg":  # Taichi's control-flow-graph pass back on, as Taichi's default has it
+    from taichi.lang import impl
+    impl.current_cfg().cfg_optimization = True
 from tests.engine.test_stepping import mixed_scene
 from tidem.engine import Simulation
 sim = Simulation(mixed_scene())
@@ -153,13 +156,17 @@ np.save(sys.argv[1], np.concatenate([sim.positions(), sim.velocities(), sim.wall
 """
 
 
-@pytest.mark.slow  # compiles the fully optimised kernels in a fresh process: 1 min
-def test_fast_compiled_kernels_give_the_optimised_kernels_state_bitwise(tmp_path):
+@pytest.mark.slow  # compiles the optimised kernels twice in fresh processes: 1-2 min
+def test_fast_compiled_kernels_and_taichis_control_flow_pass_leave_the_optimised_kernels_state_bitwise(tmp_path):
+    """The kernels as a user's run compiles them (optimised, Taichi's control-flow-graph pass
+    off on the CPU), as the tests compile them (TIDEM_FAST_COMPILE) and with that pass on:
+    the same state to the bit after 3,000 steps of the mixed scene."""
     states = []
-    for fast in ("0", "1"):
-        out = tmp_path / f"state_{fast}.npy"
+    for fast, pass_ in (("0", "default"), ("1", "default"), ("0", "cfg")):
+        out = tmp_path / f"state_{fast}_{pass_}.npy"
         env = {**os.environ, backend.FAST_COMPILE_VARIABLE: fast}
-        subprocess.run([sys.executable, "-c", RUN_IN_A_FRESH_PROCESS, str(out)], env=env, check=True,
+        subprocess.run([sys.executable, "-c", RUN_IN_A_FRESH_PROCESS, str(out), pass_], env=env, check=True,
                        cwd=Path(__file__).parents[2])
         states.append(np.load(out))
     np.testing.assert_array_equal(states[0], states[1])
+    np.testing.assert_array_equal(states[0], states[2])

@@ -21,11 +21,16 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
     float64 is the default precision (Vulkan and Metal may lack it: Taichi
     then reports an error naming the type). Floating point is IEEE-exact
     (Taichi's fast_math off), so results do not depend on how the kernels are
-    optimised. fast_compile (default: the environment variable TIDEM_FAST_COMPILE
-    set to 1) turns Taichi's own IR optimisation off: each simulation's kernels
-    compile about 5x faster (its step 1 s instead of 6 s) and run slower (a
-    10,000-sphere bed: 6 % serially, 20 % in parallel), with bitwise the same
-    results; for many short runs such as the tests.
+    optimised. On the CPU, Taichi's control-flow-graph pass (store forwarding and
+    dead-store elimination on its IR, which LLVM does again) is off: it took three
+    quarters of the step's compilation (the 1,628-sphere shear sample's step 22 s
+    against 5.4 s) and the kernels ran no slower without it (paired, 0.95-1.01x the
+    time a step), with bitwise the same results. fast_compile (default: the
+    environment variable TIDEM_FAST_COMPILE set to 1) turns Taichi's own IR
+    optimisation off altogether: the step compiles in 3.3 s instead of 5.4 s and
+    runs slower (the 1,628-sphere shear step 10 % in lanes; a 10,000-sphere bed
+    6 % serially, 20 % in parallel), with bitwise the same results; for many
+    short runs such as the tests.
     Calling again with the same arch is a no-op; another arch in the same
     process is an error (Taichi state is process-global).
     """
@@ -43,7 +48,8 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
     if fast_compile is None:
         fast_compile = os.environ.get(FAST_COMPILE_VARIABLE) == "1"
     kwargs = {"default_fp": ti.f64, "default_ip": ti.i32, "debug": debug, "log_level": ti.WARN,
-              "fast_math": False, "advanced_optimization": not fast_compile}
+              "fast_math": False, "advanced_optimization": not fast_compile,
+              "cfg_optimization": target != ti.cpu}
     folder = kernel_cache_folder()
     if folder:
         kwargs["offline_cache_file_path"] = folder
