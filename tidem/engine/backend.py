@@ -24,8 +24,9 @@ def init(arch: str = "auto", *, threads: int | None = None, debug: bool = False,
     optimised. On the CPU, Taichi's control-flow-graph pass (store forwarding and
     dead-store elimination on its IR, which LLVM does again) is off: it took three
     quarters of the step's compilation (the 1,628-sphere shear sample's first launch
-    of the step, 1,000 steps included, 22 s against 5.4 s) and the kernels ran no slower without it (paired, 0.95-1.01x the
-    time a step), with bitwise the same results. fast_compile (default: the
+    of the step, 1,000 steps included, 22 s against 5.4 s) and the kernels ran no
+    slower without it (paired, 0.95-1.01x the time a step), with bitwise the same
+    results. fast_compile (default: the
     environment variable TIDEM_FAST_COMPILE set to 1) turns Taichi's own IR
     optimisation off altogether: that first launch takes 3.3 s instead of 5.4 s and
     runs slower (the 1,628-sphere shear step 10 % in lanes; a 10,000-sphere bed
