@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+from pathlib import Path
 
 from tidem.cli_options import add_arch_argument, add_executor_arguments, add_quiet_argument
 from tidem.gap.cli import add_gap_parser
@@ -50,7 +52,11 @@ def _run(args) -> int:
         summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume,
                                  render=not args.no_render, observed=observed, ensemble=args.ensemble)
     _print_results(summary)
-    print(f"results in {out}/" + ("" if args.no_render and args.seeds < 2 else f", report {out}/report.html"))
+    for skipped in summary.get("skipped", []):
+        print(f"skipped {skipped}")
+    report = out / "report.html"
+    made = report.exists() and (args.seeds > 1 or not args.no_render)  # report_stages writes it unless --no-render
+    print(f"results in {out}/" + (f", report {report}" if made else " (no report: --no-render)"))
     return 0
 
 
@@ -369,23 +375,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _output_folder(args):
+    """Where the command writes (its --out, or the run folder it reads and adds to; the default
+    --out folders all lie under runs/), None for a command that writes nothing."""
+    if getattr(args, "out", None):
+        return Path(args.out)
+    if getattr(args, "run_dir", None):
+        return Path(args.run_dir)
+    return Path("runs") if hasattr(args, "out") else None
+
+
 def main(argv=None) -> int:
+    from tidem.io_atomic import OutputError, check_writable, remove_orphaned_temporaries
+    from tidem.processes import Stopped, stop_signals_raise
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    stop_signals_raise()
     try:
+        folder = _output_folder(args)
+        if folder is not None:
+            check_writable(folder)  # a read-only folder is named before any computation
+            remove_orphaned_temporaries(folder)
         return args.func(args)
+    except OutputError as err:
+        print(f"tidem {args.command}: error: {err.strerror}", file=sys.stderr)
+        return 2
     except (ValueError, FileNotFoundError, KeyError) as err:
         print(f"tidem {args.command}: error: {err}", file=sys.stderr)
         return 2
     except (RuntimeError, KeyboardInterrupt) as err:
-        hint = "; continue with the same command and --resume" if args.command == "run" else ""
-        print(f"tidem {args.command}: stopped: {err or 'interrupted'}; what was written so far is kept{hint}",
-              file=sys.stderr)
-        return 3
-
+        one_run = args.command == "run" and args.seeds == 1  # the others continue from their caches
+        hint = "continue with the same command and --resume" if one_run else "run the same command again to continue"
+        reason = f" by {signal.Signals(err.signum).name}" if isinstance(err, Stopped) else f": {err or 'interrupted'}"
+        print(f"tidem {args.command}: stopped{reason}; what finished is kept"
+              f"{f' in {folder}' if folder is not None else ''}; {hint}", file=sys.stderr)
+        return 128 + err.signum if isinstance(err, Stopped) else 3
 
 if __name__ == "__main__":
     sys.exit(main())

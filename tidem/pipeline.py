@@ -19,7 +19,9 @@ def run_and_report(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool 
 def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
     """On a finished run: the analyses (when it has snapshots), with
     observed curves (tidem.observed.Observed) the comparison in summary.json's "observed",
-    the figures and (render) the renders and the report; returns the updated summary."""
+    the figures and (render) the renders and the report; returns the updated summary.
+    A stage that cannot run is named with its reason in summary.json's "skipped" (the
+    report shows it); the report is written whenever `render` asks for it, with what the run has."""
     import json
 
     from tidem.analysis import snapshot as snapshot_io
@@ -33,13 +35,21 @@ def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
     snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))
     if snapshots:
         analyze_run(run_dir)
+    summary = json.loads(summary_file.read_text())
     if observed is not None:
-        summary = json.loads(summary_file.read_text())
         summary["observed"] = compared_to_observed([run_curves(run_dir)], observed)
         summary["observed_specimens"] = runs_state(observed, [summary["sample"]])
-        atomic_write_text(summary_file, json.dumps(summary, indent=2, default=float))
+    summary["skipped"] = [] if snapshots else [NO_SNAPSHOTS]
+    atomic_write_text(summary_file, json.dumps(summary, indent=2, default=float))
     all_plots(run_dir, observed=observed)
     if render and snapshots:
         from tidem.render.run_renders import render_run
         render_run(run_dir)
+    elif render:
+        from tidem.report.html import write_report
+        write_report(run_dir)
     return json.loads(summary_file.read_text())
+
+
+NO_SNAPSHOTS = ("the analyses (rotation, Voronoi strain, fabric, shear surface) and the renders: the run wrote no "
+                "snapshots ([test] snapshot_every_strain = 0)")

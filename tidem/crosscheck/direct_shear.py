@@ -30,6 +30,7 @@ from geometry.sample import cached_sample
 from tidem.case import Case
 from tidem.case_scene import rock_material, soil_material, wall_material
 from tidem.io_atomic import atomic_write_text
+from tidem.processes import die_with_parent
 from tidem.packing import Packing, write_packing
 from tidem.mohr_coulomb import mohr_coulomb
 from tidem.stamp import measured
@@ -132,7 +133,7 @@ def run_yade(case: Case, sample, tests: list[DirectShearTest], out: Path, yade: 
     atomic_write_text(scene_file, text)
     started = time.perf_counter()
     done = subprocess.run([executable, f"-j{threads}", "-n", "-x", str(YADE_SCRIPT), str(scene_file),
-                           str(out / "yade")], capture_output=True, text=True)
+                           str(out / "yade")], capture_output=True, text=True, preexec_fn=die_with_parent)
     seconds = time.perf_counter() - started
     if done.returncode != 0:
         raise RuntimeError(f"YADE failed (exit {done.returncode}): {done.stderr[-2000:]}")

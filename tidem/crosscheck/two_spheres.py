@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from tidem.engine import Material, Scene, Simulation, walls
+from tidem.processes import die_with_parent
 
 YADE_SCRIPT = Path(__file__).with_name("yade_two_spheres.py")
 QUANTITIES = ("normal_force", "shear_force", "bending_moment", "twisting_moment")
@@ -84,7 +85,7 @@ def run_yade(scene: dict, yade: str = "yade") -> list[dict]:
         path = Path(tmp) / "scene.json"
         path.write_text(json.dumps(scene))
         out = subprocess.run([yade, "-n", "-x", str(YADE_SCRIPT), str(path)], capture_output=True, text=True,
-                             timeout=600)
+                             timeout=600, preexec_fn=die_with_parent)
     rows = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
     if out.returncode != 0 or not rows:
         raise RuntimeError(f"YADE failed ({out.returncode}): {out.stderr[-2000:]}")

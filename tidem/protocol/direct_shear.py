@@ -26,7 +26,7 @@ from tidem.engine import InstabilityError, Simulation
 from tidem.engine.ensemble import MemberView, combine, run_alone, run_together
 from tidem.analysis import snapshot as snapshot_io
 from tidem.engine import checkpoint as checkpoint_io
-from tidem.io_atomic import atomic_write_text
+from tidem.io_atomic import atomic_write_text, remove_orphaned_temporaries
 from tidem.mohr_coulomb import mohr_coulomb
 from tidem.stamp import measured
 from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
@@ -321,6 +321,7 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     continues as its checkpoints were left, whatever `ensemble` asks.
     """
     out.mkdir(parents=True, exist_ok=True)
+    remove_orphaned_temporaries(out)
     settings = _settings(case)
     case_file = out / "case.json"
     if resume:

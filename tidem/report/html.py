@@ -1,6 +1,7 @@
 """A self-contained run report: one HTML file (images and animations inlined as data
-URIs, no server, no network) with the case, the curves, the envelope, the analyses'
-band widths, the pictures and animations, and the warnings found in the run."""
+URIs, no server, no network) with the results (curves, envelope) first, then the case
+and sample, the analyses' band widths, the pictures and animations, and the warnings
+found in the run."""
 from __future__ import annotations
 
 import base64
@@ -70,10 +71,23 @@ def page(title: str, parts: list[str]) -> str:
             f"<style>{STYLE}</style></head><body>\n" + "\n".join(parts) + "\n</body></html>\n")
 
 
+def used_sections(settings: dict) -> dict:
+    """The case's sections that shaped the run: [rock] only where it has rock blocks
+    (content > 0) or a packing file with clumps, [sample] only where it names a packing file."""
+    rock = settings.get("rock") or {}
+    source = settings.get("sample") or {}
+    unused = set()
+    if not source.get("file"):
+        unused.add("sample")
+        if not rock.get("content"):
+            unused.add("rock")
+    return {name: keys for name, keys in settings.items() if isinstance(keys, dict) and name not in unused}
+
+
 def case_section(summary: dict) -> list[str]:
-    """The case (every key with its value, as run) and the sample's state."""
+    """The case (every key of the sections it uses, as run) and the sample's state."""
     rows = [[section, key, json.dumps(value) if isinstance(value, list) else value]
-            for section, keys in summary.get("settings", {}).items() if isinstance(keys, dict)
+            for section, keys in used_sections(summary.get("settings", {})).items()
             for key, value in keys.items()]
     parts = ["<h2>Case and sample</h2>", html_table(rows, ["section", "key", "value"])]
     sample = summary.get("sample")
@@ -149,12 +163,19 @@ def _figures(paths: list[Path], *fragments: str) -> list[str]:
     return [inline_image(p, p.stem.replace("_", " ")) for p in chosen]
 
 
+def _titled(title: str, paths: list[Path], *fragments: str) -> list[str]:
+    """A section of the figures whose names hold a fragment; nothing where there is none."""
+    figures = _figures(paths, *fragments)
+    return [f"<h2>{title}</h2>", *figures] if figures else []
+
+
 def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = None) -> Path:
     """RUN_DIR/report.html (or path) from summary.json, the figures in RUN_DIR/plots and
-    the given render images and animations (PNG or GIF), in the paper's order: the case and
-    sample, the results (with observed curves, if the run had them), the envelope, the shear
-    surface, rotation and Voronoi volumetric strain, the profiles, the rose diagrams, the
-    animations; then the warnings."""
+    the given render images and animations (PNG or GIF): first the results (peaks, curves,
+    observed curves if the run had them, the envelope) and what the run skipped, then the
+    case and sample, then the analyses in the paper's order (the shear surface, rotation and
+    Voronoi volumetric strain, the profiles, the rose diagrams, the animations); last the
+    warnings."""
     run_dir = Path(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
     tests = summary.get("tests", [])
@@ -167,32 +188,37 @@ def write_report(run_dir: Path, images: list[Path] = (), path: Path | None = Non
              for t in tests if (a := t.get("analysis"))]
     plots = sorted((run_dir / "plots").glob("*.png"))
     images = [Path(p) for p in images]
-    parts = [f"<h1>tidem run: {html.escape(str(summary.get('case', run_dir.name)))}</h1>", *case_section(summary),
+    parts = [f"<h1>tidem run: {html.escape(str(summary.get('case', run_dir.name)))}</h1>",
              "<h2>Results</h2>",
              html_table(results, [*RESULT_COLUMNS, "servo error max", "inertial number"]),
              *_figures(plots, "shear_curves")]
-    if summary.get("observed"):
-        parts += observed_section(summary["observed"])
-    if summary.get("observed_specimens"):
-        parts += specimen_section(summary["observed_specimens"])
     env = summary.get("envelope")
     if env:
         parts += ["<h2>Mohr-Coulomb envelope</h2>",
                   f"<p>c = {env['cohesion'] / 1e3:.2f} kPa, phi = {env['friction_deg']:.1f} deg "
                   f"(r2 = {env['r2']:.3f}, {env['points']} points)</p>", *_figures(plots, "envelope")]
-    parts += ["<h2>Shear surface</h2>", *_figures(plots, "shear_surface")]
+    if summary.get("observed"):
+        parts += observed_section(summary["observed"])
+    if summary.get("observed_specimens"):
+        parts += specimen_section(summary["observed_specimens"])
+    if summary.get("skipped"):
+        parts += ["<h2>Not in this report</h2>",
+                  "<ul>" + "".join(f"<li>{html.escape(s)}</li>" for s in summary["skipped"]) + "</ul>"]
+    parts += case_section(summary)
+    parts += _titled("Shear surface", plots, "shear_surface")
     if bands:
         parts += ["<h2>Localization</h2>",
                   html_table(bands, ["normal stress (kPa)", "rotation zone (mm)", "dilation zone (mm)",
                                      "mean soil diameter (mm)", "force anisotropy peak at strain",
                                      "shear surface roughness (mm)"])]
     stills = [p for p in images if p.suffix == ".png"]
-    parts += ["<h2>Particle rotation and Voronoi volumetric strain</h2>",
-              *_figures(stills, "_rotation", "_volumetric_strain", "_displacement"),
-              *_figures(stills, "_material", "_block"),
-              "<h2>Volumetric strain profiles</h2>", *_figures(plots, "volumetric_strain"),
-              "<h2>Contact-force rose diagrams</h2>", *_figures(plots, "rose"),
-              "<h2>Animations</h2>", *_figures([p for p in images if p.suffix == ".gif"], "")]
+    if stills:
+        parts += ["<h2>Particle rotation and Voronoi volumetric strain</h2>",
+                  *_figures(stills, "_rotation", "_volumetric_strain", "_displacement"),
+                  *_figures(stills, "_material", "_block")]
+    parts += [*_titled("Volumetric strain profiles", plots, "volumetric_strain"),
+              *_titled("Contact-force rose diagrams", plots, "rose"),
+              *_titled("Animations", [p for p in images if p.suffix == ".gif"], "")]
     warnings = warnings_of(summary)
     parts += ["<h2>Warnings</h2>",
               "<ul>" + "".join(f"<li>{html.escape(w)}</li>" for w in warnings) + "</ul>" if warnings

@@ -13,6 +13,8 @@ the same spec twice (the second waits, then reads the first's record); a local w
 process that dies (killed, out of memory) breaks only its pool: the runs not finished are
 submitted again to a fresh pool, up to POOL_RESTARTS times, and a run cut short continues
 from its finished stresses and checkpoints (run_spec), to the curves it would have given.
+No worker outlives the sweep: each dies with its parent (tidem/processes.py), and on
+Ctrl-C or SIGTERM the sweep kills its workers before it returns.
 """
 from __future__ import annotations
 
@@ -25,7 +27,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-from tidem.io_atomic import atomic_write_text
+from tidem.io_atomic import atomic_write_text, remove_orphaned_temporaries
+from tidem.processes import die_with_parent, end_workers
 from tidem.sweep.spec import RunSpec
 
 try:
@@ -100,6 +103,7 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
     ensemble: how each run's normal stresses are stepped (run_spec; None: where it pays)."""
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
+    remove_orphaned_temporaries(cache)
     run_dirs = run_dirs or {}
 
     def run_dir(spec: RunSpec) -> str:
@@ -140,10 +144,14 @@ def run_sweep(specs: list[RunSpec], cache: Path, jobs: int | None = None, schedu
         threads = worker_threads(os.cpu_count() or 1, workers)
         context = multiprocessing.get_context("spawn")
         try:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = [pool.submit(_safe_run, *arguments(spec, threads)) for spec in todo]
-                for future in as_completed(futures):
-                    finished(future.result())
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=die_with_parent) as pool:
+                try:
+                    futures = [pool.submit(_safe_run, *arguments(spec, threads)) for spec in todo]
+                    for future in as_completed(futures):
+                        finished(future.result())
+                except (KeyboardInterrupt, SystemExit):  # Ctrl-C, SIGTERM: no worker runs on
+                    end_workers(pool)
+                    raise
         except BrokenProcessPool:  # a worker died: the unfinished runs go to a fresh pool
             if attempt == POOL_RESTARTS:
                 raise RuntimeError(f"the sweep's worker processes died {POOL_RESTARTS + 1} times; the finished "
