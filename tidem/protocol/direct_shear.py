@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import sys
 import time
@@ -34,6 +35,7 @@ from tidem.protocol.shear_box import LOWER, UPPER, ShearBox
 CSV_COLUMNS = ["step", "time", "shear_disp", "shear_strain", "shear_stress", "normal_stress", "normal_disp",
                "shear_stress_lower", "inertial_number"]
 CHECKPOINT_EVERY_S = 60.0  # wall seconds between checkpoints of a consolidation or a shear
+CHECKPOINT_VARIABLE = "TIDEM_CHECKPOINT_EVERY_S"  # sets another interval for a run's checkpoints
 ENSEMBLE_CHECKPOINT = "ensemble_checkpoint.npz"  # in the run folder: an ensemble's checkpoint
 ENSEMBLE_MAX_SPHERES = 10_000  # the normal stresses' spheres in all up to which they run as one ensemble
 
@@ -320,6 +322,7 @@ def run_case(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = Fals
     bitwise the same curves); None: so when it pays (:func:`ensemble_pays`). A resumed run
     continues as its checkpoints were left, whatever `ensemble` asks.
     """
+    checkpoint_interval()  # a bad TIDEM_CHECKPOINT_EVERY_S is named before any computation
     out.mkdir(parents=True, exist_ok=True)
     remove_orphaned_temporaries(out)
     settings = _settings(case)
@@ -423,7 +426,7 @@ def _run_each(case: Case, sample: Sample, stresses: list, run_dirs: list, resume
 def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, resume: bool, say) -> list:
     """The normal stresses (kPa) not finished before, as the members of one ensemble, with
     its checkpoint (ENSEMBLE_CHECKPOINT beside the run folders) saved at the first point
-    after every CHECKPOINT_EVERY_S of wall time, its members consolidating or shearing; with
+    after every checkpoint_interval() of wall time, its members consolidating or shearing; with
     resume, continued from that checkpoint when it holds every unfinished stress."""
     results = [_finished(run_dir, resume) for run_dir in run_dirs]
     todo = [k for k, result in enumerate(results) if result is None]
@@ -463,11 +466,26 @@ def _run_together(case: Case, sample: Sample, stresses: list, run_dirs: list, re
     return results
 
 
+def checkpoint_interval() -> float:
+    """Wall seconds between a run's checkpoints: CHECKPOINT_EVERY_S, or the environment's
+    TIDEM_CHECKPOINT_EVERY_S (a number of seconds, 0 or more; 0: at every log row)."""
+    text = os.environ.get(CHECKPOINT_VARIABLE)
+    if text is None:
+        return CHECKPOINT_EVERY_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0 or not math.isfinite(value):
+        raise ValueError(f"{CHECKPOINT_VARIABLE} = {text!r}: a number of seconds from 0 up")
+    return value
+
+
 def _ensemble_saver(sim, tests: list, members: list, checkpoint: Path):
     """run_together's `between` for an ensemble of `tests` (normal stresses `members`, kPa):
-    saves the checkpoint at the first call after every CHECKPOINT_EVERY_S of wall time, with
+    saves the checkpoint at the first call after every checkpoint_interval() of wall time, with
     each running member's consolidation or shear state and the steps left of its request."""
-    last_save = time.perf_counter()
+    last_save, every_s = time.perf_counter(), checkpoint_interval()
 
     def member_state(test: DirectShearTest, left: int) -> dict:
         if test.shear_state is not None:
@@ -476,7 +494,7 @@ def _ensemble_saver(sim, tests: list, members: list, checkpoint: Path):
 
     def save_when_due(remaining: dict) -> None:
         nonlocal last_save
-        if time.perf_counter() - last_save < CHECKPOINT_EVERY_S:
+        if time.perf_counter() - last_save < every_s:
             return
         states = [member_state(tests[m], remaining[m]) if m in remaining else None for m in range(len(members))]
         checkpoint_io.save(sim, checkpoint, {"normal_stresses_kpa": members, "members": states})
@@ -517,14 +535,14 @@ def _stress_protocol(case: Case, test: DirectShearTest, sigma_kpa: float, run_di
         if saved is not None:
             say(prefix + "resuming the consolidation from the checkpoint\n")
         consolidation = yield from test.consolidation(progress=lambda m: say(prefix + m), checkpoint=checkpoint,
-                                                      checkpoint_every_s=CHECKPOINT_EVERY_S,
+                                                      checkpoint_every_s=checkpoint_interval(),
                                                       continue_from=continue_from)
         atomic_write_text(consolidation_file, json.dumps(consolidation))
         if checkpoint is not None:  # the consolidation's: the shear starts from the state now
             checkpoint.unlink(missing_ok=True)
         continue_from = None
     frame = yield from test.shearing(run_dir / "shear.csv", progress=lambda m: say(prefix + m), checkpoint=checkpoint,
-                                     checkpoint_every_s=CHECKPOINT_EVERY_S,
+                                     checkpoint_every_s=checkpoint_interval(),
                                      snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None,
                                      continue_from=continue_from)
     result = curve_summary(frame, sigma_kpa * 1e3)
