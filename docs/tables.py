@@ -85,8 +85,8 @@ def _sample(summary: dict) -> str:
 
 
 def results_table() -> str:
-    """The README's results: the quick cases over their packings, the speed headline, the
-    whole test in both engines."""
+    """docs/validation/README.md: a row per recorded study (the quick cases over their packings,
+    the speed rows, the whole test in both engines, the box size, the gap diagnosis's validations)."""
     rows = ["| what | measured | result |", "|---|---|---|"]
     for case in seed_cases():
         s = seeds(case)
@@ -147,7 +147,7 @@ def results_table() -> str:
         cs = joined(f"{r['cohesion'] / 1e3:.1f}" for r in b["rows"])
         rows.append(f"| box-size study, {b['case']} (`study box-size`, boxes of {sizes} mean diameters, "
                     f"{joined(str(r['seeds']) for r in b['rows'])} packings) | {stamp(b)} | phi {phis} deg "
-                    f"(95 %), c {cs} kPa: docs/running.md |")
+                    f"(95 %), c {cs} kPa: docs/validation/direct-shear.md |")
     builds = RESULTS / "sample-builds.json"
     if builds.exists():
         for r in load(builds)["rows"]:
@@ -170,7 +170,7 @@ def results_table() -> str:
         rows.append(f"| gap diagnosis, withheld-effect validation on twins made by {v.get('engine', 'tidem')} "
                     f"({v['case']}, {_registered(v)}, {v['seeds']} seeds{_test_of(v)}) | {stamp(v)} | {score}; "
                     f"which effects this sample "
-                    f"size can show at all: the power table in docs/gap-diagnosis.md |")
+                    f"size can show at all: the power table in docs/validation/gap-diagnosis.md |")
     for path in sorted(RESULTS.glob("power-*.json")):
         b = load(path)
         seen = [n for n, p in b["power"].items() if p["detectable_strength"] is not None]
@@ -180,14 +180,72 @@ def results_table() -> str:
                     f"{len(b['power'])} effects, {len(b['seeds'])} seeds) | {stamp(b)} | told from the packing scatter "
                     f"within their ranges: {', '.join(seen) or 'none'}; by their own test only: "
                     f"{', '.join(tested) or 'none'}; named with confidence (registered alternatives): "
-                    f"{', '.join(named) or 'none'} (docs/gap-diagnosis.md) |")
+                    f"{', '.join(named) or 'none'} (docs/validation/gap-diagnosis.md) |")
     for path in sorted(RESULTS.glob("twin-power-*.json")):
         b = load(path)
         chance = "" if b["predicted_chance"] is None else f" (the power table's chance {_share(b['predicted_chance'])})"
         rows.append(f"| gap diagnosis, how often an effect's own test sees it ({b['case']}, {b['effect']} at "
                     f"{b['strength']:g}, twins made by {b['engine']} on {b['of']} packings, {b['seeds']} seeds) | "
-                    f"{stamp(b)} | passed on {b['passed']} of {b['of']}{chance} (docs/gap-diagnosis.md) |")
+                    f"{stamp(b)} | passed on {b['passed']} of {b['of']}{chance} (docs/validation/gap-diagnosis.md) |")
     return "\n".join(rows)
+
+
+def _dates(datas: list[dict]) -> str:
+    days = sorted({d["measured"]["date"] for d in datas})
+    return days[0] if len(days) == 1 else f"{days[0]} to {days[-1]}"
+
+
+def headlines() -> str:
+    """The README's headline results, a line each, with the record it comes from."""
+    lines = []
+    quick = [c for c in ("soil-quick", "srm-quick") if (RESULTS / f"{c}-seeds.json").exists()]
+    if quick:
+        parts = []
+        for case in quick:
+            s = seeds(case)
+            peaks = joined(pm(t["peak_shear_stress_mean"], t["peak_shear_stress_std"], 1e-3, 1) for t in s["tests"])
+            parts.append(f"{case} peaks {peaks} kPa at {_sigmas(s)} kPa")
+        lines.append(f"- The quick cases over {len(seeds(quick[0])['seeds'])} packings each: {'; '.join(parts)} "
+                     f"(mean +- std; {_dates([seeds(c) for c in quick])}): "
+                     "[direct shear records](docs/validation/direct-shear.md).")
+    checks = [load(p) for p in sorted(RESULTS.glob("crosscheck-*.json"))]
+    if checks:
+        parts = []
+        for c in checks:
+            seconds = [r for r in c["rows"] if r["quantity"] == "seconds"]
+            within = max(abs(100 * r["yade_vs_tidem"]) for r in c["rows"] if r["quantity"] == "peak_shear_stress")
+            ratios = [r["yade"] / r["tidem"] for r in seconds]
+            parts.append(f"{c['case']} peaks within {within:.1f} %, YADE {min(ratios):.1f}-{max(ratios):.1f}x "
+                         f"tidem's time")
+        lines.append(f"- tidem against YADE on the same sample, the whole direct shear test: {'; '.join(parts)} "
+                     f"({_dates(checks)}): [cross-check records](docs/validation/crosscheck.md).")
+    suite = load(SUITE)
+    if "shear_tests" in suite:
+        tests = suite["shear_tests"]
+        rows = "; ".join(f"{t['n_particles']:,} spheres {t['test_ratio']:.1f}x" for t in tests["rows"])
+        lines.append(f"- Speed, the whole direct shear test beside YADE in the same run ({tests['threads']} threads "
+                     f"both): {rows} YADE's speed ({_dates([tests])}): [benchmarks](benchmarks/README.md).")
+    validations = [load(p) for p in sorted(RESULTS.glob("validate-*.json"))]
+    scored = [v for v in validations if not _ranking_only(v)]
+    if scored:
+        parts = []
+        for engine in ("tidem", "yade"):
+            mine = [v for v in scored if v.get("engine", "tidem") == engine]
+            if mine:
+                right = sum(t["correct"] for v in mine for t in v["twins"])
+                wrong = sum(not t["correct"] and not t.get("consistent_with")
+                            and t["verdict"] not in ("no significant gap", "unexplained") for v in mine for t in v["twins"])
+                parts.append(f"twins made by {engine}: {right} of {sum(len(v['twins']) for v in mine)} right, "
+                             f"{wrong} given a wrong name, over {len(mine)} validations")
+        lines.append(f"- The gap diagnosis on twins of known truth (the paper's protocol): {'; '.join(parts)} "
+                     f"({_dates(scored)}): [gap diagnosis records](docs/validation/gap-diagnosis.md).")
+    for path in sorted(RESULTS.glob("box-size-*.json")):
+        b = load(path)
+        first, last = b["rows"][0], b["rows"][-1]
+        lines.append(f"- The box size sets the strength ({b['case']}): phi {first['friction_deg']:.1f} deg at "
+                     f"{first['diameters']:g} mean diameters, {last['friction_deg']:.1f} deg at {last['diameters']:g} "
+                     f"({_dates([b])}): [direct shear records](docs/validation/direct-shear.md).")
+    return "\n".join(lines)
 
 
 def _built(r: dict) -> str:
@@ -201,7 +259,7 @@ def _built(r: dict) -> str:
 
 
 def sample_builds_table() -> str:
-    """docs/samples.md: the recorded sample builds (benchmarks/sample_build.py --record)."""
+    """docs/guide/samples.md: the recorded sample builds (benchmarks/sample_build.py --record)."""
     rows = ["| case | preparation | built | steps | sample height (m) | coordination | build time | measured |",
             "|---|---|---|---|---|---|---|---|"]
     for r in load(RESULTS / "sample-builds.json")["rows"]:
@@ -212,7 +270,7 @@ def sample_builds_table() -> str:
 
 
 def quick_cases_table() -> str:
-    """docs/running.md: per quick case and normal stress, the results over the packings."""
+    """docs/guide/running.md: per quick case and normal stress, the results over the packings."""
     rows = ["| case | measured | normal stress (kPa) | peak (kPa) | strain at peak | residual (kPa) | "
             "max dilation (mm) | envelope (95 % intervals) |", "|---|---|---|---|---|---|---|---|"]
     for case in seed_cases():
@@ -229,7 +287,7 @@ def quick_cases_table() -> str:
 
 
 def localization_table() -> str:
-    """docs/analyses.md: band widths (mm and mean soil diameters), force anisotropy peak and
+    """docs/guide/analyses.md: band widths (mm and mean soil diameters), force anisotropy peak and
     shear surface roughness per quick case and normal stress, over the packings."""
     rows = ["| case | measured | normal stress (kPa) | rotation zone (mm) | dilation zone (mm) | "
             "force anisotropy a_f peak | shear surface roughness, std (mm) |", "|---|---|---|---|---|---|---|"]
@@ -282,7 +340,7 @@ def welch(a: list[float], b: list[float]) -> tuple[float, float, float]:
 
 
 def findings_table() -> str:
-    """docs/running.md: the paper's soil against S-RM findings, over each pair's packings."""
+    """docs/guide/running.md: the paper's soil against S-RM findings, over each pair's packings."""
     cases = seed_cases()
     return "\n\n".join(_findings(*pair) for pair in SOIL_SRM_PAIRS if set(pair) <= set(cases))
 
@@ -323,7 +381,7 @@ def t_box(test: dict) -> float:
 
 
 def shear_test_table() -> str:
-    """docs/speed.md: the suite's direct shear tests in both engines."""
+    """benchmarks/README.md: the suite's direct shear tests in both engines."""
     suite = load(SUITE)
     if "shear_tests" not in suite:
         return "Not measured yet: `python benchmarks/suite.py --scenes`."
@@ -346,7 +404,7 @@ def shear_test_table() -> str:
 
 
 def suite_table() -> str:
-    """docs/speed.md: every row of the speed suite."""
+    """benchmarks/README.md: every row of the speed suite."""
     suite = load(SUITE)
     rows = [f"Measured {stamp(suite)}, {suite['threads']} threads in both engines, median of "
             f"{suite['windows']} windows after {suite['warmup_steps']:,} warm-up steps:", "",
@@ -367,7 +425,7 @@ def suite_table() -> str:
 
 
 def crosscheck_table() -> str:
-    """docs/engine.md: the whole direct shear test in tidem and YADE on the same sample."""
+    """docs/guide/engine.md: the whole direct shear test in tidem and YADE on the same sample."""
     parts = []
     for path in sorted(RESULTS.glob("crosscheck-*.json")):
         c = load(path)
@@ -398,7 +456,7 @@ def crosscheck_table() -> str:
 
 
 def validation_table() -> str:
-    """docs/gap-diagnosis.md: each withheld-effect validation's twins, verdicts and confusion."""
+    """docs/validation/gap-diagnosis.md: each withheld-effect validation's twins, verdicts and confusion."""
     parts = []
     for path in sorted(RESULTS.glob("validate-*.json")):
         v = load(path)
@@ -491,7 +549,7 @@ def _test_of(v: dict) -> str:
 
 
 def false_alarm_table() -> str:
-    """docs/gap-diagnosis.md: the matched test's false-alarm rate and power by resampling
+    """docs/validation/gap-diagnosis.md: the matched test's false-alarm rate and power by resampling
     packings (benchmarks/gap_false_alarm.py), a row per case, test, seed count and effect."""
     rows = ["| case (packings, effects tested) | test | seeds | effect | passes on gap-free observations (stated at "
             "most; any effect's test) | largest gap-free statistic (critical) | passes on the twins (the chance the power "
@@ -523,7 +581,7 @@ def _predicted(row: dict, twin: str) -> str:
 
 
 def by_part_table() -> str:
-    """docs/gap-diagnosis.md: each validation's twins, their gap by part of the curve (gap
+    """docs/validation/gap-diagnosis.md: each validation's twins, their gap by part of the curve (gap
     index over all normal stresses) and the share of it explained by the effect ranked first."""
     parts = []
     for path in sorted(RESULTS.glob("validate-*.json")):
@@ -580,7 +638,7 @@ def _interval(value, ci, scale: float, digits: int) -> str:
 
 
 def box_size_table() -> str:
-    """docs/running.md: each box-size study, a row per box size."""
+    """docs/guide/running.md: each box-size study, a row per box size."""
     parts = []
     for path in sorted(RESULTS.glob("box-size-*.json")):
         b = load(path)
@@ -602,7 +660,7 @@ def box_size_table() -> str:
 
 
 def power_by_size_table() -> str:
-    """docs/gap-diagnosis.md: each power-at-size measurement beside the mid-size validation's power
+    """docs/validation/gap-diagnosis.md: each power-at-size measurement beside the mid-size validation's power
     (the same five effects and seed count)."""
     mid = load(RESULTS / "validate-tidem-soil-validation-all-effects.json")
     parts = []
@@ -629,7 +687,7 @@ def power_by_size_table() -> str:
 
 
 def power_twins_table() -> str:
-    """docs/gap-diagnosis.md: one effect's twins on several packings, made by tidem or YADE and
+    """docs/validation/gap-diagnosis.md: one effect's twins on several packings, made by tidem or YADE and
     diagnosed against one model (benchmarks/gap_power_twins.py): how often its own test passes,
     against the chance the power table states."""
     parts = []
@@ -689,15 +747,16 @@ def _number(value) -> str:
 
 
 TABLES = {  # file -> {table name: its maker}
-    "README.md": {"results": results_table},
-    "docs/running.md": {"quick-cases": quick_cases_table, "findings": findings_table, "box-size": box_size_table},
-    "docs/analyses.md": {"localization": localization_table},
-    "docs/speed.md": {"shear-tests": shear_test_table, "suite": suite_table},
-    "docs/engine.md": {"crosscheck": crosscheck_table},
-    "docs/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table,
+    "README.md": {"headlines": headlines},
+    "docs/validation/README.md": {"results": results_table},
+    "docs/validation/direct-shear.md": {"quick-cases": quick_cases_table, "findings": findings_table, "box-size": box_size_table},
+    "docs/validation/analyses.md": {"localization": localization_table},
+    "benchmarks/README.md": {"shear-tests": shear_test_table, "suite": suite_table},
+    "docs/validation/crosscheck.md": {"crosscheck": crosscheck_table},
+    "docs/validation/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table,
                               "false-alarm": false_alarm_table, "power-by-size": power_by_size_table,
                               "power-twins": power_twins_table},
-    "docs/samples.md": {"sample-builds": sample_builds_table},
+    "docs/validation/samples.md": {"sample-builds": sample_builds_table},
 }
 
 

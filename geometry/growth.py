@@ -4,7 +4,7 @@ grow to full size under gravity with the preparation friction, then settle. Rock
 (rigid clumps, placed in the box beforehand) keep their size: the soil grows around them and
 they move with it. Nothing has to fall from a tall cloud or be pushed down by a platen, so the
 step count (GROWTH_STEPS and the settling) grows little with the sample's height: 31,500 at
-0.29 m, 36,000 at 0.79 m (docs/samples.md).
+0.29 m, 36,000 at 0.79 m (docs/guide/samples.md).
 
 The box is closed by a fixed lid at its height H. The radii grow linearly from `start_scale`
 to 1 in GROWTH_CHUNKS equal increments, GROWTH_STEPS steps in all. If the lid's stress

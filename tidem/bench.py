@@ -1,4 +1,4 @@
-"""`tidem bench`: time the engine on a sphere packing, as shared/spec/interfaces.md defines it.
+"""`tidem bench`: time the engine on a sphere packing, as docs/reference/command-line.md describes it.
 
 The packing is closed in a box of facet walls at its bounding box (shear box
 material of Table 1), with gravity, the Table 1 soil law without cohesion or

@@ -25,14 +25,16 @@ class CaseError(ValueError):
 
 @dataclass(frozen=True)
 class Box:
-    """Shear box interior: length (x, shear direction), width (y), height (z), m; gap: the
-    opening between the half boxes at the shear plane (m, less than the smallest sphere's
-    diameter, so that no sphere leaks out)."""
+    """The shear box's interior and the opening between its halves (m)."""
 
     length: float = 0.2
+    """interior length along x, the shear direction (m); the shear strain is the shear displacement over it"""
     width: float = 0.2
+    """interior width along y (m)"""
     height: float = 0.2
+    """interior height along z (m); the shear plane lies at half of it"""
     gap: float = 0.0
+    """opening between the two half boxes at the shear plane (m); below the smallest sphere diameter"""
 
 
 @dataclass(frozen=True)
@@ -40,19 +42,34 @@ class Soil:
     """Soil spheres and their CohFrictMat law (Table 1 by default)."""
 
     radius_min: float = 0.008
+    """smallest soil sphere radius (m); radii are drawn uniformly between radius_min and radius_max"""
     radius_max: float = 0.016
+    """largest soil sphere radius (m); the box's smallest dimension (half height included) must be at least 4 x
+    radius_max"""
     void_ratio: float = 0.4
+    """target void ratio (voids / solids) of the prepared sample; the reached value is reported beside it"""
     density: float = 2350.0
+    """grain density (kg/m3)"""
     young_mpa: float = 40.0
+    """contact modulus E (MPa): kn = 2 E R1 R2 / (R1 + R2)"""
     poisson: float = 0.05
+    """ks / kn, the ratio of shear to normal contact stiffness"""
     friction_deg: float = 18.0
+    """contact friction angle (deg)"""
     cohesion_kpa: float = 5.0
+    """normal and shear bond strength Cn = Cs (kPa); a bond's adhesion is C min(R1, R2)^2"""
     rolling: bool = True
+    """rolling and twisting moments on every soil contact (the paper's moment law)"""
     alpha_kr: float = 2.0
+    """rolling stiffness factor: kr = alpha_kr ks R1 R2"""
     eta_roll: float = 0.1
+    """plastic rolling limit factor: |Mb| <= eta_roll min(R1, R2) Fn (-1: elastic, no limit)"""
     preparation_friction_deg: float = 5.0
+    """contact friction during the sample's preparation (deg): lower gives a denser sample"""
     preparation_stress_kpa: float = 2.0
-    preparation: str = "deposition"  # or "growth" (geometry/growth.py): radius growth inside the box
+    """vertical stress under which a deposited sample settles (kPa)"""
+    preparation: str = "deposition"
+    """how the sample is made: deposition (spheres settle under a platen) or growth (radii grow inside the box)"""
 
 
 @dataclass(frozen=True)
@@ -73,26 +90,49 @@ class Rock:
     clearance: the least gap between blocks and to the walls when placed (m)."""
 
     content: float = 0.0
+    """rock blocks' volume over the sample's volume (0: a soil sample, no blocks)"""
     distribution: str = "sieve"
+    """the blocks' gradation: sieve (a sieve curve), uniform or fuller over [size_min, size_max]"""
     sieve_sizes: tuple = (0.04, 0.06, 0.08, 0.10, 0.12)
+    """sieve sizes of the gradation curve, increasing (m)"""
     passing_percent: tuple = (0.0, 20.0, 50.0, 80.0, 100.0)
+    """percent by volume passing each sieve size, rising from 0 to 100"""
     size_min: float = 0.04
+    """smallest block size of a named distribution (m)"""
     size_max: float = 0.12
+    """largest block size of a named distribution (m); at most half the smallest box dimension"""
     size_measure: str = "equivalent"
+    """what a block's size is: equivalent (its volume-equivalent diameter) or sieve (the intermediate dimension of
+    its oriented bounding box)"""
     vertices_min: int = 10
+    """fewest vertices of a block's random convex polyhedron"""
     vertices_max: int = 20
+    """most vertices of a block's random convex polyhedron"""
     elongation: float = 0.8
+    """intermediate over longest axis of a block"""
     flatness: float = 0.8
+    """shortest over intermediate axis of a block"""
     angularity: float = 0.2
+    """how far each vertex is pushed in or out from the block's ellipsoid, a fraction of its radius (0: on it)"""
     radius_min: float = 0.006
+    """smallest radius of the spheres that fill a block (m)"""
     radius_max: float = 0.0095
+    """largest radius of the spheres that fill a block (m)"""
     density: float = 2650.0
+    """rock density (kg/m3); a block's mass comes from its polyhedron's volume"""
     young_mpa: float = 600.0
+    """contact modulus of the block spheres (MPa)"""
     poisson: float = 0.1
+    """ks / kn of the block spheres"""
     friction_deg: float = 18.0
+    """rock-rock contact friction angle (deg)"""
     interface_friction_deg: float = 5.0
+    """soil-rock contact friction angle (deg); no cohesion at the interface"""
     crushing_strength_kpa: float = 0.0
+    """a block breaks into its spheres once its largest contact force reaches this x d^2 (kPa, d its volume-
+    equivalent diameter); 0: blocks never break"""
     clearance: float = 0.002
+    """least gap between placed blocks and to the walls (m)"""
 
 
 @dataclass(frozen=True)
@@ -100,29 +140,45 @@ class Wall:
     """Shear box walls (Table 1): contact modulus, Poisson ratio, friction."""
 
     young_gpa: float = 6.0
+    """contact modulus of the box walls and platen (GPa)"""
     poisson: float = 0.1
+    """ks / kn of wall contacts"""
     friction_deg: float = 8.0
+    """wall contact friction angle (deg)"""
 
 
 @dataclass(frozen=True)
 class Test:
-    """Protocol settings (shared/spec/direct-shear.md); snapshot_every_strain: shear strain
-    between particle snapshots (0: none)."""
+    """The protocol: normal stresses, shear, servo, consolidation, logs (docs/reference/protocol.md)."""
 
     normal_stresses_kpa: tuple = (13.9, 25.2, 32.0)
+    """normal stresses, one test each (kPa)"""
     shear_strain_end: float = 0.25
+    """shear strain (shear displacement / box length) at which the shear stops"""
     inertial_number: float = 5e-4
+    """sets the shear speed v from I = (v / H) d sqrt(rho / sigma_n); keep it well below 1e-3 for a quasi-static test"""
     damping: float = 0.2
+    """local non-viscous damping of the spheres' accelerations"""
     timestep_safety: float = 0.3
+    """time step as a fraction of the P-wave estimate min R sqrt(rho / E)"""
     servo_gain: float = 0.6
+    """proportional gain of the platen's stress servo"""
     servo_integral_gain: float = 0.09
+    """integral gain of the platen's stress servo (0: proportional only)"""
     consolidation_tolerance: float = 0.01
+    """consolidation ends once the normal stress is within this fraction of its target"""
     unbalanced_force_max: float = 0.05
+    """and YADE's unbalanced force (mean net force on a sphere over the mean contact force) is below this"""
     cohesion_stage: str = "consolidated"
+    """when bonds are made: consolidated (after consolidation), prepared (before it) or none"""
     log_every_strain: float = 0.0025
+    """shear strain between rows of shear.csv"""
     snapshot_every_strain: float = 0.025
+    """shear strain between particle snapshots for the analyses and renders (0: none)"""
     seed: int = 1
+    """the packing's random seed: another seed, another packing of the same case"""
     density_scale: float = 1.0
+    """mass scaling of every body (1: none); a larger step for the same inertial number, reported"""
 
 
 @dataclass(frozen=True)
@@ -134,7 +190,9 @@ class SampleSource:
     A relative path is relative to the case file."""
 
     file: str = ""
+    """a packing text file (x y z r [clump], m) to shear instead of building one; relative to the case file"""
     translate: bool = False
+    """move the packing's lower corner to the box's (0, 0, 0) before checking it against the box"""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""Command line: `python -m tidem SUBCOMMAND` (see shared/spec/interfaces.md)."""
+"""Direct shear tests of soil and soil-rock mixtures: run, analyse, render, sweep, calibrate, cross-check with
+YADE and diagnose the gap to measured curves (docs/reference/command-line.md)."""
 from __future__ import annotations
 
 import argparse

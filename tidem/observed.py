@@ -1,6 +1,6 @@
 """Observed shear curves: their index file, read into frames; twin data made from a run.
 
-An index (shared/spec/interfaces.md) is a TOML or JSON file naming one CSV per normal
+An index (docs/reference/observed-curves.md) is a TOML or JSON file naming one CSV per normal
 stress (columns shear_strain, shear_stress in Pa, optionally normal_disp in m) and the box
 size:
 

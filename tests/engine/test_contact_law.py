@@ -1,5 +1,5 @@
 """Two-sphere checks of the cohesive-frictional law (tidem/engine/contact_law.py)
-against the closed-form values of shared/spec/contact-law.md."""
+against the closed-form values of docs/reference/contact-law.md."""
 import math
 
 import numpy as np

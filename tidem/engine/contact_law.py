@@ -1,6 +1,6 @@
 """The cohesive-frictional contact law with moments (YADE CohFrictPhys), as Taichi funcs.
 
-Symbols follow ``shared/spec/contact-law.md``. Body 1 and body 2 of a contact
+Symbols follow ``docs/reference/contact-law.md``. Body 1 and body 2 of a contact
 are two spheres (i < j) or a wall face (1) and a sphere (2); the normal n
 points from 1 to 2; penetration > 0 in overlap.
 

@@ -12,7 +12,7 @@ methods a protocol uses; :func:`run_together` steps the members' protocols, each
 exactly the steps it asks for.
 
 On this project's 2-core CPU an ensemble's step costs what its members' steps cost alone;
-a run of a case's normal stresses gains from compiling the kernels once (docs/speed.md).
+a run of a case's normal stresses gains from compiling the kernels once (benchmarks/README.md).
 """
 from __future__ import annotations
 

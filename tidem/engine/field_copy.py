@@ -1,7 +1,7 @@
 """Many Taichi fields copied into or out of numpy arrays by one kernel.
 
 A field's own from_numpy / to_numpy compiles a kernel for that field (about 0.1 s each with
-Taichi's fast compilation, docs/speed.md), and a simulation has some sixty fields: its set-up
+Taichi's fast compilation, benchmarks/README.md), and a simulation has some sixty fields: its set-up
 and its first read-backs were mostly those compilations. Here one kernel copies a whole list
 of fields of the real (float64) and int32 types, scalars or vectors, of any shape, through
 two flat arrays in row-major order; a field of another type, of matrices or of one element

@@ -4,7 +4,7 @@ A :class:`Material` holds YADE ``CohFrictMat`` parameters (SI units). A
 :class:`MaterialTable` turns a list of materials plus optional pair rules into
 the dense arrays the Taichi kernels read: per-material Young's modulus and
 Poisson ratio, and per-pair friction, cohesion and moment-law parameters.
-Mixing rules follow ``shared/spec/contact-law.md``:
+Mixing rules follow ``docs/reference/contact-law.md``:
 
 * friction: tan(phi) = tan(min(phi1, phi2)) unless a pair rule sets it;
 * cohesion: the smaller of the two materials' Cn, Cs; bonds only if both are

@@ -1,4 +1,4 @@
-"""The diagnosis of measured curves against a model (shared/spec/gap-diagnosis.md).
+"""The diagnosis of measured curves against a model (docs/reference/gap-method.md).
 
 1. Where: the model at SEEDS packing seeds gives each feature's mean and scatter; the
    observed features' gaps in scatter units, ranked (tidem/gap/where.py).

@@ -32,7 +32,7 @@ packing scatter has heavy tails (two of those nine packings are 3-4 standard dev
 strong in peak strength), and they lie along n (the strongest packing's deviation makes
 cos 0.74 with it), while the friction is in any case a parameter a user is unsure of. Along
 u's part orthogonal to n the tails drop out: resampled on those nine packings with the five
-soil effects (docs/gap-diagnosis.md), wall friction's largest gap-free statistic fell from
+soil effects (docs/validation/gap-diagnosis.md), wall friction's largest gap-free statistic fell from
 9.6 to 5.0 at 3 seeds and from 8.5 to 4.3 at 5, while its twin's median statistic stayed at
 6.8-7.0 (6.3-7.0 along u). So the critical value is Student's t with n - 1 degrees of freedom at a =
 FALSE_ALARM / (number of effects tested) (Bonferroni), the law of t for a Gaussian scatter:

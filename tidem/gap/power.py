@@ -27,7 +27,7 @@ floor max(1, S) and the clip at Z_CAP only lower t, so the chance is an upper bo
 
 The signature is measured on one packing, and an effect acts more on some packings than on
 others: on the mid-size soil case wall friction's change on six other packings was 0.71
-of the signature's (docs/gap-diagnosis.md). Measured on K packings (the effect's top
+of the signature's (docs/validation/gap-diagnosis.md). Measured on K packings (the effect's top
 run on K - 1 of the seeds as well, `gap diagnose --effect-seeds K`), the test's expected
 statistic is the signature's times the ratio of their mean statistic to the signature's (so at
 the top of the range it is their mean; the gap index's detectable strength and the nameable

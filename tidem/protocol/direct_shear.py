@@ -1,7 +1,7 @@
 """The direct shear test: sample preparation, consolidation under a servo platen, shear to
 the end strain at constant speed, logs and the Mohr-Coulomb envelope.
 
-Outputs (shared/spec/interfaces.md): ``OUT/sigma_<kPa>/shear.csv`` per normal stress
+Outputs (docs/reference/output-files.md): ``OUT/sigma_<kPa>/shear.csv`` per normal stress
 and ``OUT/summary.json``; a copy of the (cached) sample: ``OUT/sample.txt`` (x y z r
 clump), ``OUT/sample.json`` (its build report), ``OUT/blocks.csv``, ``OUT/blocks.npz`` and
 ``OUT/blocks.obj`` (rock blocks, S-RM only).
@@ -377,7 +377,7 @@ def ensemble_pays(spheres: int, stresses: int) -> bool:
     """Whether a run's normal stresses go faster as one ensemble: two or more, at most
     ENSEMBLE_MAX_SPHERES spheres in all (the quick soil case's three stresses, 586 spheres
     each: the whole run 1.24-1.46x faster on 2 CPU cores, kernels compiled once instead of
-    three times, docs/speed.md); beyond, compiling is a small share of a run, and one stress
+    three times, benchmarks/README.md); beyond, compiling is a small share of a run, and one stress
     after the other gives each result sooner."""
     return stresses >= 2 and spheres * stresses <= ENSEMBLE_MAX_SPHERES
 

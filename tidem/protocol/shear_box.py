@@ -1,4 +1,4 @@
-"""The split shear box of shared/spec/direct-shear.md as facet wall bodies.
+"""The split shear box of docs/reference/protocol.md as facet wall bodies.
 
 Interior [0, L] x [0, W] x [0, top]; the shear plane at z = H/2. The lower box
 (floor and four sides up to the plane) moves -x, the upper box (four sides

@@ -1,6 +1,6 @@
 """The paper's figures from a run directory, drawn headless with matplotlib (Agg).
 
-Each function reads the run's files (shared/spec/interfaces.md and the analyses'
+Each function reads the run's files (docs/reference/output-files.md and the analyses'
 CSVs), draws one figure, writes it as a PNG and returns the (open) Figure;
 all_plots draws them all and closes them.
 """
