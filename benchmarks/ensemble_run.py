@@ -35,7 +35,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--out", default=str(HERE / "results" / "ensemble_run.json"))
     args = parser.parse_args()
-    from tidem.stamp import measured
+    from tidem.io.stamp import measured
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeats):

@@ -50,9 +50,9 @@ from tidem.gap.power import pass_chance
 from tidem.gap.scatter import mean_and_scale
 from tidem.gap.twin import TWIN_SEED
 from tidem.gap.which import feature_change, signature_of
-from tidem.io_atomic import atomic_write_text
-from tidem.observed import with_noise
-from tidem.stamp import measured
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.observed import with_noise
+from tidem.io.stamp import measured
 from tidem.sweep.spec import RunSpec
 
 REPEATS = 3

@@ -29,8 +29,8 @@ from tidem.case import case_data
 from tidem.gap.diagnose import CONFIRM, diagnose
 from tidem.gap.effects import effects_for
 from tidem.gap.twin import NOISE, make_twin
-from tidem.io_atomic import atomic_write_text
-from tidem.stamp import measured
+from tidem.io.atomic import atomic_write_text
+from tidem.io.stamp import measured
 from tidem.sweep.spec import RunSpec
 
 

@@ -39,7 +39,7 @@ def main():
     from suite import packing_file
     from geometry.cloud import random_cloud
     from geometry.sample import Sample
-    from tidem.bench import run_bench
+    from tidem.engine.bench import run_bench
     from tidem.case import load_case
     from tidem.protocol.direct_shear import DirectShearTest
     dense = run_bench(str(packing_file(100_000, HERE / "data")), steps=args.steps, warmup=3000, arch=used)

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from tidem.packing import Packing, write_packing
+from tidem.io.packing import Packing, write_packing
 
 
 def main(out_clumps: str, out_free: str) -> None:

@@ -11,8 +11,8 @@ import numpy as np
 
 from geometry.cloud import random_cloud
 from geometry.deposition import settle
-from tidem.bench import BENCH_SOIL
-from tidem.packing import write_packing
+from tidem.engine.bench import BENCH_SOIL
+from tidem.io.packing import write_packing
 
 BASE_SPHERES = 1000  # the bed of this many spheres is as high as it is wide
 

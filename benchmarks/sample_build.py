@@ -16,8 +16,8 @@ from pathlib import Path
 from geometry.sample import build_sample
 from tidem.case import load_case
 from tidem.engine import backend
-from tidem.stamp import measured
-from tidem.io_atomic import atomic_write_text
+from tidem.io.stamp import measured
+from tidem.io.atomic import atomic_write_text
 
 
 class Enough(Exception):

@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tidem.stamp import measured
+from tidem.io.stamp import measured
 
 HERE = Path(__file__).parent
 DEPOSIT_MAX = 10_000
@@ -62,7 +62,7 @@ def compact_file(n: int, data: Path, shuffled: bool) -> Path:
     """benchmarks/data/compact_<n>[_shuffled].txt: the compact block of n spheres in the order
     the generator wrote them, or the same lines shuffled (seed 0)."""
     from geometry.cloud import random_cloud
-    from tidem.packing import Packing, read_packing, write_packing
+    from tidem.io.packing import Packing, read_packing, write_packing
     path = data / f"compact_{n}{'_shuffled' if shuffled else ''}.txt"
     if path.exists():
         return path
@@ -85,7 +85,7 @@ def packing_file(n: int, data: Path) -> Path:
     """benchmarks/data/bed_<n>.txt: a deposited bed (n <= DEPOSIT_MAX) or tiles of the
     DEPOSIT_MAX bed in a grid of nx x ny = n / DEPOSIT_MAX tiles, nx the largest divisor up
     to its square root (no empty places)."""
-    from tidem.packing import Packing, read_packing, write_packing
+    from tidem.io.packing import Packing, read_packing, write_packing
     path = data / f"bed_{n}.txt"
     if path.exists():
         return path
@@ -110,7 +110,7 @@ def packing_file(n: int, data: Path) -> Path:
 def settled_in_bench_scene(packing, steps: int, gravity_factor: float = 1.0):
     """The packing (in its own order) after `steps` steps of the `tidem bench` scene, gravity
     times gravity_factor."""
-    from tidem.bench import bench_scene
+    from tidem.engine.bench import bench_scene
     from tidem.engine import Simulation
     scene = bench_scene(packing)
     scene.gravity = tuple(gravity_factor * g for g in scene.gravity)

@@ -51,7 +51,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default=str(HERE / "results" / "sweep_ensemble.json"))
     args = parser.parse_args()
-    from tidem.stamp import measured
+    from tidem.io.stamp import measured
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -2,7 +2,7 @@
 ``python docs/tables.py`` after a measurement is how the tables are updated (``--check``
 only says which files would change, and fails if any would).
 
-Result files (each carries the "measured" stamp of tidem/stamp.py: version, date, machine):
+Result files (each carries the "measured" stamp of tidem/io/stamp.py: version, date, machine):
 - ``docs/results/<case>-seeds.json``: summary.json of ``tidem run CASE --seeds N``;
 - ``docs/results/crosscheck-<case>.json``: comparison.json of ``tidem crosscheck yade``;
 - ``docs/results/validate-<engine>-<case>.json``: validation.json of ``tidem gap validate``;
@@ -365,7 +365,7 @@ def _findings(soil_case: str, srm_case: str) -> str:
 
 
 def _mean_sd(values: list[float]) -> str:
-    from tidem.repeated import mean_std
+    from tidem.lab.repeats import mean_std
     stat = mean_std(values)
     return f"{stat['mean']:.2f} +- {stat['std']:.2f}"
 

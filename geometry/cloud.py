@@ -5,7 +5,7 @@ import numpy as np
 import trimesh
 
 from geometry.polyhedra import face_planes
-from tidem.packing import Packing
+from tidem.io.packing import Packing
 
 
 def random_cloud(lower, upper, radius_range: tuple[float, float], count: int | None = None, seed: int = 0,

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from tidem.engine import Material, Scene, Simulation, walls
-from tidem.packing import Packing
+from tidem.io.packing import Packing
 
 
 @dataclass(frozen=True)

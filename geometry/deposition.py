@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from tidem.engine import Material, SHEAR_BOX, Scene, Simulation, walls
-from tidem.packing import Packing
+from tidem.io.packing import Packing
 
 
 def settle(cloud: Packing, lower, upper, material: Material, *, damping: float = 0.4,

@@ -23,7 +23,7 @@ import numpy as np
 
 from geometry.compaction import Clump, Compacted, add_rock_material, clump_motion, open_box
 from tidem.engine import Material, Scene, Simulation, walls
-from tidem.packing import Packing
+from tidem.io.packing import Packing
 
 GROWTH_STEPS = 20_000
 GROWTH_CHUNKS = 40

@@ -1,5 +1,5 @@
 """A user's own packing as the sample: ``[sample] file = "PACKING.txt"`` (x y z r [clump],
-metres; YADE's ``SpherePack`` text format, tidem.packing), checked against the case before
+metres; YADE's ``SpherePack`` text format, tidem.io.packing), checked against the case before
 any simulation.
 
 Checks, each a CaseError naming ``[sample] file`` and the allowed range:
@@ -28,7 +28,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from tidem.case import Case, CaseError
-from tidem.packing import Packing, read_packing
+from tidem.io.packing import Packing, read_packing
 
 TOLERANCE = 0.01  # of the smallest radius: how far a sphere may reach past a wall
 OVERLAP_MAX = 0.05  # of the smaller radius: the largest overlap between two bodies' spheres

@@ -51,7 +51,7 @@ from geometry.placement import PlacementError, place_blocks
 from geometry.polyhedra import BlockShape, block_size, equivalent_diameter, random_polyhedron
 from tidem.case import Case
 from tidem.case_scene import preparation_materials, preparation_stress
-from tidem.packing import Packing, read_packing, write_packing
+from tidem.io.packing import Packing, read_packing, write_packing
 
 SAMPLE_FORMAT = 2  # bump when a change to the builder changes the samples it makes
 CLOUD_SOLID_FRACTION = 0.22  # loose enough for random sequential addition

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from geometry.cloud import random_cloud
-from tidem.packing import write_packing
+from tidem.io.packing import write_packing
 
 
 def tidem(*args):

@@ -6,7 +6,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from tidem.case import RANGES, SECTIONS
-from tidem.observed import read_observed
+from tidem.lab.observed import read_observed
 
 ROOT = Path(__file__).resolve().parent.parent
 spec = importlib.util.spec_from_file_location("make_reference", ROOT / "docs" / "make_reference.py")

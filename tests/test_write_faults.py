@@ -1,4 +1,4 @@
-"""Every write survives a kill (tidem/io_atomic.py, the run's checkpoints and --resume, the
+"""Every write survives a kill (tidem/io/atomic.py, the run's checkpoints and --resume, the
 sweep's cache): a run is killed with SIGKILL in the middle of each kind of write in turn
 (tests/faults/sitecustomize.py stops the process after the temporary is written, before it
 replaces the file), resumed after each kill, and its outputs are those of a run never killed,

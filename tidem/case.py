@@ -184,7 +184,7 @@ class Test:
 @dataclass(frozen=True)
 class SampleSource:
     """Where the sample comes from: file = "" builds it from the case (geometry.sample);
-    file = a packing text file (x y z r [clump], m; tidem.packing) shears that packing, in
+    file = a packing text file (x y z r [clump], m; tidem.io.packing) shears that packing, in
     the box's frame (x in [0, length], y in [0, width], z from 0 at the floor) unless
     translate = true, which moves the packing's lower corner to the box's (0, 0, 0).
     A relative path is relative to the case file."""

@@ -13,7 +13,7 @@ from tidem.gap.cli import add_gap_parser
 
 
 def _bench(args) -> int:
-    from tidem.bench import run_bench
+    from tidem.engine.bench import run_bench
     result = run_bench(args.packing, steps=args.steps, arch=args.arch, warmup=args.warmup, phases=args.phases,
                        windows=args.windows,
                        threads=args.threads)
@@ -39,17 +39,17 @@ def _run(args) -> int:
     if args.ensemble is True and args.seeds != 1:
         raise CaseError("--ensemble runs one packing's normal stresses together; it does not combine with --seeds")
     if args.seeds != 1:
-        from tidem.repeated import seed_specs
+        from tidem.protocol.repeated import seed_specs
         seed_specs(data, args.seeds, args.sigma or ())  # its errors (0, negative, too many) before any computation
     backend.init(args.arch)
     if args.seeds > 1:
-        from tidem.repeated import run_seeds
+        from tidem.protocol.repeated import run_seeds
         progress = None if args.quiet else (lambda done, total, record: print(
             f"seeds: {done} of {total} runs done" + (f" ({record['status']})" if record else ""), flush=True))
         summary = run_seeds(data, out, args.seeds, args.sigma or (), jobs=args.jobs, scheduler=args.scheduler,
                             arch=args.arch, progress=progress, render=not args.no_render, observed=observed)
     else:
-        from tidem.pipeline import run_and_report
+        from tidem.protocol.pipeline import run_and_report
         summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume,
                                  render=not args.no_render, observed=observed, ensemble=args.ensemble)
     _print_results(summary)
@@ -64,7 +64,7 @@ def _run(args) -> int:
 def _study(args) -> int:
     from pathlib import Path
 
-    from tidem.box_size import box_size_study, sized_case
+    from tidem.protocol.box_size import box_size_study, sized_case
     from tidem.case import case_data, check_normal_stresses
     from tidem.sweep.spec import RunSpec, parse_settings
     data = RunSpec(case_data(args.case), parse_settings(args.set)).resolved_data()
@@ -87,7 +87,7 @@ def _study(args) -> int:
 
 def _observed_for(case, path: str):
     """The observed curves of --observed, checked against the case's box."""
-    from tidem.observed import check_same_box, read_observed
+    from tidem.lab.observed import check_same_box, read_observed
     observed = read_observed(path)
     check_same_box(case, observed)
     return observed
@@ -187,7 +187,7 @@ def _sweep(args) -> int:
     records = run_sweep(specs, out / "runs", jobs=args.jobs, scheduler=args.scheduler, arch=args.arch,
                         progress=progress)
     table = sweep_table(records)
-    from tidem.io_atomic import atomic_write_text
+    from tidem.io.atomic import atomic_write_text
     atomic_write_text(out / "sweep.csv", table.to_csv(index=False))
     print(table.drop(columns=["key"]).to_string(index=False))
     print(f"table in {out}/sweep.csv; runs cached in {out}/runs/")
@@ -251,7 +251,7 @@ def _sample(args) -> int:
     case = load_case(args.case)
     backend.init(args.arch)
     from geometry.sample import cached_sample
-    from tidem.protocol.direct_shear import progress_printer
+    from tidem.protocol.runner import progress_printer
     say = (lambda message: None) if args.quiet else progress_printer()
     sample, folder, built = cached_sample(case, progress=lambda m: say(f"sample: {m}"))
     out = Path(args.out or f"runs/{case.name}/sample")
@@ -387,7 +387,7 @@ def _output_folder(args):
 
 
 def main(argv=None) -> int:
-    from tidem.io_atomic import OutputError, check_writable, remove_orphaned_temporaries
+    from tidem.io.atomic import OutputError, check_writable, remove_orphaned_temporaries
     from tidem.processes import Stopped, stop_signals_raise
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -6,7 +6,7 @@ import pytest
 
 from tidem.engine import Material, Scene, Simulation, walls
 from tidem.engine.clumps import clump_properties
-from tidem.packing import Packing, read_packing, write_packing
+from tidem.io.packing import Packing, read_packing, write_packing
 
 G = 9.81
 ROCK = Material(young=600e6, poisson=0.1, friction_deg=20.0, density=2650.0)

@@ -3,7 +3,7 @@ bitwise; and the memory count covers the contact tables."""
 import numpy as np
 
 from geometry.cloud import random_cloud
-from tidem.bench import bench_scene
+from tidem.engine.bench import bench_scene
 from tidem.engine import Simulation
 from tidem.engine.phases import field_bytes, phase_names, phase_times
 

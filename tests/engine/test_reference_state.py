@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from tests.engine.test_stepping import bed, settle_bond_and_press
-from tidem.bench import bench_scene
+from tidem.engine.bench import bench_scene
 from tidem.engine import Simulation
 
 REFERENCES = sorted((Path(__file__).parent / "data").glob("engine_reference*.npz"))

@@ -5,7 +5,7 @@ already in cell order is stepped in its own order."""
 import numpy as np
 
 from tests.engine.test_stepping import bed, settle_bond_and_press
-from tidem.bench import bench_scene
+from tidem.engine.bench import bench_scene
 from tidem.engine import Simulation
 
 COLUMN = 250  # spheres of the mixed scene's column, added after the three clumps' 12 members

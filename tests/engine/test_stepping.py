@@ -15,9 +15,9 @@ import pytest
 from geometry.cloud import random_cloud
 from tests.engine.test_clumps import asymmetric_clump
 from tidem.engine import Material, Scene, Simulation, backend, walls
-from tidem.bench import bench_scene
+from tidem.engine.bench import bench_scene
 from tidem.engine.stepping import LANES_MAX_CROSSING
-from tidem.packing import Packing
+from tidem.io.packing import Packing
 
 L = 0.12
 

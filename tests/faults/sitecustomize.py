@@ -2,7 +2,7 @@
 every process it starts (a run, a sweep's pool workers). When TIDEM_KILL_AT holds a JSON
 {"name": GLOB, "nth": N, "beside": NAME, "not_beside": NAME, "marker": PATH} ("beside" and
 "not_beside" optional), the process kills itself with SIGKILL at its N-th atomic write
-(tidem/io_atomic.py's os.replace) of a file whose name matches GLOB, counting only writes
+(tidem/io/atomic.py's os.replace) of a file whose name matches GLOB, counting only writes
 made while a file "beside" lies in the same folder and "not_beside" does not, after the
 temporary is written and before it replaces the file. The marker file makes it fire once
 across all processes."""

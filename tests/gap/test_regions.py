@@ -11,7 +11,7 @@ from tidem.gap.regions import (REGION_LAYERS, layer_profile, particle_profile, r
                                region_features)
 from tidem.gap.scatter import REGION_FLOOR, gap_scale
 from tidem.gap.where import gap_table, where_summary
-from tidem.observed import read_observed
+from tidem.lab.observed import read_observed
 
 
 def sheared_snapshots(n=600, up=0.012, low=-0.008, seed=0):

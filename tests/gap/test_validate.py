@@ -184,7 +184,7 @@ def test_a_twin_read_back_from_the_run_cache_states_its_specimens_only_when_aske
     `state` each curve also states the void ratio and height the run's sample reached, which
     the diagnosis then builds the model's samples to."""
     from tidem.gap.twin import tidem_twin, twin_spec
-    from tidem.observed import read_observed
+    from tidem.lab.observed import read_observed
     spec = twin_spec(case_data(None), {}, 1000)
     run = tmp_path / "runs" / spec.key() / "run"
     (run / "sigma_13.9").mkdir(parents=True)

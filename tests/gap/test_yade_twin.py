@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from tidem.gap.twin import make_twin
-from tidem.observed import read_observed
+from tidem.lab.observed import read_observed
 
 from tests.crosscheck.test_yade_direct_shear import TINY as YADE_TINY
 

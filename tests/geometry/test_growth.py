@@ -13,7 +13,7 @@ from geometry.polyhedra import face_planes
 from geometry.sample import build_sample
 from tidem.case import CaseError
 from tidem.case_scene import preparation_materials
-from tidem.packing import Packing
+from tidem.io.packing import Packing
 from tidem.sweep.spec import RunSpec
 
 from tests.geometry.test_sample import TINY_SRM

@@ -1,4 +1,4 @@
-"""The box-size study (tidem/box_size.py) on tiny boxes: each size's box is its count of mean
+"""The box-size study (tidem/protocol/box_size.py) on tiny boxes: each size's box is its count of mean
 diameters, the sphere count grows with the box volume, a size's envelope is its seeds' own
 (with intervals for two seeds, the plain fit for one), and bad sizes, seed counts and rock
 cases are refused before any run."""
@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from tidem.box_size import box_size_study, sized_case
+from tidem.protocol.box_size import box_size_study, sized_case
 from tidem.case import CaseError
-from tidem.mohr_coulomb import mohr_coulomb
+from tidem.protocol.mohr_coulomb import mohr_coulomb
 
 from tests.geometry.test_sample import TINY_SRM
 from tests.sweep.test_executor import TINY

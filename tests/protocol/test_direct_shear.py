@@ -1,4 +1,4 @@
-"""The direct shear protocol (tidem/protocol/direct_shear.py) on a tiny soil sample:
+"""The direct shear protocol (tidem/protocol/direct_shear.py, runner.py) on a tiny soil sample:
 what it claims, checked."""
 import dataclasses
 import json
@@ -14,7 +14,8 @@ from tidem.case import CaseError, load_case, parse_case
 from tidem.engine import checkpoint as checkpoint_io
 from tidem.gap.regions import REGION_LAYERS, region_features, run_profile
 from geometry.sample import build_sample
-from tidem.protocol.direct_shear import DirectShearTest, curve_summary, ensemble_pays, run_case
+from tidem.protocol.direct_shear import DirectShearTest, curve_summary
+from tidem.protocol.runner import CHECKPOINT_VARIABLE, ENSEMBLE_CHECKPOINT, ensemble_pays, run_case
 
 TINY = {
     "name": "tiny",
@@ -231,13 +232,12 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
     runs exactly the steps left, and writes the shear.csv of the runs one after the other byte
     for byte and the same results; its checkpoint is gone once it is done. (Members of
     different time steps with clumps: tests/engine/test_ensemble.py, among the slow tests.)"""
-    import tidem.protocol.direct_shear as direct_shear
     soil = {**TINY["soil"], "cohesion_kpa": 5.0, "rolling": True}
     # 12 kPa consolidates in one chunk of 1,000 steps, 30 kPa in two
     case = parse_case({**TINY, "soil": soil, "test": {**TINY["test"], "normal_stresses_kpa": [12.0, 30.0],
                                                       "shear_strain_end": 0.06, "consolidation_tolerance": 3e-4}})
     alone = run_case(case, tmp_path / "alone", quiet=True, ensemble=False)
-    monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
+    monkeypatch.setenv(CHECKPOINT_VARIABLE, "0")  # a checkpoint at every check
 
     def phases(extra):  # what the running members of a saved ensemble do
         return {next(key for key in member if key != "remaining") for member in extra["members"] if member}
@@ -255,7 +255,7 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
     logs = [pd.read_csv(tmp_path / "alone" / sigma / "shear.csv") for sigma in ("sigma_12", "sigma_30")]
     intervals = [int(log["step"][1] - log["step"][0]) for log in logs]
     assert any(member["remaining"] < interval for member, interval in zip(saved[-1]["members"], intervals))
-    with np.load(out / direct_shear.ENSEMBLE_CHECKPOINT) as state:
+    with np.load(out / ENSEMBLE_CHECKPOINT) as state:
         steps_saved = int(state["clock"][0])
     monkeypatch.setattr(checkpoint_io, "save", SAVE)
     steps_run = steps_asked(monkeypatch)
@@ -269,7 +269,7 @@ def test_normal_stresses_run_as_an_interrupted_and_resumed_ensemble_give_the_sep
         del one["wall_seconds_this_process"], member["wall_seconds_this_process"]
         assert member == one
     assert resumed["envelope"] == alone["envelope"]
-    assert not (out / direct_shear.ENSEMBLE_CHECKPOINT).exists()
+    assert not (out / ENSEMBLE_CHECKPOINT).exists()
 
 
 def test_a_run_stopped_in_its_consolidation_resumes_from_the_consolidations_checkpoint_to_the_same_curve(
@@ -278,10 +278,9 @@ def test_a_run_stopped_in_its_consolidation_resumes_from_the_consolidations_chec
     after each check that does not end it; a run stopped (as by Ctrl-C) right after the first
     resumes with --resume from it, not from the start, and writes the uninterrupted run's
     consolidation.json and shear.csv byte for byte and its result; no checkpoint is left."""
-    import tidem.protocol.direct_shear as direct_shear
     case = parse_case({**TINY, "test": {**TINY["test"], "shear_strain_end": 0.02, "unbalanced_force_max": 0.01}})
     whole = run_case(case, tmp_path / "whole", quiet=True, ensemble=False)  # consolidated in 2 chunks
-    monkeypatch.setattr(direct_shear, "CHECKPOINT_EVERY_S", 0.0)
+    monkeypatch.setenv(CHECKPOINT_VARIABLE, "0")  # a checkpoint at every check
     saved = stop_after_a_checkpoint(monkeypatch)
     out = tmp_path / "stopped"
     with pytest.raises(KeyboardInterrupt):
@@ -341,3 +340,10 @@ def test_a_normal_stress_that_goes_unstable_is_named_and_what_was_written_stays(
     logged = pd.read_csv(log)
     assert len(logged) >= 3 and np.isfinite(logged.to_numpy(dtype=float)).all()
     assert not (out / "sigma_30" / "result.json").exists() and not (out / "summary.json").exists()
+
+
+def test_a_bad_checkpoint_interval_is_named_before_anything_is_written(tmp_path, monkeypatch):
+    monkeypatch.setenv(CHECKPOINT_VARIABLE, "soon")
+    with pytest.raises(ValueError, match="TIDEM_CHECKPOINT_EVERY_S = 'soon': a number of seconds from 0 up"):
+        run_case(parse_case(TINY), tmp_path / "out", quiet=True)
+    assert not (tmp_path / "out").exists()

@@ -12,8 +12,8 @@ from geometry.packing_file import OVERLAP_MAX, hull_blocks
 from geometry.sample import cached_sample
 from tidem.case import CaseError, load_case, parse_case
 from tidem.cli import main
-from tidem.packing import Packing, write_packing
-from tidem.protocol.direct_shear import run_case
+from tidem.io.packing import Packing, write_packing
+from tidem.protocol.runner import run_case
 
 from tests.test_cli import TINY_CASE
 

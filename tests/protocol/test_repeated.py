@@ -1,4 +1,4 @@
-"""Repeated specimens (tidem/repeated.py, `run --seeds N`) and measured curves in a run's
+"""Repeated specimens (tidem/protocol/repeated.py, `run --seeds N`) and measured curves in a run's
 report (`run --observed`): each seed's run is the plain run of that seed, bitwise; the
 statistics are the sample mean and standard deviation; the envelope's interval is Student's
 t over the seeds' envelopes; a run compared with curves it made itself differs by exactly
@@ -11,10 +11,10 @@ import pytest
 from scipy import stats
 
 from tidem.case import CaseError, parse_case
-from tidem.observed import observed_from_run, read_observed
-from tidem.pipeline import report_stages
-from tidem.protocol.direct_shear import run_case
-from tidem.repeated import run_seeds, seed_specs, seeds_envelope
+from tidem.lab.observed import observed_from_run, read_observed
+from tidem.protocol.pipeline import report_stages
+from tidem.protocol.runner import run_case
+from tidem.protocol.repeated import run_seeds, seed_specs, seeds_envelope
 from tidem.report.seeds import seeds_report
 
 TINY = {
@@ -101,5 +101,5 @@ def test_bad_seed_counts_and_a_given_packing_are_refused(tmp_path):
     with pytest.raises(ValueError, match="has no other seeds"):
         seed_specs({**TINY, "sample": {"file": str(packing)}}, 2)
     with pytest.raises(CaseError, match="observed normal stresses"):
-        from tidem.observed import Observed, compared_to_observed
+        from tidem.lab.observed import Observed, compared_to_observed
         compared_to_observed([{10.0: None}], Observed({99.0: None}, 0.1, 0.1))

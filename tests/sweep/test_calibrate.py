@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from tidem.case import CaseError
-from tidem.observed import observed_from_run, read_observed
+from tidem.lab.observed import observed_from_run, read_observed
 from tidem.sweep.calibrate import calibrate, curve_residuals, parse_bounds
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec

@@ -132,17 +132,17 @@ def test_a_run_cut_short_is_resumed_from_its_folder_and_another_cases_folder_is_
     """run_spec resumes (run_case's resume: finished stresses kept, checkpoints continued,
     tests/protocol/test_direct_shear.py) exactly where the run folder holds a run of the
     spec's own case: not in an empty folder, nor in one another case was run in."""
-    import tidem.protocol.direct_shear as direct_shear
+    import tidem.protocol.runner as runner
     from tidem.sweep.executor import run_spec
     asked = []
 
     def recorded_run_case(case, out, sigmas, quiet, resume, ensemble):
         asked.append(resume)
         (out / "case.json").parent.mkdir(parents=True, exist_ok=True)
-        (out / "case.json").write_text(json.dumps(direct_shear._settings(case)))
+        (out / "case.json").write_text(json.dumps(runner._settings(case)))
         return {"tests": [], "envelope": None}
 
-    monkeypatch.setattr(direct_shear, "run_case", recorded_run_case)
+    monkeypatch.setattr(runner, "run_case", recorded_run_case)
     spec, other = grid(TINY, ["soil.friction_deg=10,30"])
     run_spec(spec, str(tmp_path / "a"))  # an empty folder
     run_spec(spec, str(tmp_path / "a"))  # the folder its own run left

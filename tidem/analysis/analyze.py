@@ -34,7 +34,7 @@ from tidem.analysis.particles import box_shifts, mean_soil_diameter, particles_o
 from tidem.analysis.rotation import middle_section, particle_rotations, rotation_profile, rotation_zone
 from tidem.analysis.shear_surface import roughness, shear_surface
 from tidem.analysis.voronoi import StepDomain, cell_volumes, particle_volumes, volumetric_strain
-from tidem.io_atomic import atomic_write_text
+from tidem.io.atomic import atomic_write_text
 
 
 def analyze_test(run_dir: Path) -> dict:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tidem.io_atomic import atomic_path
+from tidem.io.atomic import atomic_path
 
 
 def capture(sim, block_volumes: np.ndarray, extra: dict) -> dict[str, np.ndarray]:

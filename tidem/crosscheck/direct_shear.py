@@ -29,11 +29,11 @@ import pandas as pd
 from geometry.sample import cached_sample
 from tidem.case import Case
 from tidem.case_scene import rock_material, soil_material, wall_material
-from tidem.io_atomic import atomic_write_text
+from tidem.io.atomic import atomic_write_text
 from tidem.processes import die_with_parent
-from tidem.packing import Packing, write_packing
-from tidem.mohr_coulomb import mohr_coulomb
-from tidem.stamp import measured
+from tidem.io.packing import Packing, write_packing
+from tidem.protocol.mohr_coulomb import mohr_coulomb
+from tidem.io.stamp import measured
 from tidem.protocol.direct_shear import LOWER, UPPER, DirectShearTest, curve_summary
 
 YADE_SCRIPT = Path(__file__).with_name("yade_direct_shear.py")

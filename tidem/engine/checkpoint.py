@@ -17,7 +17,7 @@ import taichi as ti
 
 from tidem.engine import field_copy
 from tidem.engine.fields import state_fields
-from tidem.io_atomic import atomic_path
+from tidem.io.atomic import atomic_path
 
 
 def _leaves(sim) -> dict:

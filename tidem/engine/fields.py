@@ -1,7 +1,7 @@
 """The simulation's Taichi fields: declared once from the scene, with their initial values.
 
 The spheres are kept in the order of Scene.sphere_order: by default sorted by grid cell
-(tidem.packing.cell_order, clumps kept whole), so that contact partners lie near each other
+(tidem.io.packing.cell_order, clumps kept whole), so that contact partners lie near each other
 in memory and the CPU lanes share few contacts, whatever order the scene lists them in; the
 read-back (tidem/engine/readback.py) returns them in the scene's order.
 
@@ -24,7 +24,7 @@ from tidem.engine.forces import SUM_CHUNK
 from tidem.engine.history import HistoryTable
 from tidem.engine.scene import Scene
 from tidem.engine.types import real, vec3
-from tidem.packing import cell_order
+from tidem.io.packing import cell_order
 
 STATE_FIELDS = (
     # spheres (position_at_rebuild: where the rebuild test measures the moves from)

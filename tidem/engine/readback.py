@@ -134,7 +134,7 @@ class StateReadback:
 
     def packing(self):
         """The current spheres as a Packing (clump ids in the fifth column)."""
-        from tidem.packing import Packing
+        from tidem.io.packing import Packing
         return Packing(self.positions(), self.radii(), self.clump_ids())
 
     def unbalanced_force(self) -> float:

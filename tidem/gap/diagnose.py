@@ -28,7 +28,7 @@
 Before all of it, optionally, nuisance parameters (tidem/gap/nuisance.py) are fitted on the
 calibration normal stresses and every model run uses them; where the observed index states a
 specimen's void ratio (or dry density) and height, every model run of that normal stress
-builds its sample to them (tidem/specimen.py), and `specimens` sets the stated state beside
+builds its sample to them (tidem/lab/specimen.py), and `specimens` sets the stated state beside
 the one the model's samples reached.
 
 Verdict: "no significant gap" when the calibration gap index is below the significance
@@ -70,9 +70,9 @@ from tidem.gap.probes import probe_signature, probe_truth_fits, probes_for
 from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import feature_change, fit_pair, fit_strength, signature_of
-from tidem.io_atomic import atomic_write_text
-from tidem.observed import check_same_box, read_observed
-from tidem.specimen import reachable_specimens, specimen_overrides, state_rows
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.observed import check_same_box, read_observed
+from tidem.lab.specimen import reachable_specimens, specimen_overrides, state_rows
 from tidem.sweep.spec import RunSpec
 
 SEEDS = 5

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from tidem.gap.regions import QUANTITIES, region_features
-from tidem.mohr_coulomb import mohr_coulomb
+from tidem.protocol.mohr_coulomb import mohr_coulomb
 
 SMOOTHING_STRAIN = 0.01                       # running-mean width (strain)
 WINDOWS = ((0.0, 0.02), (0.02, 0.06), (0.06, 0.12), (0.12, 0.2), (0.2, 0.25))  # strain windows

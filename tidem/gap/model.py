@@ -10,7 +10,7 @@ import pandas as pd
 
 from tidem.gap.features import features_of
 from tidem.gap.regions import layer_profile, run_profile
-from tidem.specimen import read_curve, sweep_curves
+from tidem.lab.specimen import read_curve, sweep_curves
 from tidem.sweep.spec import RunSpec
 
 # diagnosis runs need curves only: no particle snapshots; or, when profiles are observed,
@@ -27,7 +27,7 @@ def output_overrides(fields: bool) -> dict:
 class ModelRuns:
     """Runs of `case_data` (+ `base_overrides`) at `sigmas` (kPa), cached under `cache`, each
     observed specimen's sample built to its stated state (`specimens`, the overrides of
-    tidem/specimen.py); with `fields`, each curve carries its run's end-of-shear profile
+    tidem/lab/specimen.py); with `fields`, each curve carries its run's end-of-shear profile
     (frame.attrs["profile"]); every curve carries its sample's report (attrs["sample"])."""
 
     def __init__(self, case_data: dict, sigmas: list[float], cache: Path, jobs: int | None = None,

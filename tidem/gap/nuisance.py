@@ -20,7 +20,7 @@ import json
 from pathlib import Path
 
 from tidem.case import RANGES, Case, CaseError
-from tidem.observed import Observed
+from tidem.lab.observed import Observed
 from tidem.sweep.calibrate import Calibration, parse_bounds
 
 EVALUATIONS = 3

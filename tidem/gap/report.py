@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from tidem.gap.power import POWER, nameable_text, power_text  # noqa: E402
-from tidem.io_atomic import atomic_write_text  # noqa: E402
+from tidem.io.atomic import atomic_write_text  # noqa: E402
 from tidem.report.html import html_table, inline_image, specimen_section  # noqa: E402
 from tidem.report.plots import save_figure  # noqa: E402
 

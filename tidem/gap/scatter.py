@@ -30,7 +30,7 @@ import pandas as pd
 
 from tidem.gap.features import features_of, is_region, split_key
 from tidem.gap.where import gap_index
-from tidem.observed import with_noise
+from tidem.lab.observed import with_noise
 
 FLOOR = 0.01
 REGION_FLOOR = 0.01  # of a displacement ratio (-) or a rotation (rad)

@@ -18,8 +18,8 @@ import json
 from pathlib import Path
 
 from tidem.gap.model import output_overrides
-from tidem.io_atomic import atomic_write_text
-from tidem.observed import observed_from_run
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.observed import observed_from_run
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 

@@ -35,8 +35,8 @@ from tidem.gap.effects import effects_for
 from tidem.gap.nuisance import EVALUATIONS
 from tidem.gap.probes import unregistered_twins
 from tidem.gap.twin import ENGINES, NOISE, TWIN_SEED, make_yade_twin, tidem_twin, twin_spec
-from tidem.io_atomic import atomic_write_text
-from tidem.stamp import measured
+from tidem.io.atomic import atomic_write_text
+from tidem.io.stamp import measured
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
@@ -133,7 +133,7 @@ def validate(case_data: dict, out: str | Path, effect_names: list[str] | None = 
     (power_twins; "power_check" in the report, outside the confusion matrix); `probes`: the
     diagnoses simulate the unregistered changes they tell a named effect from
     (tidem/gap/diagnose.py); `state`: each twin states its specimens' void ratio and height,
-    which the diagnosis builds the model's samples to (tidem/specimen.py: no twin then shares
+    which the diagnosis builds the model's samples to (tidem/lab/specimen.py: no twin then shares
     the model's runs with another); `only`: the twins to make and diagnose, by the first word
     of their label (an effect's name, "none", "softer_grains", ...), each with the hidden
     strength, noise and folder it has in the whole validation, so that the whole one run later

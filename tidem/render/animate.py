@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tidem.analysis import snapshot as snapshot_io
-from tidem.io_atomic import atomic_path
+from tidem.io.atomic import atomic_path
 from tidem.render.views import camera_for, colouring, figure_pixels, render
 
 

@@ -18,7 +18,7 @@ KEPT = ("plots/shear_curves.png", "plots/envelope.png", "renders/{s}kPa_3d_mater
 def make_gallery(out: Path = Path("renders"), runs: Path = Path("runs"), cases=QUICK_CASES,
                  quiet: bool = False) -> list[Path]:
     """Run (or reuse a finished run of) each case, copy its gallery pictures into out/<case name>/; returns them."""
-    from tidem.pipeline import report_stages, run_and_report
+    from tidem.protocol.pipeline import report_stages, run_and_report
     copied = []
     for case_file in cases:
         case = load_case(case_file)

@@ -129,7 +129,7 @@ def figure_pixels(fig: plt.Figure) -> np.ndarray:
 
 def save(fig: plt.Figure, path: Path) -> Path:
     """Write the figure as a PNG atomically and close it."""
-    from tidem.io_atomic import atomic_path
+    from tidem.io.atomic import atomic_path
     with atomic_path(path, suffix=".tmp.png") as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)

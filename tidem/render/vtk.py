@@ -13,7 +13,7 @@ import meshio
 import numpy as np
 
 from tidem.analysis import snapshot as snapshot_io
-from tidem.io_atomic import atomic_path, atomic_write_text
+from tidem.io.atomic import atomic_path, atomic_write_text
 from tidem.render.views import _box_corners
 
 

@@ -9,7 +9,7 @@ import html
 import json
 from pathlib import Path
 
-from tidem.io_atomic import atomic_write_text
+from tidem.io.atomic import atomic_write_text
 
 MIME = {".png": "image/png", ".gif": "image/gif"}
 
@@ -129,7 +129,7 @@ STATE_TOLERANCE = {"void_ratio": 0.02, "height": 0.01}  # absolute; relative (1 
 
 
 def specimen_section(rows: list[dict]) -> list[str]:
-    """The observed specimens' stated state (tidem/specimen.py) beside the model's samples:
+    """The observed specimens' stated state (tidem/lab/specimen.py) beside the model's samples:
     the void ratio they were built to and reached (mean and range over the seeds) and their
     height; a sentence names the stresses where the two differ by more than STATE_TOLERANCE."""
     def text(value, form):

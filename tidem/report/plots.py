@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from tidem.io_atomic import atomic_path  # noqa: E402
+from tidem.io.atomic import atomic_path  # noqa: E402
 
 
 def save_figure(fig, path: Path):
@@ -137,7 +137,7 @@ def shear_surface_map(test_dir: Path, out: Path) -> plt.Figure:
 
 def all_plots(run_dir: Path, out_dir: Path | None = None, observed=None) -> list[Path]:
     """Every figure of a run into out_dir (default RUN_DIR/plots), observed curves
-    (tidem.observed.Observed) overlaid on the shear curves when given; per-stress figures get
+    (tidem.lab.observed.Observed) overlaid on the shear curves when given; per-stress figures get
     the stress in their name. Returns the paths written."""
     run_dir = Path(run_dir)
     out_dir = Path(out_dir or run_dir / "plots")

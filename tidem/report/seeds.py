@@ -1,4 +1,4 @@
-"""The figures and report of a repeated-specimens run (`tidem run --seeds N`, tidem/repeated.py):
+"""The figures and report of a repeated-specimens run (`tidem run --seeds N`, tidem/protocol/repeated.py):
 the curves as a band (the mean over the seeds +- one sample standard deviation, on a common
 strain grid), the envelope with every seed's peaks and the 95 % band of the seeds' envelopes,
 and OUT/report.html with the statistics, then the first seed's own report sections."""
@@ -17,11 +17,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from tidem.io_atomic import atomic_write_text  # noqa: E402
-from tidem.observed import compared_to_observed, run_curves  # noqa: E402
+from tidem.io.atomic import atomic_write_text  # noqa: E402
+from tidem.lab.observed import compared_to_observed, run_curves  # noqa: E402
 from tidem.report.html import (RESULT_COLUMNS, case_section, html_table, inline_image, observed_section,  # noqa: E402
                                page, specimen_section)
-from tidem.specimen import runs_state  # noqa: E402
+from tidem.lab.specimen import runs_state  # noqa: E402
 from tidem.report.plots import save_figure  # noqa: E402
 
 GRID_POINTS = 200

@@ -1,7 +1,7 @@
 """Calibration of micro-parameters against measured shear curves (the paper's manual
 fit of friction, cohesion and the soil-rock interface, done by an optimizer).
 
-Observed data: an index of measured curves (tidem/observed.py).
+Observed data: an index of measured curves (tidem/lab/observed.py).
 
 Loss (stated): for each calibration normal stress, the model's shear stress at the
 observed strains minus the observed, divided by the observed peak, and (when
@@ -26,9 +26,9 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from tidem.case import CaseError
-from tidem.io_atomic import atomic_write_text
-from tidem.observed import Observed, check_same_box, read_observed
-from tidem.specimen import reachable_specimens, specimen_overrides, sweep_curves
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.observed import Observed, check_same_box, read_observed
+from tidem.lab.specimen import reachable_specimens, specimen_overrides, sweep_curves
 from tidem.sweep.spec import RunSpec
 
 
@@ -106,7 +106,7 @@ class Calibration:
 
     def curves(self, points: list[np.ndarray], sigmas) -> list[dict]:
         """The model's curves {sigma_kpa: frame} at each point (runs in parallel, cached), each
-        observed specimen's sample built to its stated state (tidem/specimen.py)."""
+        observed specimen's sample built to its stated state (tidem/lab/specimen.py)."""
         curves, new = sweep_curves(self.case_data, [(self.values(u), tuple(sigmas)) for u in points], self.specimens,
                                    self.cache, self.jobs, self.scheduler, self.progress, what="calibration run")
         self.runs += new

@@ -27,7 +27,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-from tidem.io_atomic import atomic_write_text, remove_orphaned_temporaries
+from tidem.io.atomic import atomic_write_text, remove_orphaned_temporaries
 from tidem.processes import die_with_parent, end_workers
 from tidem.sweep.spec import RunSpec
 
@@ -45,10 +45,10 @@ def run_spec(spec: RunSpec, run_dir: str, arch: str = "cpu", threads: int | None
     wall seconds).
     ensemble: its normal stresses as one ensemble (tidem/engine/ensemble.py: the same curves,
     bitwise); None: always on a GPU, which it fills better, and on the CPU where run_case's
-    rule says it pays (tidem.protocol.direct_shear.ensemble_pays)."""
+    rule says it pays (tidem.protocol.runner.ensemble_pays)."""
     from tidem.engine import backend
     backend.init(arch, threads=threads)
-    from tidem.protocol.direct_shear import holds_run_of, run_case
+    from tidem.protocol.runner import holds_run_of, run_case
     if ensemble is None and backend.current() != "cpu":
         ensemble = True
     started = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Atomic outputs (tidem/io_atomic.py): a failed write leaves the file as it was and names
+"""Atomic outputs (tidem/io/atomic.py): a failed write leaves the file as it was and names
 it; a killed writer's temporary is removed, a live one's never."""
 import errno
 import os
@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from tidem.io_atomic import OutputError, atomic_path, atomic_write_text, check_writable, remove_orphaned_temporaries
+from tidem.io.atomic import OutputError, atomic_path, atomic_write_text, check_writable, remove_orphaned_temporaries
 
 
 def test_a_write_that_fails_for_space_names_the_file_and_leaves_it_as_it_was(tmp_path):

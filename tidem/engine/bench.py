@@ -15,7 +15,7 @@ import taichi as ti
 
 from tidem.engine import Material, SHEAR_BOX, Scene, Simulation, backend, walls
 from tidem.engine.phases import field_bytes, phase_times
-from tidem.packing import read_packing
+from tidem.io.packing import read_packing
 
 BENCH_SOIL = Material(name="soil", young=40e6, poisson=0.05, friction_deg=18.0, density=2350.0)
 

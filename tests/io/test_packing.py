@@ -1,8 +1,8 @@
-"""Packing text files (tidem/packing.py): YADE's x y z r [clump] format."""
+"""Packing text files (tidem/io/packing.py): YADE's x y z r [clump] format."""
 import numpy as np
 import pytest
 
-from tidem.packing import Packing, cell_order, read_packing, write_packing
+from tidem.io.packing import Packing, cell_order, read_packing, write_packing
 
 
 def test_round_trip_keeps_every_digit_and_the_clump_column(tmp_path):

@@ -11,14 +11,14 @@ from tidem.case import Case
 def run_and_report(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
                    render: bool = True, observed=None, ensemble: bool | None = None) -> dict:
     """run_case, then report_stages; returns the final summary."""
-    from tidem.protocol.direct_shear import run_case
+    from tidem.protocol.runner import run_case
     run_case(case, out, normal_stresses_kpa, quiet=quiet, resume=resume, ensemble=ensemble)
     return report_stages(out, render=render, observed=observed)
 
 
 def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
     """On a finished run: the analyses (when it has snapshots), with
-    observed curves (tidem.observed.Observed) the comparison in summary.json's "observed",
+    observed curves (tidem.lab.observed.Observed) the comparison in summary.json's "observed",
     the figures and (render) the renders and the report; returns the updated summary.
     A stage that cannot run is named with its reason in summary.json's "skipped" (the
     report shows it); the report is written whenever `render` asks for it, with what the run has."""
@@ -26,10 +26,10 @@ def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
 
     from tidem.analysis import snapshot as snapshot_io
     from tidem.analysis.analyze import analyze_run
-    from tidem.io_atomic import atomic_write_text
-    from tidem.observed import compared_to_observed, run_curves
+    from tidem.io.atomic import atomic_write_text
+    from tidem.lab.observed import compared_to_observed, run_curves
     from tidem.report.plots import all_plots
-    from tidem.specimen import runs_state
+    from tidem.lab.specimen import runs_state
     run_dir = Path(run_dir)
     summary_file = run_dir / "summary.json"
     snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))

@@ -2,7 +2,7 @@
 the box, measured in mean soil diameters d = radius_min + radius_max (m).
 
 The case in cubic boxes of each size (length = width = height = n d, the shear plane at half
-height), each size on its own packing seeds (tidem/repeated.py, from the case's seed on), all
+height), each size on its own packing seeds (tidem/protocol/repeated.py, from the case's seed on), all
 runs in one batch of the sweep executor (largest box first, so that the longest run starts at
 once). Per size: the box (m), the spheres and the void ratio reached (means over the seeds),
 the envelope's c (Pa) and phi (deg) with their 95 % intervals over the seeds (one seed: the
@@ -21,9 +21,10 @@ import numpy as np
 import pandas as pd
 
 from tidem.case import CaseError
-from tidem.io_atomic import atomic_write_text
-from tidem.repeated import mean_std, seed_folders, seed_specs, seeds_of_runs
-from tidem.stamp import measured
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.repeats import mean_std
+from tidem.protocol.repeated import seed_folders, seed_specs, seeds_of_runs
+from tidem.io.stamp import measured
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 

@@ -1,8 +1,8 @@
-"""The Mohr-Coulomb fit (tidem/mohr_coulomb.py): exact on a line, least squares off it."""
+"""The Mohr-Coulomb fit (tidem/protocol/mohr_coulomb.py): exact on a line, least squares off it."""
 import numpy as np
 import pytest
 
-from tidem.mohr_coulomb import mohr_coulomb
+from tidem.protocol.mohr_coulomb import mohr_coulomb
 
 
 def test_mohr_coulomb_fit_recovers_a_line():

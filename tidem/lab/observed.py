@@ -10,7 +10,7 @@ size:
     sigma_kpa = 13.9
     file = "obs_13.9.csv"   # relative to the TOML file
     profile = "profile_13.9.csv"   # optional: the end-of-shear height profile (tidem/gap/regions.py)
-    void_ratio = 0.78       # optional: the specimen's state (tidem/specimen.py): its void ratio
+    void_ratio = 0.78       # optional: the specimen's state (tidem/lab/specimen.py): its void ratio
     height = 0.2            # (voids / all solids) or dry_density (kg/m3), and its height (m)
 
 A curve's profile is read into its frame's ``attrs["profile"]``; the gap diagnosis uses it,
@@ -29,6 +29,8 @@ import numpy as np
 import pandas as pd
 
 from tidem.case import CaseError
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.repeats import mean_std
 from tidem.gap.regions import layer_profile, read_profile, run_profile
 
 if sys.version_info >= (3, 11):
@@ -115,15 +117,15 @@ def observed_from_run(run_dir: str | Path, index: str | Path, noise: float = 0.0
         frame = with_noise(pd.read_csv(folder / "shear.csv")[["shear_strain", "shear_stress", "normal_disp"]],
                            noise, rng)
         name = f"observed_{folder.name}.csv"
-        frame.to_csv(index.parent / name, index=False)
+        atomic_write_text(index.parent / name, frame.to_csv(index=False))
         lines += ["[[curve]]", f"sigma_kpa = {folder.name.removeprefix('sigma_')}", f'file = "{name}"']
         if sample_report is not None:
             lines += [f"void_ratio = {sample_report['void_ratio']!r}", f"height = {sample_report['sample_height']!r}"]
         profile = run_profile(folder)
         if profile is not None:
-            layer_profile(profile).to_csv(index.parent / f"profile_{folder.name}.csv", index=False)
+            atomic_write_text(index.parent / f"profile_{folder.name}.csv", layer_profile(profile).to_csv(index=False))
             lines.append(f'profile = "profile_{folder.name}.csv"')
-    index.write_text("\n".join(lines) + "\n")
+    atomic_write_text(index, "\n".join(lines) + "\n")
     return index
 
 
@@ -149,7 +151,6 @@ def compared_to_observed(model_runs: list[dict[float, pd.DataFrame]], observed: 
     model's mean over its runs (one per seed), their sample standard deviation (None for one
     run), the observed value, model - observed, and z = (model - observed) / that deviation."""
     from tidem.gap.features import features_of, split_key
-    from tidem.repeated import mean_std
     common = sorted(set(observed.curves).intersection(*model_runs))
     if not common:
         raise CaseError(f"the observed normal stresses {sorted(observed.curves)} kPa include none the model ran "

@@ -24,9 +24,10 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from tidem.io_atomic import atomic_write_text
-from tidem.mohr_coulomb import mohr_coulomb
-from tidem.stamp import measured
+from tidem.io.atomic import atomic_write_text
+from tidem.lab.repeats import mean_std
+from tidem.protocol.mohr_coulomb import mohr_coulomb
+from tidem.io.stamp import measured
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 
@@ -74,7 +75,7 @@ def seeds_of_runs(specs: list[RunSpec], records: list[dict], out: Path, render: 
     seed_folders(specs, out): each seed's analyses and figures, the seeds' summary and table,
     and for two or more seeds their report; returns the summary (for one seed: its envelope
     without intervals)."""
-    from tidem.pipeline import report_stages
+    from tidem.protocol.pipeline import report_stages
     from tidem.report.seeds import seeds_report
     out = Path(out)
     folders = seed_folders(specs, out)
@@ -89,19 +90,10 @@ def seeds_of_runs(specs: list[RunSpec], records: list[dict], out: Path, render: 
         runs.append({"seed": spec.case().test.seed, "run_dir": folder.name, "summary": summary})
     summary = seeds_summary(runs)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
-    seeds_table(summary).to_csv(out / "seeds.csv", index=False)
+    atomic_write_text(out / "seeds.csv", seeds_table(summary).to_csv(index=False))
     if len(runs) > 1:  # one seed's report is its run directory's own
         seeds_report(out, observed)
     return json.loads((out / "summary.json").read_text())
-
-
-def mean_std(values) -> dict:
-    """Mean, sample standard deviation (None below 2 values) and count of the finite values."""
-    finite = np.array([v for v in values if v is not None and math.isfinite(v)], float)
-    if not len(finite):
-        return {"mean": None, "std": None, "n": 0}
-    return {"mean": float(finite.mean()), "std": float(finite.std(ddof=1)) if len(finite) > 1 else None,
-            "n": len(finite)}
 
 
 def seeds_summary(runs: list[dict]) -> dict:

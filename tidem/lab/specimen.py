@@ -1,4 +1,4 @@
-"""The observed specimens' states (tidem/observed.py: each curve's stated void ratio or dry
+"""The observed specimens' states (tidem/lab/observed.py: each curve's stated void ratio or dry
 density and height) as the case overrides that build the model's sample to them, and a
 sweep's runs grouped by specimen: the normal stresses whose specimens share a state share
 one sample, each other state gets its own.
@@ -35,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 from tidem.case import RANGES, Case, CaseError
-from tidem.observed import Observed
+from tidem.lab.observed import Observed
 from tidem.sweep.executor import run_sweep
 from tidem.sweep.spec import RunSpec
 

@@ -1,4 +1,4 @@
-"""The observed specimens' state (tidem/observed.py, tidem/specimen.py): read from the index
+"""The observed specimens' state (tidem/lab/observed.py, tidem/lab/specimen.py): read from the index
 and checked, converted to the case's void ratio (analytic, with and without rock), the runs
 grouped by state, a stated state denser than the preparation's densest reached by lowering
 its friction, and a twin's stated state built by the model's runs on a tiny sample."""
@@ -9,8 +9,8 @@ import pytest
 from tidem.case import CaseError
 from tidem.gap.model import ModelRuns
 from tidem.gap.twin import make_twin
-from tidem.observed import Observed, read_observed
-from tidem.specimen import (PREPARATION_AIM, case_void_ratio, reachable_specimens, specimen_overrides,
+from tidem.lab.observed import Observed, read_observed
+from tidem.lab.specimen import (PREPARATION_AIM, case_void_ratio, reachable_specimens, specimen_overrides,
                             specimen_specs, state_rows)
 from tidem.sweep.spec import RunSpec
 
@@ -92,7 +92,7 @@ def test_a_looser_twins_stated_state_is_what_the_models_sample_reaches(tmp_path)
 def _stand_in_builds(monkeypatch, law) -> list:
     """Sample builds replaced by `law(target, friction) -> void ratio reached`, aimed within
     0.005; returns the list of the frictions built, in order."""
-    import tidem.specimen as specimen
+    import tidem.lab.specimen as specimen
     builds = []
 
     def reached(case_data, state, friction_deg):

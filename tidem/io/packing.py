@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tidem.io_atomic import atomic_path
+from tidem.io.atomic import atomic_path
 
 
 @dataclass

@@ -1,0 +1,1 @@
+"""Files: atomic writes, sphere packing text files, the stamp a result file carries."""

@@ -1,0 +1,1 @@
+"""Laboratory data: observed curves, the specimens' stated states, the scatter of repeats."""
