@@ -5,8 +5,12 @@ any simulation.
 Checks, each a CaseError naming ``[sample] file`` and the allowed range:
 - the file reads and holds spheres;
 - every sphere lies in the box (x in [0, length], y in [0, width], z >= 0, centres at most
-  the box height; the top may stand above it by a radius, as a generated sample does),
-  within a tolerance of TOLERANCE x the smallest radius;
+  the box height; the top may stand above it by a radius, as a generated sample does). A
+  packing settled under load presses into its walls as into its neighbours: a sphere may reach
+  past a wall by up to WALL_PRESS_MAX x its own radius (the overlap its contacts are allowed).
+  Such spheres are kept where they are (a wall pushes back as a contact does: its stiffness
+  is about twice a soil contact's, the walls being far stiffer than the grains), and the
+  sample's report says how many and by how much (``compaction.wall_press``);
 - free spheres' radii lie in [soil] radius_min..radius_max and clump members' in [rock]
   radius_min..radius_max (the shear box's margins and time step are set from them);
 - no two spheres of different bodies overlap by more than OVERLAP_MAX x the smaller radius.
@@ -30,8 +34,8 @@ from scipy.spatial import cKDTree
 from tidem.case import Case, CaseError
 from tidem.io.packing import Packing, read_packing
 
-TOLERANCE = 0.01  # of the smallest radius: how far a sphere may reach past a wall
 OVERLAP_MAX = 0.05  # of the smaller radius: the largest overlap between two bodies' spheres
+WALL_PRESS_MAX = OVERLAP_MAX  # of a sphere's radius: how far it may reach past a wall
 HULL_SUBDIVISIONS = 3  # icosphere of 642 vertices per member sphere
 
 
@@ -53,8 +57,9 @@ def file_digest(case: Case) -> str:
     return digest.hexdigest()
 
 
-def checked_packing(case: Case) -> Packing:
-    """The case's packing file read, translated if asked and checked (module docstring)."""
+def checked_packing(case: Case) -> tuple[Packing, dict]:
+    """The case's packing file read, translated if asked and checked (module docstring), and how
+    it presses into the walls: {"spheres" past a wall, "largest" reach over the sphere's radius}."""
     path = packing_path(case)
     where = f"[sample] file = {str(path)!r}"
     try:
@@ -68,9 +73,9 @@ def checked_packing(case: Case) -> Packing:
     if case.sample.translate:
         packing = Packing(packing.centers - packing.bounds()[0], packing.radii, packing.clumps)
     _check_radii(case, packing, where)
-    _check_in_box(case, packing, where)
+    pressed = _fitted_in_box(case, packing, where)
     _check_overlaps(packing, where)
-    return packing
+    return packing, pressed
 
 
 def _check_radii(case: Case, packing: Packing, where: str) -> None:
@@ -85,19 +90,25 @@ def _check_radii(case: Case, packing: Packing, where: str) -> None:
                             f"cover the file's radii")
 
 
-def _check_in_box(case: Case, packing: Packing, where: str) -> None:
+def _fitted_in_box(case: Case, packing: Packing, where: str) -> dict:
+    """How the packing presses into the walls: {"spheres" that reach past one, "largest" reach
+    over the sphere's radius}; CaseError for a sphere past a wall by more than WALL_PRESS_MAX x
+    its radius."""
     box, c, r = case.box, packing.centers, packing.radii
-    tol = TOLERANCE * float(r.min())
-    low, high = c - r[:, None], c + r[:, None]
-    outside = ((low[:, 0] < -tol) | (high[:, 0] > box.length + tol) | (low[:, 1] < -tol)
-               | (high[:, 1] > box.width + tol) | (low[:, 2] < -tol) | (c[:, 2] > box.height + tol))
+    past = np.stack([r - c[:, 0], c[:, 0] + r - box.length, r - c[:, 1], c[:, 1] + r - box.width, r - c[:, 2],
+                     c[:, 2] - box.height], axis=1).max(axis=1)  # the top is open: centres up to the height
+    reach = np.maximum(past, 0.0) / r
+    outside = reach > WALL_PRESS_MAX
     if np.any(outside):
         lo, hi = packing.bounds()
+        hint = ("it is larger than the box, moved to its corner" if case.sample.translate else
+                "set [sample] translate = true to move the packing's lower corner to the box's")
         raise CaseError(
-            f"{where}: {int(outside.sum())} of {len(r)} spheres do not fit the box: the packing spans "
+            f"{where}: {int(outside.sum())} of {len(r)} spheres do not fit the box (they reach past a wall by up to "
+            f"{reach.max():.3g} of their radius, more than {WALL_PRESS_MAX:g}): the packing spans "
             f"x [{lo[0]:.4g}, {hi[0]:.4g}], y [{lo[1]:.4g}, {hi[1]:.4g}], z [{lo[2]:.4g}, {hi[2]:.4g}] m, the box "
-            f"x [0, {box.length:g}], y [0, {box.width:g}], z from 0 with centres up to {box.height:g} m "
-            f"(set [sample] translate = true to move the packing's lower corner to the box's)")
+            f"x [0, {box.length:g}], y [0, {box.width:g}], z from 0 with centres up to {box.height:g} m ({hint})")
+    return {"spheres": int((reach > 0).sum()), "largest": float(reach.max()) if len(r) else 0.0}
 
 
 def _check_overlaps(packing: Packing, where: str) -> None:

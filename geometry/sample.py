@@ -352,7 +352,7 @@ def sample_from_file(case: Case) -> Sample:
     blocks from the blocks.npz beside the file when that holds one block per clump, else the
     clumps' hulls; the report as for a built sample, its "compaction" naming the file."""
     started = time.perf_counter()
-    packing = checked_packing(case)
+    packing, pressed = checked_packing(case)
     path = packing_path(case)
     count = len(np.unique(packing.clumps[packing.clumps >= 0]))
     npz = path.with_name("blocks.npz")
@@ -361,7 +361,8 @@ def sample_from_file(case: Case) -> Sample:
     if not from_npz:
         blocks = hull_blocks(packing)
     source = {"file": str(path), "blocks": "blocks.npz" if from_npz else ("member hulls" if count else "none"),
-              "coordination_number": coordination_number(packing), "translated": case.sample.translate}
+              "coordination_number": coordination_number(packing), "translated": case.sample.translate,
+              "wall_press": pressed}
     report = _report(case, Sample(packing, blocks, {}), source)
     report.update(void_ratio_target=None, void_ratio_reached=None)  # a given packing has no target
     report["build_seconds"] = time.perf_counter() - started

@@ -31,7 +31,7 @@ def test_every_case_key_has_a_range_and_a_meaning_in_the_reference():
 def test_the_command_line_page_lists_every_subcommand():
     page = reference.command_line_page()
     for command in ("run", "sample", "analyze", "render", "gallery", "sweep", "calibrate", "crosscheck", "study",
-                    "bench", "gap twin", "gap diagnose", "gap validate"):
+                    "bench", "gap twin", "gap diagnose", "gap validate", "observed import", "observed check"):
         assert f"## `python -m tidem {command}`" in page
 
 

@@ -8,8 +8,9 @@ import signal
 import sys
 from pathlib import Path
 
-from tidem.cli_options import add_arch_argument, add_executor_arguments, add_quiet_argument
+from tidem.cli_options import add_arch_argument, add_executor_arguments, add_quiet_argument, run_progress
 from tidem.gap.cli import add_gap_parser
+from tidem.lab.cli import add_observed_parser
 
 
 def _bench(args) -> int:
@@ -44,10 +45,8 @@ def _run(args) -> int:
     backend.init(args.arch)
     if args.seeds > 1:
         from tidem.protocol.repeated import run_seeds
-        progress = None if args.quiet else (lambda done, total, record: print(
-            f"seeds: {done} of {total} runs done" + (f" ({record['status']})" if record else ""), flush=True))
         summary = run_seeds(data, out, args.seeds, args.sigma or (), jobs=args.jobs, scheduler=args.scheduler,
-                            arch=args.arch, progress=progress, render=not args.no_render, observed=observed)
+                            arch=args.arch, progress=run_progress(args.quiet, "seeds"), render=not args.no_render, observed=observed)
     else:
         from tidem.protocol.pipeline import run_and_report
         summary = run_and_report(case, out, args.sigma, quiet=args.quiet, resume=args.resume,
@@ -74,10 +73,8 @@ def _study(args) -> int:
     if args.sigma:
         check_normal_stresses(args.sigma)
     out = Path(args.out or f"runs/box-size-{name}")
-    progress = None if args.quiet else (lambda done, total, record: print(
-        f"box-size study: {done} of {total} runs done" + (f" ({record['status']})" if record else ""), flush=True))
     study = box_size_study(data, out, args.diameters, args.seeds, args.sigma or (), jobs=args.jobs,
-                           scheduler=args.scheduler, progress=progress)
+                           scheduler=args.scheduler, progress=run_progress(args.quiet, "box-size study"))
     for r in study["rows"]:
         print(f"{r['diameters']:g} d ({r['box']:.3f} m, {r['spheres']:.0f} spheres, {r['seeds']} seeds): "
               f"c = {r['cohesion'] / 1e3:.2f} kPa, phi = {r['friction_deg']:.1f} deg")
@@ -179,13 +176,8 @@ def _sweep(args) -> int:
     from tidem.sweep.spec import grid
     specs = grid(case_data(args.case), args.set or [], args.sigma or ())  # every run checked first
     out = Path(args.out or f"runs/sweep-{specs[0].case().name}")
-
-    def progress(done, total, record):
-        if record and not args.quiet:
-            state = record["status"] if record["status"] == "done" else f"FAILED: {record['error']}"
-            print(f"[{done}/{total}] {record['overrides']}: {state}", file=sys.stderr)
     records = run_sweep(specs, out / "runs", jobs=args.jobs, scheduler=args.scheduler, arch=args.arch,
-                        progress=progress)
+                        progress=run_progress(args.quiet, "sweep"))
     table = sweep_table(records)
     from tidem.io.atomic import atomic_write_text
     atomic_write_text(out / "sweep.csv", table.to_csv(index=False))
@@ -202,13 +194,25 @@ def _calibrate(args) -> int:
     data = case_data(args.case)
     out = Path(args.out or f"runs/calibrate-{data['name']}")
     report = calibrate(data, args.observed, parse_bounds(args.params), out, args.holdout_sigma or (),
-                       jobs=args.jobs, scheduler=args.scheduler, max_evaluations=args.max_evaluations)
+                       jobs=args.jobs, scheduler=args.scheduler, max_evaluations=args.max_evaluations,
+                       progress=run_progress(args.quiet, "calibration"))
     for name, p in report["parameters"].items():
-        print(f"{name} = {p['value']:.4g} +- {p['std']:.2g} (bounds {p['bounds'][0]:g}:{p['bounds'][1]:g})")
+        low, high = p["bounds"]
+        if p["at_bound"]:
+            print(f"WARNING {name} = {p['value']:.4g} sits at its {'lower' if p['at_bound'] == 'low' else 'upper'} "
+                  f"bound ({low:g}:{high:g}): not a fit; the curves asked for a value beyond it (widen the bound, or "
+                  f"no value of it makes the model's curves look like the measured ones)")
+        else:
+            print(f"{name} = {p['value']:.4g} +- {p['std']:.2g} (bounds {low:g}:{high:g}; the fit's curvature on one "
+                  f"packing: run the fitted case with --seeds for the packings' scatter)")
     for part in ("calibration", "holdout"):
         for sigma, e in report.get(part, {}).items():
             print(f"{part} {sigma} kPa: curve error {100 * e['curve_rms_relative']:.1f} % of the peak, "
                   f"peak error {100 * e['peak_relative_error']:+.1f} %")
+    for sigma, r in report["observed_repeats"].items():
+        print(f"observed repeats at {sigma} kPa: peaks spread {100 * r['peak_spread']:.1f} % of their mean "
+              f"({len(r['peaks'])} specimens)")
+    print(f"fitted case {report['fitted_case']}")
     print(f"{report['runs']} runs; report in {out}/calibration.json, figures {out}/fit_*.png")
     return 0
 
@@ -332,6 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
     calib.add_argument("--max-evaluations", type=int, default=12, help="optimizer iterations (default 12)")
     calib.add_argument("--out", help="folder (default runs/calibrate-<case>)")
     add_executor_arguments(calib)
+    add_quiet_argument(calib)
     calib.set_defaults(func=_calibrate)
     cross = sub.add_parser("crosscheck", help="the same direct shear test in tidem and in another engine")
     cross.add_argument("engine", choices=["yade"], help="the engine to compare with")
@@ -349,6 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_quiet_argument(sample)
     sample.set_defaults(func=_sample)
     add_gap_parser(sub)
+    add_observed_parser(sub)
     study = sub.add_parser("study", help="studies of a case: box-size (its results against the box in mean diameters)")
     study.add_argument("kind", choices=["box-size"], help="which study")
     study.add_argument("case", nargs="?", help="a soil case TOML file (no CASE: the embedded quick soil case)")

@@ -115,3 +115,28 @@ def test_foreign_clumps_become_blocks_bounded_by_their_members_hull(tmp_path):
     # the hull's vertices lie on the spheres: it holds 99 % or more of the true hull's volume
     assert 0.99 * capsule < sample.blocks[0].volume <= capsule
     assert 0.99 * sphere < hull_blocks(sample.packing)[1].volume <= sphere
+
+
+def test_a_packing_pressed_into_its_walls_as_into_its_contacts_is_accepted_and_reported(tmp_path):
+    """A settled packing presses into the floor and a side wall by 3 % of a radius (within its
+    contacts' 5 %): accepted as it is, the report saying how many spheres and how far; at 10 % it
+    is refused, and with translate the message does not ask for translate again."""
+    from geometry.packing_file import WALL_PRESS_MAX
+    grid = _grid()
+    r = float(grid.radii[0])
+    low = grid.centers[:, 2] == grid.centers[:, 2].min()
+    x_low = grid.centers[:, 0] == grid.centers[:, 0].min()
+    pressed = grid.centers.copy()
+    pressed[low, 2] = r * (1 - 0.03)      # the bottom layer 3 % into the floor
+    pressed[x_low, 0] = r * (1 - 0.02)    # one side 2 % into the wall at x = 0
+    sample, _, _ = cached_sample(_case_with(tmp_path, Packing(pressed, grid.radii, None)))
+    report = sample.report["compaction"]["wall_press"]
+    assert report["spheres"] == int((low | x_low).sum()) and report["largest"] == pytest.approx(0.03)
+    assert np.array_equal(sample.packing.centers[np.lexsort(sample.packing.centers.T)], pressed[np.lexsort(pressed.T)])
+    too_far = pressed.copy()
+    too_far[low, 2] = r * (1 - 2 * WALL_PRESS_MAX)
+    with pytest.raises(CaseError, match="more than 0.05") as err:
+        cached_sample(_case_with(tmp_path, Packing(too_far, grid.radii, None)))
+    assert "set [sample] translate = true" in str(err.value)
+    with pytest.raises(CaseError, match="larger than the box, moved to its corner"):
+        cached_sample(_case_with(tmp_path, _grid(spacing=0.021), translate=True))  # 0.102 m wide

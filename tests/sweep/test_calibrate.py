@@ -58,3 +58,30 @@ def test_a_twin_calibration_recovers_the_friction_angle(tmp_path):
     fitted = report["parameters"]["soil.friction_deg"]
     assert abs(fitted["value"] - 24.0) < 2.0
     assert abs(report["holdout"]["40"]["peak_relative_error"]) < 0.10
+
+
+def test_a_value_at_a_bound_is_flagged_and_a_value_inside_is_not():
+    from tidem.sweep.calibrate import at_bound
+    assert at_bound(10.0, (10.0, 40.0)) == "low" and at_bound(39.99, (10.0, 40.0)) == "high"
+    assert at_bound(25.0, (10.0, 40.0)) is None
+
+
+def test_a_fit_at_its_bound_has_no_error_bar_and_the_fitted_case_runs_as_a_case(tmp_path):
+    """Observed curves (two specimens at 20 kPa, peaks 0.70 and 0.77 x the stress) far stronger
+    than the model at 1-3 deg of friction can shear: the fit sits at 3 deg, is reported at its
+    upper bound without a standard error, the repeats' spread is reported, and fitted.toml is a
+    case with the fitted friction."""
+    from tidem.case import case_data, parse_case
+    strain = np.linspace(0, 0.02, 9)
+    for name, scale in (("a", 0.70), ("b", 0.77)):
+        pd.DataFrame({"shear_strain": strain, "shear_stress": 20e3 * scale * np.tanh(strain / 0.004)}).to_csv(
+            tmp_path / f"{name}.csv", index=False)
+    (tmp_path / "obs.toml").write_text("box_length = 0.1\nbox_width = 0.1\n" + "".join(
+        f'[[curve]]\nsigma_kpa = 20\nfile = "{name}.csv"\n' for name in "ab"))
+    report = calibrate(TINY, tmp_path / "obs.toml", {"soil.friction_deg": (1.0, 3.0)}, tmp_path / "fit", jobs=2,
+                       max_evaluations=1, start={"soil.friction_deg": 3.0})
+    fitted = report["parameters"]["soil.friction_deg"]
+    assert fitted["at_bound"] == "high" and fitted["std"] is None and fitted["value"] == pytest.approx(3.0)
+    assert report["observed_repeats"]["20"]["peak_spread"] == pytest.approx(0.07 / 0.735, rel=1e-3)
+    case = parse_case(case_data(tmp_path / "fit" / "fitted.toml"))
+    assert case.soil.friction_deg == pytest.approx(3.0) and case.name == "tiny-sweep-fitted"

@@ -1,11 +1,10 @@
 """`python -m tidem gap twin | diagnose | validate` (tidem/gap/)."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from tidem.case import CaseError
-from tidem.cli_options import add_executor_arguments, add_quiet_argument
+from tidem.cli_options import add_executor_arguments, add_quiet_argument, run_progress
 
 
 def _twin(args) -> int:
@@ -34,19 +33,11 @@ def _twin(args) -> int:
     return 0
 
 
-def _progress(quiet: bool):
-    def progress(done, total, record):
-        if record and not quiet:
-            state = record["status"] if record["status"] == "done" else f"FAILED: {record['error']}"
-            print(f"[{done}/{total}] {record['overrides']}: {state}", file=sys.stderr)
-    return progress
-
-
 def _diagnose(args) -> int:
     from tidem.gap.diagnose import diagnose
     from tidem.case import case_data
     d = diagnose(case_data(args.case), args.observed, args.out, args.holdout_sigma, args.effects, args.seeds,
-                 args.noise, args.jobs, args.scheduler, args.cache, progress=_progress(args.quiet),
+                 args.noise, args.jobs, args.scheduler, args.cache, progress=run_progress(args.quiet, "diagnosis"),
                  nuisance=args.nuisance, nuisance_evaluations=args.nuisance_evaluations,
                  probes=not args.no_probes, effect_seeds=args.effect_seeds)
     if d["nuisance"]:
@@ -103,9 +94,10 @@ def _print_power(power: dict) -> None:
 def _validate(args) -> int:
     from tidem.gap.validate import validate
     from tidem.case import case_data
-    report = validate(case_data(args.case), args.out, args.effects, args.seeds, args.noise, args.twin_seed,
+    noise = 0.0 if args.noise is None else args.noise  # twins carry no repeats
+    report = validate(case_data(args.case), args.out, args.effects, args.seeds, noise, args.twin_seed,
                       holdout_kpa=args.holdout_sigma, jobs=args.jobs, scheduler=args.scheduler,
-                      progress=_progress(args.quiet), fields=args.fields, nuisance=args.nuisance,
+                      progress=run_progress(args.quiet, "validation"), fields=args.fields, nuisance=args.nuisance,
                       nuisance_evaluations=args.nuisance_evaluations, engine=args.engine,
                       power_check=args.power_check, confirm=args.confirm, probes=not args.no_probes,
                       state=args.state, only=args.twins)
@@ -192,8 +184,9 @@ def _common(parser) -> None:
     parser.add_argument("--effects", nargs="+", metavar="NAME", help="registered effects to consider (default all)")
     parser.add_argument("--seeds", type=int, default=SEEDS,
                         help=f"packing seeds of the model's scatter, 3 to 20 (default {SEEDS})")
-    parser.add_argument("--noise", type=float, default=0.0,
-                        help="measurement noise of the shear stress, x the peak (default 0; validate: 0.02)")
+    parser.add_argument("--noise", type=float, default=None,
+                        help="measurement noise of the shear stress, x the peak (default: the observed repeats' noise "
+                             "on their mean curves, 0 without repeats; validate: 0.02)")
     parser.add_argument("--nuisance", nargs="+", metavar="SECTION.KEY=LO:HI",
                         help="ordinary parameters fitted first on the calibration stresses: 'default' (soil friction "
                              "and Young's modulus) or section.key=lo:hi ... (default: none)")

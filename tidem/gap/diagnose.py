@@ -72,6 +72,7 @@ from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary
 from tidem.gap.which import feature_change, fit_pair, fit_strength, signature_of
 from tidem.io.atomic import atomic_write_text
 from tidem.lab.observed import check_same_box, read_observed
+from tidem.lab.repeats import repeat_noise, repeat_scatter
 from tidem.lab.specimen import reachable_specimens, specimen_overrides, state_rows
 from tidem.sweep.spec import RunSpec
 
@@ -172,7 +173,7 @@ def _name_alternatives(signatures: dict, probe_signatures: dict, truths: dict, s
 
 
 def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdout_kpa=None,
-             effect_names: list[str] | None = None, seeds: int = SEEDS, noise: float = 0.0,
+             effect_names: list[str] | None = None, seeds: int = SEEDS, noise: float | None = None,
              jobs: int | None = None, scheduler: str | None = None, cache: str | Path | None = None,
              confirm: int = CONFIRM, progress=None, nuisance: list[str] | None = None,
              nuisance_evaluations: int = EVALUATIONS, probes: bool = True, effect_seeds: int = 1) -> dict:
@@ -180,7 +181,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     case; writes OUT/diagnosis.json, OUT/where.csv, OUT/ranking.csv and the report
     (tidem/gap/report.py); returns the diagnosis. Runs are cached in `cache` (default
     OUT/runs). noise: the measurement noise the user states, a fraction of each curve's
-    peak shear stress. holdout_kpa: default the largest observed normal stress. nuisance:
+    peak shear stress; None: the observed repeats' noise on their mean curves where the index
+    has repeats (tidem/lab/repeats.py), else 0. holdout_kpa: default the largest observed normal stress. nuisance:
     ordinary parameters fitted first on the calibration normal stresses ("default" or
     section.key=lo:hi ...; tidem/gap/nuisance.py), the diagnosis then run on the fitted model.
     probes: simulate the unregistered changes (tidem/gap/probes.py) that the leading effect
@@ -190,6 +192,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     top-strength run is made on, for its size across packings in the power table."""
     out = Path(out)
     observed = read_observed(observed_path)
+    repeats_noise = repeat_noise(observed.repeats)
+    noise = (repeats_noise or 0.0) if noise is None else noise
     fields = any(frame.attrs.get("profile") is not None for frame in observed.curves.values())
     cache = Path(cache or out / "runs")
     specimens = reachable_specimens(case_data, specimen_overrides(RunSpec(case_data).case(), observed))
@@ -368,7 +372,8 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "gap_calibration": before_cal, "significant_gap": SIGNIFICANT_GAP, "seed_null_gaps": null_gaps,
         "significance_threshold": threshold, "min_explained": MIN_EXPLAINED,
         "calibration_sigmas_kpa": calibration, "holdout_sigmas_kpa": holdout, "seeds": seed_list,
-        "noise": noise, "observed_fields": fields, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
+        "noise": noise, "repeats_noise": repeats_noise,
+        "observed_repeats": {f"{s:g}": r for s, r in repeat_scatter(observed.repeats).items()}, "observed_fields": fields, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}
                                              for f in before_hold],
         "where": {**where_summary(table), "top": table.head(10).to_dict("records")},
         "simulations": model.simulations + (fitted["runs"] if fitted else 0), "runs_cache": str(model.cache),

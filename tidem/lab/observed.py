@@ -13,8 +13,9 @@ size:
     void_ratio = 0.78       # optional: the specimen's state (tidem/lab/specimen.py): its void ratio
     height = 0.2            # (voids / all solids) or dry_density (kg/m3), and its height (m)
 
-A curve's profile is read into its frame's ``attrs["profile"]``; the gap diagnosis uses it,
-the calibration does not. A specimen's stated state goes into ``Observed.specimens``; the
+Several curves at one sigma_kpa are repeats (specimens prepared alike). A curve's profile
+is read into its frame's ``attrs["profile"]``; the gap diagnosis uses it, the calibration
+does not. A specimen's stated state goes into ``Observed.specimens``; the
 diagnosis and the calibration build the model's samples to it.
 """
 from __future__ import annotations
@@ -30,7 +31,7 @@ import pandas as pd
 
 from tidem.case import CaseError
 from tidem.io.atomic import atomic_write_text
-from tidem.lab.repeats import mean_std
+from tidem.lab.repeats import mean_curve, mean_std
 from tidem.gap.regions import layer_profile, read_profile, run_profile
 
 if sys.version_info >= (3, 11):
@@ -43,12 +44,15 @@ else:  # Python 3.10
 class Observed:
     """Measured curves by normal stress (kPa), the box they were measured in (m) and the
     specimens' stated states {normal stress kPa: {"void_ratio" | "dry_density", "height"}}
-    (only what the index states)."""
+    (only what the index states). Several specimens at one normal stress are repeats: their
+    frames are in ``repeats`` {normal stress kPa: [frame, ...]}, ``curves`` holds their mean
+    curve (tidem/lab/repeats.py) and ``specimens`` the mean of their stated states."""
 
     curves: dict
     box_length: float
     box_width: float
     specimens: dict = field(default_factory=dict)
+    repeats: dict = field(default_factory=dict)
 
 
 STATE_KEYS = ("void_ratio", "dry_density", "height")
@@ -68,29 +72,68 @@ def _stated_state(entry: dict, path: Path) -> dict:
 
 
 def read_observed(path: str | Path) -> Observed:
-    """Observed curves from their TOML/JSON index (format in the module docstring)."""
+    """Observed curves from their TOML/JSON index (format in the module docstring); CaseError
+    naming the file and what is wrong for a curve that cannot be a measured one (see
+    checked_curve)."""
     path = Path(path)
     text = path.read_text()
     data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
     for key in ("box_length", "box_width", "curve"):
         if key not in data:
             raise CaseError(f"{path}: the observed data needs '{key}'")
-    curves, specimens = {}, {}
+    repeats, states = {}, {}
     for entry in data["curve"]:
-        frame = pd.read_csv(path.parent / entry["file"])
-        missing = {"shear_strain", "shear_stress"} - set(frame.columns)
-        if missing:
-            raise CaseError(f"{entry['file']}: missing column(s) {sorted(missing)}")
+        sigma = float(entry["sigma_kpa"])
+        frame = checked_curve(pd.read_csv(path.parent / entry["file"]), sigma, entry["file"])
         if "profile" in entry:
             try:
                 frame.attrs["profile"] = read_profile(path.parent / entry["profile"])
             except ValueError as err:
                 raise CaseError(str(err)) from None
-        curves[float(entry["sigma_kpa"])] = frame
+        repeats.setdefault(sigma, []).append(frame)
         state = _stated_state(entry, path)
         if state:
-            specimens[float(entry["sigma_kpa"])] = state
-    return Observed(curves, float(data["box_length"]), float(data["box_width"]), specimens)
+            states.setdefault(sigma, []).append(state)
+    specimens = {sigma: {key: float(np.mean([s[key] for s in stated if key in s]))
+                         for key in STATE_KEYS if any(key in s for s in stated)}
+                 for sigma, stated in states.items()}
+    for sigma, stated in specimens.items():
+        if "void_ratio" in stated and "dry_density" in stated:
+            raise CaseError(f"{path}: the repeats at {sigma:g} kPa state void_ratio and dry_density: give one of them")
+    return Observed({sigma: mean_curve(frames) for sigma, frames in repeats.items()}, float(data["box_length"]),
+                    float(data["box_width"]), specimens, repeats)
+
+
+STRESS_RATIO = (0.02, 3.0)  # shear stress over normal stress a soil's measured peak lies within
+
+
+def checked_curve(frame: pd.DataFrame, sigma_kpa: float, name: str) -> pd.DataFrame:
+    """A curve as measured, or CaseError naming the file: a column missing or not numeric, a
+    strain that does not increase from row to row or looks like a percentage, a peak shear
+    stress whose ratio to the normal stress lies outside STRESS_RATIO (a unit slip: kPa for Pa)."""
+    missing = {"shear_strain", "shear_stress"} - set(frame.columns)
+    if missing:
+        raise CaseError(f"{name}: missing column(s) {sorted(missing)}")
+    for column in ("shear_strain", "shear_stress", "normal_disp"):
+        if column in frame and not (pd.api.types.is_numeric_dtype(frame[column])
+                                    and np.isfinite(frame[column].to_numpy()).all()):
+            raise CaseError(f"{name}: column {column} must hold numbers on every row")
+    if len(frame) < 2:
+        raise CaseError(f"{name}: {len(frame)} row(s); a curve needs at least 2")
+    strain = frame["shear_strain"].to_numpy()
+    back = np.flatnonzero(np.diff(strain) <= 0)
+    if len(back):
+        k = int(back[0])
+        raise CaseError(f"{name}: shear_strain must increase from row to row; row {k + 3} has {strain[k + 1]:g} "
+                        f"after {strain[k]:g} (clean the export with `tidem observed import`)")
+    if strain[-1] > 1.0:
+        raise CaseError(f"{name}: shear_strain reaches {strain[-1]:g}; a strain is a fraction (0.05, not 5 %)")
+    ratio = float(frame["shear_stress"].max()) / (1e3 * sigma_kpa)
+    if not STRESS_RATIO[0] <= ratio <= STRESS_RATIO[1]:
+        slip = " (kPa written where Pa is meant?)" if ratio < STRESS_RATIO[0] else " (Pa where kPa is meant?)"
+        raise CaseError(f"{name}: the peak shear stress is {ratio:.3g} x the normal stress {sigma_kpa:g} kPa, outside "
+                        f"{STRESS_RATIO[0]:g}-{STRESS_RATIO[1]:g}: shear_stress must be in Pa{slip}")
+    return frame
 
 
 def with_noise(curve: pd.DataFrame, noise: float, rng: np.random.Generator) -> pd.DataFrame:

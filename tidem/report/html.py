@@ -103,6 +103,10 @@ def case_section(summary: dict) -> list[str]:
             state.append(["rock content", f"{100 * sample['rock_content']:.2f} %"])
         if compaction.get("file"):
             state.append(["packing file", compaction["file"]])
+            pressed = compaction.get("wall_press") or {}
+            if pressed.get("spheres"):
+                state.append(["pressing into the walls", f"{pressed['spheres']} spheres, by up to "
+                                                         f"{100 * pressed['largest']:.2g} % of their radius"])
         parts.append(html_table(state, ["sample", "value"]))
     return parts
 

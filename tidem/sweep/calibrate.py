@@ -23,11 +23,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import tomli_w
 from scipy.optimize import least_squares
 
 from tidem.case import CaseError
 from tidem.io.atomic import atomic_write_text
 from tidem.lab.observed import Observed, check_same_box, read_observed
+from tidem.lab.repeats import repeat_scatter
 from tidem.lab.specimen import reachable_specimens, specimen_overrides, sweep_curves
 from tidem.sweep.spec import RunSpec
 
@@ -161,7 +163,9 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
               jobs: int | None = None, scheduler: str | None = None, max_evaluations: int = 12,
               start: dict | None = None, progress=None) -> dict:
     """Fit `bounds` on the observed normal stresses not held out, predict the held-out ones;
-    writes OUT/calibration.json and OUT/fit_calibration.png, OUT/fit_holdout.png; returns the report."""
+    writes OUT/calibration.json, OUT/fit_calibration.png, OUT/fit_holdout.png and OUT/fitted.toml (the
+    case with the fitted values, for `run` and `gap diagnose`); returns the report. A value at a
+    bound has no standard error (at_bound: the curves asked for a value beyond it)."""
     import matplotlib.pyplot as plt
 
     from tidem.report.plots import shear_curves
@@ -179,9 +183,11 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
     fitter = Calibration(case_data, observed, bounds, sigmas, out / "runs", jobs, scheduler, progress=progress)
     fit = fitter.fit(start, max_evaluations)
     u = np.array(fit["u"])
-    report = {"parameters": {n: {"value": fit["values"][n], "std": fit["std"][n], "bounds": list(bounds[n])}
-                             for n in fitter.names},
+    at = {n: at_bound(fit["values"][n], bounds[n]) for n in fitter.names}
+    report = {"parameters": {n: {"value": fit["values"][n], "std": None if at[n] else fit["std"][n],
+                                 "bounds": list(bounds[n]), "at_bound": at[n]} for n in fitter.names},
               "calibration_sigmas_kpa": sigmas, "holdout_sigmas_kpa": holdout, "fit": fit,
+              "observed_repeats": {f"{s:g}": r for s, r in repeat_scatter(observed.repeats).items()},
               "loss": "shear stress (and normal displacement) residuals at the observed strains over the observed "
                       "peak (largest displacement), each curve weighted by 1/sqrt(points)"}
     for part, part_sigmas in (("calibration", sigmas), ("holdout", holdout)):
@@ -193,5 +199,23 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
         plt.close(shear_curves(run_dir, out / f"fit_{part}.png", observed={s: observed.curves[s] for s in part_sigmas},
                                title=f"fitted {part}: tidem (lines), observed (circles)"))
     report["runs"] = fitter.runs
+    fitted = RunSpec(case_data, fit["values"]).resolved_data()
+    fitted["name"] = f"{case_data.get('name', 'case')}-fitted"
+    atomic_write_text(out / "fitted.toml", "# the case with the calibrated values (tidem calibrate)\n"
+                      + tomli_w.dumps(fitted))
+    report["fitted_case"] = str(out / "fitted.toml")
     atomic_write_text(out / "calibration.json", json.dumps(report, indent=2))
     return report
+
+
+BOUND_SHARE = 1e-3  # a fitted value this close to a bound, as a share of its range, sits at the bound
+
+
+def at_bound(value: float, bounds: tuple[float, float]) -> str | None:
+    """"low" or "high" where the fitted value sits at that bound (the curves asked for more), else None."""
+    low, high = bounds
+    if value <= low + BOUND_SHARE * (high - low):
+        return "low"
+    if value >= high - BOUND_SHARE * (high - low):
+        return "high"
+    return None
