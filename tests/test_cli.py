@@ -41,22 +41,15 @@ def test_bench_rejects_a_missing_file_clearly(tmp_path):
     assert out.returncode == 2 and "nope.txt" in out.stderr
 
 
-TINY_CASE = """
-name = "tiny"
-[box]
-length = 0.1
-width = 0.1
-height = 0.1
-[soil]
-radius_min = 0.007
-radius_max = 0.011
-cohesion_kpa = 0.0
-rolling = false
-[test]
-normal_stresses_kpa = [20.0]
-shear_strain_end = 0.04
-inertial_number = 2e-3
-"""
+def tiny_case_toml(name: str = "tiny", **test) -> str:
+    """A case file of a tiny soil sample (some 180 spheres in a 0.1 m box, no cohesion or rolling)
+    with the given [test] keys."""
+    lines = [f'name = "{name}"', "[box]", "length = 0.1", "width = 0.1", "height = 0.1", "[soil]",
+             "radius_min = 0.007", "radius_max = 0.011", "cohesion_kpa = 0.0", "rolling = false", "[test]"]
+    return "\n".join(lines + [f"{key} = {value!r}" for key, value in test.items()]) + "\n"
+
+
+TINY_CASE = tiny_case_toml(normal_stresses_kpa=[20.0], shear_strain_end=0.04, inertial_number=2e-3)
 
 
 def test_run_writes_the_interface_files(tmp_path):

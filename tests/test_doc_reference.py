@@ -1,17 +1,14 @@
 """The reference pages are the code's (docs/make_reference.py): regenerating them changes
 nothing, every case key has its meaning written under it in tidem/case.py, and the example
 observed index in docs/reference/examples/ reads as the docs say."""
-import importlib.util
 from dataclasses import fields
-from pathlib import Path
 
 from tidem.case import RANGES, SECTIONS
 from tidem.lab.observed import read_observed
 
-ROOT = Path(__file__).resolve().parent.parent
-spec = importlib.util.spec_from_file_location("make_reference", ROOT / "docs" / "make_reference.py")
-reference = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(reference)
+from tests.test_doc_tables import ROOT, docs_script
+
+reference = docs_script("make_reference")
 
 
 def test_the_generated_pages_are_what_the_code_gives():

@@ -11,24 +11,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from tests.test_cli import tiny_case_toml
+
 # runs of some 10 s each, so that the signal comes while the workers compute
-CASE = """name = "tiny-signals"
-[box]
-length = 0.1
-width = 0.1
-height = 0.1
-[soil]
-radius_min = 0.007
-radius_max = 0.011
-cohesion_kpa = 0.0
-rolling = false
-[test]
-normal_stresses_kpa = [20.0, 40.0]
-shear_strain_end = 0.08
-inertial_number = 2e-3
-log_every_strain = 0.005
-snapshot_every_strain = 0.0
-"""
+CASE = tiny_case_toml("tiny-signals", normal_stresses_kpa=[20.0, 40.0], shear_strain_end=0.08, inertial_number=2e-3,
+                      log_every_strain=0.005, snapshot_every_strain=0.0)
 
 
 def descendants(pid: int) -> list[int]:

@@ -4,6 +4,7 @@ sweep's cache): a run is killed with SIGKILL in the middle of each kind of write
 replaces the file), resumed after each kill, and its outputs are those of a run never killed,
 with no half-written file and no temporary left. A full disk and a read-only folder get an
 error that names the path."""
+import contextlib
 import json
 import os
 import subprocess
@@ -14,27 +15,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.test_cli import tiny_case_toml
+
 FAULTS = Path(__file__).parent / "faults"
 
-CASE = """name = "tiny-faults"
-[box]
-length = 0.1
-width = 0.1
-height = 0.1
-[soil]
-radius_min = 0.007
-radius_max = 0.011
-cohesion_kpa = 0.0
-rolling = false
-[test]
-normal_stresses_kpa = {stresses}
-shear_strain_end = 0.04
-inertial_number = 2e-3
-log_every_strain = 0.005
-snapshot_every_strain = 0.01
-consolidation_tolerance = 0.001  # a consolidation of two chunks, so that it checkpoints once
-unbalanced_force_max = 0.005
-"""
+
+
+def case(stresses: list) -> str:
+    """A tiny case that snapshots its shear, whose consolidation takes two chunks (so that it
+    checkpoints once)."""
+    return tiny_case_toml("tiny-faults", normal_stresses_kpa=stresses, shear_strain_end=0.04, inertial_number=2e-3,
+                          log_every_strain=0.005, snapshot_every_strain=0.01, consolidation_tolerance=0.001,
+                          unbalanced_force_max=0.005)
 
 
 def tidem(folder: Path, *arguments, kill_at: dict | None = None, checkpoints: bool = True):
@@ -92,15 +84,15 @@ def run_killed_in_turn(folder: Path, arguments: list, kills: list) -> None:
 def clean_runs(tmp_path_factory):
     """Runs never killed (the default checkpoint interval): one stress alone, two as an ensemble."""
     folder = tmp_path_factory.mktemp("clean")
-    for name, stresses in (("one", "[20.0]"), ("two", "[20.0, 40.0]")):
-        (folder / f"{name}.toml").write_text(CASE.format(stresses=stresses))
+    for name, stresses in (("one", [20.0]), ("two", [20.0, 40.0])):
+        (folder / f"{name}.toml").write_text(case(stresses))
         done = tidem(folder, "run", f"{name}.toml", "--out", name, "--no-render", checkpoints=False)
         assert done.returncode == 0, done.stderr[-3000:]
     return folder
 
 
 def test_a_run_killed_in_each_kind_of_write_resumes_to_the_outputs_of_a_run_never_killed(clean_runs, tmp_path):
-    (tmp_path / "one.toml").write_text(CASE.format(stresses="[20.0]"))
+    (tmp_path / "one.toml").write_text(case([20.0]))
     run_killed_in_turn(tmp_path, ["run", "one.toml", "--out", "out", "--no-render"], [
         {"what": "consolidation-checkpoint", "name": "checkpoint.npz", "nth": 1, "not_beside": "consolidation.json"},
         {"what": "shear-checkpoint", "name": "checkpoint.npz", "nth": 2, "beside": "consolidation.json"},
@@ -112,7 +104,7 @@ def test_a_run_killed_in_each_kind_of_write_resumes_to_the_outputs_of_a_run_neve
 
 
 def test_an_ensemble_killed_in_its_checkpoint_write_resumes_to_the_outputs_of_a_run_never_killed(clean_runs, tmp_path):
-    (tmp_path / "two.toml").write_text(CASE.format(stresses="[20.0, 40.0]"))
+    (tmp_path / "two.toml").write_text(case([20.0, 40.0]))
     run_killed_in_turn(tmp_path, ["run", "two.toml", "--out", "out", "--no-render"], [
         {"what": "ensemble-checkpoint", "name": "ensemble_checkpoint.npz", "nth": 3}])
     assert_same_outputs(tmp_path / "out", clean_runs / "two")
@@ -124,7 +116,7 @@ def test_a_sweep_killed_in_its_record_and_table_writes_holds_only_finished_runs_
     """A worker killed writing its run's record: the cache holds no record, the sweep's fresh
     pool finishes that run from its folder. The sweep killed writing its table: no table and no
     temporary; the same command then writes the table from the cache, the run not redone."""
-    (tmp_path / "one.toml").write_text(CASE.format(stresses="[20.0]"))
+    (tmp_path / "one.toml").write_text(case([20.0]))
     arguments = ["sweep", "one.toml", "--out", "sweep"]
     done = tidem(tmp_path, *arguments, kill_at={"what": "record", "name": "record.json", "nth": 1})
     assert done.returncode == 0 and (tmp_path / "killed-record").exists(), done.stderr[-3000:]
@@ -142,34 +134,33 @@ def test_a_sweep_killed_in_its_record_and_table_writes_holds_only_finished_runs_
     assert record["status"] == "done" and record["tests"][0]["final_shear_strain"] >= 0.04
 
 
-def mounted_tmpfs(folder: Path, options: str) -> bool:
-    """Mount a tmpfs at folder (root and a mount namespace that allows it); False where it cannot."""
+@contextlib.contextmanager
+def mounted_tmpfs(folder: Path, options: str):
+    """A tmpfs mounted at folder (root and a mount namespace that allow it; else the test is skipped)."""
     folder.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(folder)], capture_output=True)
-    return done.returncode == 0
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(folder)], capture_output=True).returncode:
+        pytest.skip(f"cannot mount a tmpfs ({options}) here (needs root)")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], check=True)
 
 
 @pytest.fixture
 def small_disk(tmp_path):
     """A 300 kB file system: the run's sample and first outputs fit, its snapshots do not."""
-    folder = tmp_path / "small"
-    if not mounted_tmpfs(folder, "size=300k"):
-        pytest.skip("cannot mount a small tmpfs here (needs root)")
-    yield folder
-    subprocess.run(["umount", "-l", str(folder)], check=True)
+    with mounted_tmpfs(tmp_path / "small", "size=300k") as folder:
+        yield folder
 
 
 @pytest.fixture
 def read_only(tmp_path):
-    folder = tmp_path / "read-only"
-    if not mounted_tmpfs(folder, "ro,size=1m"):
-        pytest.skip("cannot mount a read-only tmpfs here (needs root)")
-    yield folder
-    subprocess.run(["umount", "-l", str(folder)], check=True)
+    with mounted_tmpfs(tmp_path / "read-only", "ro,size=1m") as folder:
+        yield folder
 
 
 def test_a_disk_that_fills_mid_run_stops_it_naming_the_path_with_nothing_half_written(small_disk, tmp_path):
-    (tmp_path / "one.toml").write_text(CASE.format(stresses="[20.0]"))
+    (tmp_path / "one.toml").write_text(case([20.0]))
     done = tidem(tmp_path, "run", "one.toml", "--out", str(small_disk / "out"), "--no-render")
     assert done.returncode == 2, done.stderr[-2000:]
     [line] = [ln for ln in done.stderr.splitlines() if ln.startswith("tidem run: error:")]
@@ -186,7 +177,7 @@ def test_a_disk_that_fills_mid_run_stops_it_naming_the_path_with_nothing_half_wr
 
 
 def test_a_read_only_output_folder_is_named_before_any_computation(read_only, tmp_path):
-    (tmp_path / "one.toml").write_text(CASE.format(stresses="[20.0]"))
+    (tmp_path / "one.toml").write_text(case([20.0]))
     for command in (["run", "one.toml"], ["sweep", "one.toml"]):
         done = tidem(tmp_path, *command, "--out", str(read_only / "out"))
         assert done.returncode == 2
