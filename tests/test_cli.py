@@ -158,3 +158,25 @@ def test_gap_rejects_bad_settings_before_running(tmp_path):
     out = tidem("gap", "diagnose", "--observed", str(tmp_path / "obs.toml"), "--holdout-sigma", "32",
                 "--out", str(tmp_path / "d"))
     assert out.returncode == 2 and "--holdout-sigma [32.0]: no observed curve there" in out.stderr
+
+
+def test_a_run_without_snapshots_writes_its_report_with_the_observed_curves_and_says_what_it_skipped(tmp_path):
+    """What `run` prints as made exists: with [test] snapshot_every_strain = 0 and --observed, the
+    report is written (results, observed comparison), the skipped analyses and renders are named
+    with their reason, and the printed report path is that file."""
+    case = tmp_path / "case.toml"
+    case.write_text(tiny_case_toml("tiny-nosnap", normal_stresses_kpa=[20.0], shear_strain_end=0.02,
+                                   inertial_number=2e-3, snapshot_every_strain=0.0))
+    strain = np.linspace(0, 0.02, 9)
+    pd.DataFrame({"shear_strain": strain, "shear_stress": 14e3 * np.tanh(strain / 0.004)}).to_csv(
+        tmp_path / "obs.csv", index=False)
+    (tmp_path / "obs.toml").write_text('box_length = 0.1\nbox_width = 0.1\n[[curve]]\nsigma_kpa = 20\nfile = "obs.csv"\n')
+    out = tidem("run", str(case), "--out", str(tmp_path / "run"), "--observed", str(tmp_path / "obs.toml"), "--quiet")
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = tmp_path / "run" / "report.html"
+    assert f"report {report}" in out.stdout and report.exists()
+    assert "skipped the analyses" in out.stdout and "snapshot_every_strain = 0" in out.stdout
+    text = report.read_text()
+    assert text.index("<h2>Results</h2>") < text.index("<h2>Case and sample</h2>")
+    assert "Model against the observed curves" in text and "Not in this report" in text
+    assert "<td>rock</td>" not in text  # a soil case's report shows no [rock] keys

@@ -100,6 +100,8 @@ def _print_results(summary: dict) -> None:
         print(f"{len(seeds)} packings (seeds {', '.join(str(s) for s in seeds)}): mean +- sample standard deviation")
     for test in summary["tests"]:
         servo = f", servo error max {test['servo_error_max']:.1e}" if "servo_error_max" in test else ""
+        if test.get("largest_overlap") is not None:
+            servo += f", overlap max {100 * test['largest_overlap']:.2g} % of a radius"
         print(f"sigma_n {test['sigma_n'] / 1e3:7.2f} kPa: peak {pm(test, 'peak_shear_stress', 1e-3, 2)} kPa "
               f"at strain {pm(test, 'strain_at_peak', 1, 3)}, residual {pm(test, 'residual_shear_stress', 1e-3, 2)} "
               f"kPa, max dilation {pm(test, 'max_dilation', 1e3, 2)} mm{servo}")
@@ -135,13 +137,18 @@ def _zones(a: dict) -> str:
 def _analyze(args) -> int:
     from pathlib import Path
 
+    from tidem.analysis import snapshot as snapshot_io
     from tidem.analysis.analyze import analyze_run
+    from tidem.protocol.pipeline import NO_SNAPSHOTS
     from tidem.report.plots import all_plots
-    results = analyze_run(Path(args.run_dir))
-    plots = all_plots(Path(args.run_dir))
+    run_dir = Path(args.run_dir)
+    snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))
+    results = analyze_run(run_dir) if snapshots else {}
+    plots = all_plots(run_dir)
     for name, a in results.items():
         print(f"{name}: {_zones(a)}")
-    print(f"tables in {args.run_dir}/sigma_*/analysis/, {len(plots)} figures in {args.run_dir}/plots/")
+    tables = f"tables in {run_dir}/sigma_*/analysis/" if snapshots else f"skipped {NO_SNAPSHOTS}"
+    print(f"{tables}; {len(plots)} figures in {run_dir}/plots/")
     return 0
 
 

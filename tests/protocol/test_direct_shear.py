@@ -92,6 +92,9 @@ def test_frictional_shear_reaches_the_end_strain_with_the_servo_holding_the_stre
     test, consolidation, frame = sheared(case, sample, tmp_path=tmp_path, snapshots=tmp_path / "snapshots")
     s = curve_summary(frame, 20e3)
     assert consolidation["stress_error"] < case.test.consolidation_tolerance
+    # a contact's mean overlap over the radius is about sigma d^2 / (kn R) = 4 sigma / E = 2e-3 (kn = E R);
+    # the largest contact force of a few hundred contacts lies some 1 + ln(N) ~ 7 times the mean
+    assert 2e-3 < consolidation["largest_overlap"] < 4e-2
     assert s["final_shear_strain"] >= 0.25
     # the PI servo: the mean error over the shear within 0.1 %, the worst logged point within 1 %
     # (a proportional servo alone lags the dilation by 1 to 2 %); the worst point is where a

@@ -137,6 +137,18 @@ class StateReadback:
         from tidem.io.packing import Packing
         return Packing(self.positions(), self.radii(), self.clump_ids())
 
+    def largest_overlap(self) -> float:
+        """The largest overlap of two touching spheres over the smaller radius (-), 0 without
+        contacts: how far the contact stiffness lets the grains press into each other."""
+        c = self.contacts()
+        touching = c["normal_force"] > 0
+        if not touching.any():
+            return 0.0
+        i, j = c["id1"][touching], c["id2"][touching]
+        x, r = self.positions(), self.radii()
+        overlap = r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1)
+        return float(np.max(overlap / np.minimum(r[i], r[j])))
+
     def unbalanced_force(self) -> float:
         """YADE's unbalancedForce over the free spheres (-): mean |contact force +
         weight| / mean |contact force| over the contacts; inf with no contacts."""

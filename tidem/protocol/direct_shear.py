@@ -164,7 +164,8 @@ class DirectShearTest:
         if t.cohesion_stage == "consolidated":
             sim.set_cohesion_now()
         self.consolidation_state = None
-        return {"steps": sim.step_count, "stress_error": error, "unbalanced_force": ratio}
+        return {"steps": sim.step_count, "stress_error": error, "unbalanced_force": ratio,
+                "largest_overlap": sim.largest_overlap()}
 
     def shear(self, out_csv: Path, progress=None, checkpoint: Path | None = None,
               checkpoint_every_s: float = CHECKPOINT_EVERY_S, snapshots: Path | None = None) -> pd.DataFrame:

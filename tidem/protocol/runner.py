@@ -269,7 +269,8 @@ def _stress_protocol(case: Case, test: DirectShearTest, sigma_kpa: float, run_di
                                      snapshots=run_dir / "snapshots" if case.test.snapshot_every_strain > 0 else None,
                                      continue_from=continue_from)
     result = curve_summary(frame, sigma_kpa * 1e3)
-    result.update({"consolidation": consolidation, "shear_speed": test.shear_speed, "dt": test.sim.dt,
+    result.update({"consolidation": consolidation, "largest_overlap": test.sim.largest_overlap(),
+                   "shear_speed": test.shear_speed, "dt": test.sim.dt,
                    "steps": test.sim.step_count, "wall_seconds_this_process": time.perf_counter() - started,
                    "spheres": test.sim.n, "clumps": test.sim.n_clumps,
                    "blocks_crushed": int((~test.whole_blocks()).sum()),

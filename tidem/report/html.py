@@ -14,6 +14,9 @@ from tidem.io.atomic import atomic_write_text
 MIME = {".png": "image/png", ".gif": "image/gif"}
 
 
+OVERLAP_WARNING = 0.05  # of the smaller radius: an overlap beyond it means the contacts are soft for the stress
+
+
 def warnings_of(summary: dict) -> list[str]:
     """What a reader should know before trusting the numbers, from summary.json."""
     found = []
@@ -25,6 +28,9 @@ def warnings_of(summary: dict) -> list[str]:
         where = f"{test['sigma_n'] / 1e3:g} kPa"
         if (test.get("servo_error_max") or 0) > 1e-2:
             found.append(f"{where}: the servo error reached {test['servo_error_max']:.1e} of the normal stress")
+        if (test.get("largest_overlap") or 0) > OVERLAP_WARNING:
+            found.append(f"{where}: two spheres overlap by {100 * test['largest_overlap']:.1f} % of a radius at the end "
+                         f"of the shear: the contacts are soft for this stress (raise [soil] young_mpa)")
         if (test.get("inertial_number") or 0) > 1e-3:
             found.append(f"{where}: inertial number {test['inertial_number']:.1e} > 1e-3, not quasi-static")
         if (test.get("box_force_disagreement_mean") or 0) > 0.05:
