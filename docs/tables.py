@@ -659,6 +659,30 @@ def box_size_table() -> str:
     return "\n\n".join(parts) or "(no box-size study measured yet)"
 
 
+def lab_box_size_table() -> str:
+    """docs/validation/direct-shear.md: the laboratory box at several sphere sizes
+    (benchmarks/lab_box_size.py), a row per size."""
+    path = RESULTS / "lab-box-size.json"
+    if not path.exists():
+        return "(not measured)"
+    b = load(path)
+    sigmas = joined(f"{t['sigma_n'] / 1e3:g}" for t in b["rows"][0]["tests"])
+    rows = [f"{b['case']}, measured {stamp(b)}, peaks at {sigmas} kPa (`{b['command']}`):", "",
+            "| box H / d | radius_max (mm) | packings | spheres | void ratio | peaks (kPa, mean +- std) | strain at peak "
+            "(mean) | phi (deg, 95 %) | c (kPa, 95 %) | largest overlap / radius | run time (min) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in b["rows"]:
+        peaks = joined(pm(t["peak_shear_stress_mean"], t["peak_shear_stress_std"], 1e-3, 1) for t in r["tests"])
+        strains = joined(f"{t['strain_at_peak_mean']:.3f}" for t in r["tests"])
+        spheres = f"{min(r['spheres']):,}-{max(r['spheres']):,}"
+        voids = f"{min(r['void_ratio']):.3f}-{max(r['void_ratio']):.3f}"
+        rows.append(f"| {r['heights']:g} | {1e3 * r['radius_max']:.2f} | {r['seeds']} | {spheres} | {voids} | {peaks} | "
+                    f"{strains} | {_interval(r['friction_deg'], r['friction_deg_ci95'], 1.0, 1)} | "
+                    f"{_interval(r['cohesion'], r['cohesion_ci95'], 1e-3, 1)} | {100 * r['largest_overlap']:.2g} % | "
+                    f"{r['wall_seconds'] / 60:.1f} |")
+    return "\n".join(rows)
+
+
 def power_by_size_table() -> str:
     """docs/validation/gap-diagnosis.md: each power-at-size measurement beside the mid-size validation's power
     (the same five effects and seed count)."""
@@ -749,7 +773,8 @@ def _number(value) -> str:
 TABLES = {  # file -> {table name: its maker}
     "README.md": {"headlines": headlines},
     "docs/validation/README.md": {"results": results_table},
-    "docs/validation/direct-shear.md": {"quick-cases": quick_cases_table, "findings": findings_table, "box-size": box_size_table},
+    "docs/validation/direct-shear.md": {"quick-cases": quick_cases_table, "findings": findings_table, "box-size": box_size_table,
+                                        "lab-box-size": lab_box_size_table},
     "docs/validation/analyses.md": {"localization": localization_table},
     "benchmarks/README.md": {"shear-tests": shear_test_table, "suite": suite_table},
     "docs/validation/crosscheck.md": {"crosscheck": crosscheck_table},

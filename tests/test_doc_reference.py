@@ -3,6 +3,8 @@ nothing, every case key has its meaning written under it in tidem/case.py, and t
 observed index in docs/reference/examples/ reads as the docs say."""
 from dataclasses import fields
 
+import pytest
+
 from tidem.case import RANGES, SECTIONS
 from tidem.lab.observed import read_observed
 
@@ -40,3 +42,11 @@ def test_the_example_observed_index_reads_with_its_states():
     for sigma, curve in observed.curves.items():  # strains increasing, stresses in Pa (a sand's stress ratio)
         assert curve["shear_strain"].is_monotonic_increasing
         assert 0.3 < curve["shear_stress"].max() / (1e3 * sigma) < 1.5
+
+
+def test_the_tutorials_example_export_imports_with_its_quirks_cleaned():
+    from tidem.lab.export import import_export
+    _, specimens = import_export(ROOT / "docs" / "tutorial" / "lab-example" / "import.toml")
+    assert [s.sigma_kpa for s in specimens] == pytest.approx([50, 50, 200, 350])
+    assert all(s.curve["shear_strain"].iloc[-1] >= 0.05 for s in specimens)
+    assert any("restarted" in c for c in specimens[0].changes) and any("stale" in c for c in specimens[1].changes)
