@@ -64,3 +64,18 @@ def test_every_figure_is_written_as_an_image(run_dir):
     for path in written:
         image = iio.imread(path)
         assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 200
+
+
+def test_the_curves_figure_draws_each_models_curve_beside_its_observed_points(tmp_path):
+    """The calibration's fit figures come from the model's curves in memory (a run per stated
+    specimen has its own folder): one line per normal stress, the observed points beside it."""
+    from tidem.report.plots import curves_figure
+    strain = np.linspace(0, 0.05, 11)
+    model = {s: pd.DataFrame({"shear_strain": strain, "shear_stress": 600.0 * s * np.tanh(strain / 0.01),
+                              "normal_disp": 1e-3 * strain}) for s in (50.0, 200.0)}
+    observed = {50.0: model[50.0].assign(shear_stress=lambda f: 1.1 * f["shear_stress"])}
+    fig = curves_figure(model, tmp_path / "fit.png", observed=observed)
+    top, bottom = fig.axes
+    assert [line.get_label() for line in top.lines] == ["50 kPa", "50 kPa observed", "200 kPa"]
+    assert len(bottom.lines) == 3 and (tmp_path / "fit.png").stat().st_size > 0
+    np.testing.assert_allclose(top.lines[2].get_ydata(), model[200.0]["shear_stress"] / 1e3)

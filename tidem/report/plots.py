@@ -34,13 +34,20 @@ def _tests(run_dir: Path) -> list[tuple[float, Path]]:
 
 def shear_curves(run_dir: Path, out: Path, observed: dict[float, pd.DataFrame] | None = None,
                  observed_label: str = "observed", title: str = "") -> plt.Figure:
-    """Fig. 7/8: shear stress (kPa) and normal displacement (mm) against shear strain (%),
-    one curve per normal stress; observed points (shear_strain, shear_stress[, normal_disp]) when given."""
+    """Fig. 7/8 of a run: its shear.csv curves (curves_figure)."""
+    return curves_figure({sigma: pd.read_csv(folder / "shear.csv") for sigma, folder in _tests(run_dir)}, out,
+                         observed, observed_label, title)
+
+
+def curves_figure(curves: dict[float, pd.DataFrame], out: Path, observed: dict[float, pd.DataFrame] | None = None,
+                  observed_label: str = "observed", title: str = "") -> plt.Figure:
+    """Shear stress (kPa) and normal displacement (mm) against shear strain (%), one curve per
+    normal stress (kPa: a shear.csv frame); observed points (shear_strain, shear_stress[,
+    normal_disp]) when given."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True)
     if title:
         top.set_title(title)
-    for sigma, folder in _tests(run_dir):
-        frame = pd.read_csv(folder / "shear.csv")
+    for sigma, frame in sorted(curves.items()):
         line, = top.plot(100 * frame["shear_strain"], frame["shear_stress"] / 1e3, label=f"{sigma:g} kPa")
         bottom.plot(100 * frame["shear_strain"], 1e3 * frame["normal_disp"], color=line.get_color())
         seen = (observed or {}).get(sigma)

@@ -168,7 +168,7 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
     bound has no standard error (at_bound: the curves asked for a value beyond it)."""
     import matplotlib.pyplot as plt
 
-    from tidem.report.plots import shear_curves
+    from tidem.report.plots import curves_figure
     observed = read_observed(observed_path)
     check_same_box(RunSpec(case_data).case(), observed)
     holdout = [float(s) for s in holdout_kpa]
@@ -195,9 +195,8 @@ def calibrate(case_data: dict, observed_path: str | Path, bounds: dict, out: Pat
             continue
         model = fitter.curves([u], part_sigmas)[0]
         report[part] = {f"{s:g}": curve_errors(model[s], observed.curves[s]) for s in part_sigmas}
-        run_dir = out / "runs" / fitter._spec(u, part_sigmas).key() / "run"
-        plt.close(shear_curves(run_dir, out / f"fit_{part}.png", observed={s: observed.curves[s] for s in part_sigmas},
-                               title=f"fitted {part}: tidem (lines), observed (circles)"))
+        plt.close(curves_figure(model, out / f"fit_{part}.png", observed={s: observed.curves[s] for s in part_sigmas},
+                                title=f"fitted {part}: tidem (lines), observed (circles)"))
     report["runs"] = fitter.runs
     fitted = RunSpec(case_data, fit["values"]).resolved_data()
     fitted["name"] = f"{case_data.get('name', 'case')}-fitted"
