@@ -25,8 +25,9 @@ def test_warnings_name_what_is_wrong():
     assert any("no rotation zone was found" in w for w in found)
     assert any("rests on 2 normal stresses" in w for w in found)
     assert len(found) == 5
-    soft = {**SUMMARY, "tests": [{**SUMMARY["tests"][1], "largest_overlap": 0.08}]}
-    assert any("overlap by 8.0 % of a radius" in w and "raise [soil] young_mpa" in w for w in warnings_of(soft))
+    soft = {**SUMMARY, "tests": [{**SUMMARY["tests"][1], "largest_overlap": 0.12}]}
+    assert any("overlap by 12.0 % of a radius" in w and "raise [soil] young_mpa" in w for w in warnings_of(soft))
+    assert len(warnings_of({**SUMMARY, "tests": [{**SUMMARY["tests"][1], "largest_overlap": 0.08}]})) == 3
 
 
 def test_the_report_is_one_file_with_its_pictures_inlined(tmp_path):

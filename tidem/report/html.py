@@ -14,7 +14,8 @@ from tidem.io.atomic import atomic_write_text
 MIME = {".png": "image/png", ".gif": "image/gif"}
 
 
-OVERLAP_WARNING = 0.05  # of the smaller radius: an overlap beyond it means the contacts are soft for the stress
+OVERLAP_WARNING = 0.10  # of the smaller radius: beyond it the contacts are too soft for the stress (the
+# largest of a few thousand contacts lies 10-30 times the mean, 4 sigma / E: docs/tutorial/2-your-own-box.md)
 
 
 def warnings_of(summary: dict) -> list[str]:
