@@ -142,7 +142,7 @@ def _analyze(args) -> int:
     from tidem.protocol.pipeline import NO_SNAPSHOTS
     from tidem.report.plots import all_plots
     run_dir = Path(args.run_dir)
-    snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))
+    snapshots = snapshot_io.run_has_snapshots(run_dir)
     results = analyze_run(run_dir) if snapshots else {}
     plots = all_plots(run_dir)
     for name, a in results.items():

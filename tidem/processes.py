@@ -3,8 +3,9 @@ the command that started it.
 
 A child process calls :func:`die_with_parent` first (a pool's initializer, a subprocess's
 preexec_fn): on Linux the kernel sends it SIGKILL the moment its parent dies, however the
-parent died (SIGKILL included); elsewhere a watchdog thread ends it within a second of its
-parent's death. It also ignores SIGINT: on Ctrl-C the parent ends its children itself
+parent died (SIGKILL included); elsewhere a watchdog thread ends a pool worker within a
+second of its parent's death (a subprocess that execs another program, such as YADE, loses
+the thread: there only the parent's own clean-up on SIGTERM or Ctrl-C ends it). It also ignores SIGINT: on Ctrl-C the parent ends its children itself
 (:func:`stop_signals_raise`), keeps what finished and says how to continue."""
 from __future__ import annotations
 

@@ -66,6 +66,11 @@ def in_run(run_dir: Path) -> list[Path]:
     return sorted((Path(run_dir) / "snapshots").glob("strain_*.npz"))
 
 
+def run_has_snapshots(run_dir: Path) -> bool:
+    """Whether any normal stress of a run folder wrote snapshots."""
+    return any(in_run(folder) for folder in Path(run_dir).glob("sigma_*"))
+
+
 def contact_points(position: np.ndarray, radius: np.ndarray, id1: np.ndarray, id2: np.ndarray,
                    normal: np.ndarray) -> np.ndarray:
     """(C, 3) middle of each contact's overlap (m): from sphere 1 along the normal by r1 - overlap/2."""

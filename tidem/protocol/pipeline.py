@@ -7,6 +7,9 @@ from pathlib import Path
 
 from tidem.case import Case
 
+NO_SNAPSHOTS = ("the analyses (rotation, Voronoi strain, fabric, shear surface) and the renders: the run wrote no "
+                "snapshots ([test] snapshot_every_strain = 0)")  # what a run without snapshots skips, and why
+
 
 def run_and_report(case: Case, out: Path, normal_stresses_kpa=None, quiet: bool = False, resume: bool = False,
                    render: bool = True, observed=None, ensemble: bool | None = None) -> dict:
@@ -32,7 +35,7 @@ def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
     from tidem.lab.specimen import runs_state
     run_dir = Path(run_dir)
     summary_file = run_dir / "summary.json"
-    snapshots = any(snapshot_io.in_run(f) for f in run_dir.glob("sigma_*"))
+    snapshots = snapshot_io.run_has_snapshots(run_dir)
     if snapshots:
         analyze_run(run_dir)
     summary = json.loads(summary_file.read_text())
@@ -50,6 +53,3 @@ def report_stages(run_dir: Path, render: bool = True, observed=None) -> dict:
         write_report(run_dir)
     return json.loads(summary_file.read_text())
 
-
-NO_SNAPSHOTS = ("the analyses (rotation, Voronoi strain, fabric, shear surface) and the renders: the run wrote no "
-                "snapshots ([test] snapshot_every_strain = 0)")
