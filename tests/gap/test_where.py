@@ -8,28 +8,28 @@ from tidem.gap.where import gap_index, gap_table, part_of, where_summary
 
 
 def test_the_table_ranks_gaps_in_scatter_units():
-    model = {"peak@10": 20e3, "residual@10": 15e3, "cohesion": 4e3, "window_0.06_0.12@10": 18e3,
-             "strain_at_peak@10": 0.05}
-    scale = {"peak@10": 1e3, "residual@10": 2e3, "cohesion": 1e3, "window_0.06_0.12@10": 1e3,
-             "strain_at_peak@10": 0.01}
-    observed = {"peak@10": 25e3, "residual@10": 14e3, "cohesion": 4.5e3, "window_0.06_0.12@10": 18e3,
-                "strain_at_peak@10": 0.04}
+    model = {"peak@10": 20e3, "residual@10": 15e3, "cohesion": 4e3, "window_0.24_0.48@10": 18e3,
+             "peak_position@10": 0.05}
+    scale = {"peak@10": 1e3, "residual@10": 2e3, "cohesion": 1e3, "window_0.24_0.48@10": 1e3,
+             "peak_position@10": 0.01}
+    observed = {"peak@10": 25e3, "residual@10": 14e3, "cohesion": 4.5e3, "window_0.24_0.48@10": 18e3,
+                "peak_position@10": 0.04}
     table = gap_table(observed, model, scale)
-    assert list(table["feature"][:3]) == ["peak", "strain_at_peak", "residual"]
+    assert list(table["feature"][:3]) == ["peak", "peak_position", "residual"]
     assert table["z"].iloc[0] == pytest.approx(5.0)
     # beyond Z_CAP = 4 a feature counts linearly (Huber): the peak's z = 5 counts 2 x 4 x 5 - 16 = 24
     assert gap_index(dict(zip(table["feature"], table["z"]))) == pytest.approx(np.sqrt((24 + 1 + 0.25 + 0.25) / 5))
-    # observed peak at 0.04: the window 0.06-0.12 lies after it
-    assert table.set_index("feature").loc["window_0.06_0.12", "part"] == "post-peak"
+    # observed peak at 0.04 of the end strain: the window 0.24-0.48 lies after it
+    assert table.set_index("feature").loc["window_0.24_0.48", "part"] == "post-peak"
     summary = where_summary(table)
     assert next(iter(summary["by_part"])) == "peak"
 
 
 def test_parts_of_the_curve():
-    observed = {"strain_at_peak@10": 0.07}
-    assert part_of("window_0_0.02@10", observed) == "pre-peak"
-    assert part_of("window_0.06_0.12@10", observed) == "peak"
-    assert part_of("window_0.12_0.2@10", observed) == "post-peak"
+    observed = {"peak_position@10": 0.3}  # of the end strain
+    assert part_of("window_0_0.08@10", observed) == "pre-peak"
+    assert part_of("window_0.24_0.48@10", observed) == "peak"
+    assert part_of("window_0.48_0.8@10", observed) == "post-peak"
     assert part_of("friction_deg", observed) == "envelope"
 
 

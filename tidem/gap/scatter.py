@@ -13,9 +13,11 @@ n. noise_std: the standard deviation of f over NOISE_DRAWS copies of the model's
 with Gaussian noise of the stated fraction of each curve's peak added to the shear stress
 (the noise model of the twin data). FLOOR: a DEM feature is never taken as known better
 than 1 % of its value. Region features (tidem/gap/regions.py: a displacement ratio, a
-rotation in rad, either of which may be near 0 in a layer) pool their standard deviation
-itself over the normal stresses (RMS), not a coefficient of variation, and are never taken
-as known better than REGION_FLOOR.
+rotation in rad, either of which may be near 0 in a layer) and the shape features that may
+be 0 (softening, the peak and contraction positions, the contraction: ABSOLUTE_FLOORS of
+tidem/gap/features.py) pool their standard deviation itself over the normal stresses
+(RMS), not a coefficient of variation, and are never taken as known better than
+REGION_FLOOR or their ABSOLUTE_FLOORS.
 
 Null gaps (seed_null_gaps): each packing seed's curves, with the stated noise, taken as the
 observation against the other seeds: the gap index a packing alone makes. A seed's scatter
@@ -28,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from tidem.gap.features import features_of, is_region, split_key
+from tidem.gap.features import ABSOLUTE_FLOORS, features_of, is_region, split_key
 from tidem.gap.where import gap_index
 from tidem.lab.observed import with_noise
 
@@ -70,7 +72,7 @@ def pooled_std(mean: dict, seed_std: dict, pool: tuple[dict, dict] | None = None
         name, sigma = split_key(k)
         if sigma is None or not np.isfinite(pool_std[k]):
             continue
-        if is_region(name):
+        if _absolute(name):
             pooled.setdefault(name, []).append(pool_std[k])
         elif abs(pool_mean[k]) > 0:
             pooled.setdefault(name, []).append(pool_std[k] / abs(pool_mean[k]))
@@ -80,15 +82,27 @@ def pooled_std(mean: dict, seed_std: dict, pool: tuple[dict, dict] | None = None
         name, sigma = split_key(k)
         if sigma is None:
             return seed_std[k]
-        return rms.get(name, 0.0) * (1.0 if is_region(name) else abs(mean[k]))
+        return rms.get(name, 0.0) * (1.0 if _absolute(name) else abs(mean[k]))
     return {k: pooled_of(k) for k in mean}
+
+
+def _absolute(name: str) -> bool:
+    """A feature whose scatter is pooled as a standard deviation, not relative to its value."""
+    return is_region(name) or name in ABSOLUTE_FLOORS
+
+
+def _floor(name: str, mean: float) -> float:
+    """The least scale of a feature (module docstring)."""
+    if is_region(name):
+        return REGION_FLOOR
+    return ABSOLUTE_FLOORS.get(name, FLOOR * abs(mean))
 
 
 def gap_scale(mean: dict, seed_std: dict, noise: dict, seeds: int, pool: tuple[dict, dict] | None = None) -> dict:
     """scale_f of the module docstring, for every feature of `mean` (pool: see pooled_std)."""
     pooled = pooled_std(mean, seed_std, pool)
     return {k: max(float(np.sqrt((1 + 1 / seeds) * pooled[k] ** 2 + noise.get(k, 0.0) ** 2)),
-                   REGION_FLOOR if is_region(split_key(k)[0]) else FLOOR * abs(mean[k]), 1e-300) for k in mean}
+                   _floor(split_key(k)[0], mean[k]), 1e-300) for k in mean}
 
 
 def mean_and_scale(per_seed: list[dict[float, pd.DataFrame]], sigmas: list[float], noise: float,

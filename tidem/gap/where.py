@@ -1,7 +1,7 @@
 """Where the gap lies: each feature's gap (observed - model) in units of its scale
 (tidem/gap/scatter.py), ranked, and summarised by feature, normal stress and part of the
 curve. A window feature's part is read from the observed curve: "pre-peak" when the
-window ends before the observed strain at peak, "peak" when it holds it, "post-peak" after.
+window ends before the observed peak position, "peak" when it holds it, "post-peak" after.
 Region features (observed end-of-shear profiles, tidem/gap/regions.py) are the part
 "region" and are also summarised by layer of the sample.
 
@@ -25,9 +25,10 @@ from tidem.gap.regions import layer_label
 SIGNIFICANT_GAP = 2.0   # D at or above this: a significant gap (twice the scatter, RMS)
 Z_CAP = 4.0             # beyond this |z| a feature counts linearly in the gap index (Huber)
 
-_PARTS = {"stiffness": "pre-peak", "peak": "peak", "strain_at_peak": "peak", "residual": "post-peak",
-          "max_dilation": "dilation", "dilation_rate": "dilation", "cohesion": "envelope",
-          "friction_deg": "envelope"}
+_PARTS = {"stiffness": "pre-peak", "peak": "peak", "peak_position": "peak", "residual": "post-peak",
+          "softening": "post-peak", "contraction": "dilation", "contraction_position": "dilation",
+          "max_dilation": "dilation", "dilation_rate": "dilation", "dilation_rate_at_peak": "dilation",
+          "cohesion": "envelope", "friction_deg": "envelope"}
 
 
 def part_of(key: str, observed: dict) -> str:
@@ -38,8 +39,8 @@ def part_of(key: str, observed: dict) -> str:
     if not name.startswith("window_"):
         return _PARTS[name]
     lo, hi = (float(x) for x in name.removeprefix("window_").split("_"))
-    peak_strain = observed.get(f"strain_at_peak@{sigma:g}", math.nan)
-    return "pre-peak" if hi <= peak_strain else ("peak" if lo <= peak_strain else "post-peak")
+    peak = observed.get(f"peak_position@{sigma:g}", math.nan)
+    return "pre-peak" if hi <= peak else ("peak" if lo <= peak else "post-peak")
 
 
 def z_scores(observed: dict, model: dict, scale: dict) -> dict:

@@ -179,7 +179,8 @@ def check_same_box(case, observed: Observed) -> None:
                         f"{case.box.length} x {case.box.width} m: stresses would not compare")
 
 
-COMPARED = ("peak", "residual", "strain_at_peak", "max_dilation", "cohesion", "friction_deg")
+COMPARED = ("peak", "residual", "softening", "peak_position", "contraction", "max_dilation", "cohesion",
+            "friction_deg")
 
 
 def run_curves(run_dir: str | Path) -> dict[float, pd.DataFrame]:

@@ -9,6 +9,7 @@ import html
 import json
 from pathlib import Path
 
+from geometry.sample import void_ratio_missed
 from tidem.io.atomic import atomic_write_text
 
 MIME = {".png": "image/png", ".gif": "image/gif"}
@@ -22,9 +23,8 @@ def warnings_of(summary: dict) -> list[str]:
     """What a reader should know before trusting the numbers, from summary.json."""
     found = []
     sample = summary.get("sample", {})
-    if sample and sample.get("void_ratio_reached") is False:
-        found.append(f"the sample's void ratio {sample.get('void_ratio', float('nan')):.3f} did not reach the "
-                     f"target {sample.get('void_ratio_target')}")
+    if sample and void_ratio_missed(sample):
+        found.append(void_ratio_missed(sample))
     for test in summary.get("tests", []):
         where = f"{test['sigma_n'] / 1e3:g} kPa"
         if (test.get("servo_error_max") or 0) > 1e-2:
@@ -122,7 +122,8 @@ def observed_section(rows: list[dict]) -> list[str]:
     """Model minus observed per normal stress, in the feature's unit and in units of the
     model's scatter over its seeds (z; none for a single run)."""
     scale = {"peak": (1e-3, "kPa"), "residual": (1e-3, "kPa"), "cohesion": (1e-3, "kPa"),
-             "max_dilation": (1e3, "mm"), "strain_at_peak": (1.0, "-"), "friction_deg": (1.0, "deg")}
+             "max_dilation": (1e3, "mm"), "contraction": (1e3, "mm"), "softening": (1.0, "-"),
+             "peak_position": (1.0, "of the end strain"), "friction_deg": (1.0, "deg")}
     table = []
     for r in rows:
         factor, unit = scale[r["quantity"]]
