@@ -17,7 +17,8 @@ Steps (all from the case's seed, so a build is deterministic):
    instead (geometry/growth.py): the blocks placed in the box itself, the soil cloud
    around them at a fraction of the radii, grown to full size under gravity (the
    rigid blocks keep theirs) and settled; when the target is denser than the growth
-   can go (it jams), built again with less soil.
+   can go (it jams), the lid rises under the preparation stress and the sample is trimmed
+   at H, the densest this preparation makes.
 
 Rock content is block volume / sample volume (L W H). The void ratio is
 (sample volume - solid volume) / solid volume, solids being the soil spheres
@@ -55,7 +56,8 @@ from tidem.io.packing import Packing, read_packing, write_packing
 
 SAMPLE_FORMAT = 2  # bump when a change to the builder changes the samples it makes
 CLOUD_SOLID_FRACTION = 0.22  # loose enough for random sequential addition
-GROWTH_ATTEMPTS = 3  # radius growth: builds with less soil after a jam
+VOID_RATIO_TOLERANCE = 0.01  # a sample within it of its target void ratio has reached it
+LID_RISE_MAX = 0.02  # a jammed growth whose lid rose by more (of the box height) is grown again with less soil
 
 
 @dataclass
@@ -144,7 +146,8 @@ def build_sample(case: Case, progress=None) -> Sample:
     geometry_seconds = time.perf_counter() - started
     if growth:
         grown = _grown(case, materials, blocks, clumps, soil_solid, cloud_seed, say)
-        return _finished(case, grown, blocks, protrusions, started, geometry_seconds)
+        return _finished(case, grown, blocks, protrusions, started, geometry_seconds,
+                         top=max(case.box.height, grown.platen_height))
     for attempt in (1, 2):
         say(f"loose cloud of soil spheres ({soil_solid:.4g} m3 of solids)")
         cloud = random_cloud((0, 0, 0), (box.length, box.width, cloud_height), (soil.radius_min, soil.radius_max),
@@ -175,15 +178,17 @@ def _check_cloud(cloud: Packing, soil_solid: float) -> None:
 
 
 def _finished(case: Case, compacted: Compacted, blocks: list, protrusions: list, started: float,
-              geometry_seconds: float) -> Sample:
-    """The prepared sample: the blocks moved as their clumps did, what stands above the box
-    trimmed, and its report (times in s since `started`)."""
+              geometry_seconds: float, top: float | None = None) -> Sample:
+    """The prepared sample: the blocks moved as their clumps did, what stands above `top` (m,
+    default the box height; a grown sample's lid, which rises when it jams) trimmed, and its
+    report (times in s since `started`)."""
+    top = case.box.height if top is None else top
     for k, block in enumerate(blocks):
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = compacted.rotations[k], compacted.translations[k]
         block.apply_transform(transform)
-    packing, blocks = _trimmed(compacted.packing, blocks, case.box.height)
-    report = _report(case, Sample(packing, blocks, {}), compacted.report)
+    packing, blocks = _trimmed(compacted.packing, blocks, top)
+    report = _report(case, Sample(packing, blocks, {}), compacted.report, top)
     if protrusions:
         report["protrusion_max"] = max(protrusions)
     report.update({"geometry_seconds": geometry_seconds,
@@ -195,12 +200,15 @@ def _grown(case: Case, materials: tuple, blocks: list, clumps: list[Clump], soil
            say) -> Compacted:
     """Radius growth in the box (geometry/growth.py) around the placed blocks: the soil
     spheres placed at random at CLOUD_SOLID_FRACTION of the space the blocks leave, grown to
-    the solid volume of the target void ratio; when the packing jams first, grown again
-    (GROWTH_ATTEMPTS in all) with the soil the scale it reached holds, less 3 %."""
+    the solid volume of the target void ratio. When that is denser than these spheres pack
+    to here, the growth jams and its lid rises under the preparation stress: the sample is
+    then the densest this preparation makes. When the lid rose by more than LID_RISE_MAX of
+    the box height, the sample is grown once more with the soil that fills the box at the
+    void ratio it reached, so that it ends as high as the box."""
     box, soil, rock = case.box, case.soil, case.rock
     space = box.length * box.width * box.height - float(sum(b.volume for b in blocks))
     soil_material, rock_material, wall_material = materials
-    for attempt in range(1, GROWTH_ATTEMPTS + 1):
+    for attempt in (1, 2):
         scale = min(1.0, (CLOUD_SOLID_FRACTION * space / soil_solid) ** (1 / 3))
         say(f"random cloud at {scale:.3f} of the radii ({soil_solid:.4g} m3 of solids at full size)")
         cloud = random_cloud((0, 0, 0), (box.length, box.width, box.height),
@@ -212,12 +220,15 @@ def _grown(case: Case, materials: tuple, blocks: list, clumps: list[Clump], soil
         grown = grow(full, box.length, box.width, box.height, soil_material, wall_material, start_scale=scale,
                      stress=preparation_stress(case), clumps=clumps, rock_material=rock_material,
                      interface_friction_deg=rock.interface_friction_deg, progress=say)
-        if grown.report["full_size"]:
-            grown.report["passes"] = attempt
+        grown.report["passes"] = attempt
+        if grown.report["jammed_at_scale"] is None:
             return grown
-        soil_solid *= grown.report["scale_reached"] ** 3 * 0.97
-    raise RuntimeError(f"radius growth jammed in each of {GROWTH_ATTEMPTS} attempts: lower [soil] "
-                       f"preparation_friction_deg or raise void_ratio")
+        say(f"growth jammed at {grown.report['jammed_at_scale']:.3f} of the radii: the lid rose to "
+            f"{grown.platen_height:.4g} m under the preparation stress")
+        if grown.platen_height <= box.height * (1 + LID_RISE_MAX):
+            break
+        soil_solid *= box.height / grown.platen_height
+    return grown
 
 
 def _trimmed(packing: Packing, blocks: list, height: float) -> tuple[Packing, list]:
@@ -232,11 +243,13 @@ def _trimmed(packing: Packing, blocks: list, height: float) -> tuple[Packing, li
             [b for b, k in zip(blocks, keep_block) if k])
 
 
-def _report(case: Case, sample: Sample, compaction: dict) -> dict:
+def _report(case: Case, sample: Sample, compaction: dict, top: float | None = None) -> dict:
+    """The sample's report: counts, its height (the highest sphere top, at most `top`, default
+    the box height), void ratios over that height, rock content and grading."""
     box, rock = case.box, case.rock
     packing, blocks = sample.packing, sample.blocks
     free = packing.clumps < 0
-    height = min(box.height, float(np.max(packing.centers[:, 2] + packing.radii)))
+    height = min(box.height if top is None else top, float(np.max(packing.centers[:, 2] + packing.radii)))
     sample_volume = box.length * box.width * height
     soil = sphere_volume_below(packing.centers[free], packing.radii[free], height)
     rock_below = sum(block_volume_below(b, height) for b in blocks)
@@ -248,7 +261,7 @@ def _report(case: Case, sample: Sample, compaction: dict) -> dict:
         "void_ratio_target": case.soil.void_ratio,
         "compaction": compaction,
     }
-    report["void_ratio_reached"] = bool(abs(report["void_ratio"] - case.soil.void_ratio) <= 0.02)
+    report["void_ratio_reached"] = bool(abs(report["void_ratio"] - case.soil.void_ratio) <= VOID_RATIO_TOLERANCE)
     if blocks:
         volumes = np.array([b.volume for b in blocks])
         sizes = np.array([block_size(b, rock.size_measure) for b in blocks])
@@ -263,6 +276,19 @@ def _report(case: Case, sample: Sample, compaction: dict) -> dict:
             "fill_fraction_mean": float(np.mean(fills)), "fill_fraction_min": float(np.min(fills)),
         })
     return report
+
+
+def void_ratio_missed(report: dict) -> str | None:
+    """The sentence a report of a missed target void ratio says (None when reached or when
+    the packing came from a file): the void ratio built, the target and, after a jammed
+    growth, that it is the densest these spheres pack to in this box."""
+    if report.get("void_ratio_reached") is not False:
+        return None
+    said = f"the sample's void ratio {report['void_ratio']:.3f} did not reach the target {report['void_ratio_target']:g}"
+    if (report.get("compaction") or {}).get("jammed_at_scale") is not None:
+        said += (": the growth jammed, so these spheres pack no denser in this box; a denser target needs a wider "
+                 "grading or a box more diameters high")
+    return said
 
 
 def sample_inputs(case: Case) -> dict:

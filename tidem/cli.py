@@ -261,7 +261,7 @@ def _sample(args) -> int:
     from tidem.engine import backend
     case = load_case(args.case)
     backend.init(args.arch)
-    from geometry.sample import cached_sample
+    from geometry.sample import cached_sample, void_ratio_missed
     from tidem.protocol.runner import progress_printer
     say = (lambda message: None) if args.quiet else progress_printer()
     sample, folder, built = cached_sample(case, progress=lambda m: say(f"sample: {m}"))
@@ -271,8 +271,7 @@ def _sample(args) -> int:
         for path in folder.iterdir():
             shutil.copyfile(path, out / path.name)
     r = sample.report
-    target = ("from the file" if r["void_ratio_target"] is None else
-              f"target {r['void_ratio_target']:g}{'' if r['void_ratio_reached'] else ', not reached'}")
+    target = "from the file" if r["void_ratio_target"] is None else f"target {r['void_ratio_target']:g}"
     print(f"{'built' if built else 'reused cached'} sample {folder.name}: {r['spheres']} spheres "
           f"({r['soil_spheres']} soil, {r['rock_spheres']} in {r['blocks']} blocks), void ratio "
           f"{r['void_ratio']:.3f} ({target}), coordination "
@@ -281,6 +280,8 @@ def _sample(args) -> int:
         print(f"rock content {100 * r['rock_content']:.2f} % (target {100 * r['rock_content_target']:g} %), "
               f"grading within {r['grading_max_deviation_percent']:.1f} % passing, block fill fraction "
               f"{r['fill_fraction_mean']:.3f} (min {r['fill_fraction_min']:.3f}), protrusion {r['protrusion_max']:.1e} m")
+    if void_ratio_missed(r):
+        print(void_ratio_missed(r))
     print(f"build time {r['build_seconds']:.1f} s; files in {out}/ (sample.txt: x y z r clump)")
     return 0
 

@@ -63,6 +63,22 @@ def test_sliding_block_slides_above_friction_angle_with_coulomb_acceleration(ang
     assert (travel - v0 * t) / (0.5 * t * t) == pytest.approx(expected, rel=1e-2)
 
 
+def test_a_pair_friction_set_during_a_run_takes_over_from_the_next_step():
+    scene, down = incline_scene(25.0, 35.0, blocked="XYZ")
+    sim = Simulation(scene)
+    travel, _ = slope_travel(sim, down, 2000)
+    assert abs(travel) < 1e-4 * 0.01  # 35 deg holds it on a 25 deg slope
+    sim.set_pair_friction(0, 0, 15.0)
+    v0 = sim.velocities()[0] @ down
+    travel, _ = slope_travel(sim, down, 4000)
+    t = 4000 * sim.dt
+    a = math.radians(25.0)
+    expected = G * (math.sin(a) - math.cos(a) * math.tan(math.radians(15.0)))
+    assert (travel - v0 * t) / (0.5 * t * t) == pytest.approx(expected, rel=1e-2)
+    with pytest.raises(ValueError, match="friction_deg"):
+        sim.set_pair_friction(0, 0, 95.0)
+
+
 def test_free_sphere_rolls_without_slip_at_five_sevenths_g_sin():
     angle = 20.0
     scene, down = incline_scene(angle, 30.0)

@@ -10,7 +10,7 @@ from geometry.cloud import random_cloud
 from geometry.growth import grow
 from geometry.placement import PlacementError
 from geometry.polyhedra import face_planes
-from geometry.sample import build_sample
+from geometry.sample import LID_RISE_MAX, build_sample, void_ratio_missed
 from tidem.case import CaseError
 from tidem.case_scene import preparation_materials
 from tidem.io.packing import Packing
@@ -30,7 +30,7 @@ def test_grown_spheres_reach_full_size_inside_the_box_without_overlap():
     soil, _, wall = preparation_materials(case)
     grown = grow(full, L, L, L, soil, wall, start_scale=scale, stress=2e3, growth_steps=4000)
     r = grown.report
-    assert r["full_size"] and r["scale_reached"] == 1.0 and r["unbalanced_force"] < 0.02
+    assert r["jammed_at_scale"] is None and r["unbalanced_force"] < 0.02
     packing = grown.packing
     assert np.array_equal(packing.radii, full.radii)  # the drawn grading, exactly
     c, radius = packing.centers, packing.radii
@@ -43,15 +43,24 @@ def test_grown_spheres_reach_full_size_inside_the_box_without_overlap():
     assert 4.0 < r["coordination_number"] < 8.0  # at rest, in a packing, not a gas
 
 
-@pytest.mark.slow  # a tiny build in two or more passes, 19 s here; python -m pytest -m slow
-def test_a_target_denser_than_growth_reaches_is_built_again_looser():
-    case = RunSpec(TINY, {"soil.preparation": "growth", "soil.void_ratio": 0.4}).case()
+@pytest.mark.slow  # two tiny builds, 20 s here; python -m pytest -m slow
+def test_a_target_denser_than_the_spheres_pack_to_jams_and_the_lid_rises_to_the_densest_packing():
+    case = RunSpec(TINY, {"soil.preparation": "growth", "soil.void_ratio": 0.4,
+                          "soil.preparation_friction_deg": 0.0}).case()
     sample = build_sample(case)
     r = sample.report
-    assert r["compaction"]["method"] == "growth" and r["compaction"]["full_size"]
-    assert r["compaction"]["passes"] >= 2
+    c = r["compaction"]
+    assert c["method"] == "growth" and c["jammed_at_scale"] is not None
+    # the lid rose and holds the preparation stress (2 kPa), at rest; the sample is as tall as the lid
+    assert c["lid_height"] > 0.1 and c["lid_stress"] == pytest.approx(2e3, rel=0.05) and c["unbalanced_force"] < 0.02
+    assert r["sample_height"] == pytest.approx(c["lid_height"], abs=1e-3 * 0.1)
     assert r["void_ratio"] > 0.42 and not r["void_ratio_reached"]
+    assert "the growth jammed" in void_ratio_missed(r)
     assert np.all(sample.packing.radii >= 0.007) and np.all(sample.packing.radii <= 0.011)
+    # it is the densest: a target 0.02 looser than it is reached, within 0.01
+    looser = build_sample(RunSpec(TINY, {"soil.preparation": "growth", "soil.void_ratio": r["void_ratio"] + 0.02,
+                                         "soil.preparation_friction_deg": 0.0}).case()).report
+    assert looser["void_ratio_reached"] and looser["compaction"]["lid_height"] < 0.1 * (1 + LID_RISE_MAX)
 
 
 # blocks placed in the box itself need room: a box 3-7 block sizes wide and a wide grading
@@ -66,7 +75,7 @@ GROWN_SRM = {**TINY_SRM, "box": {"length": 0.15, "width": 0.15, "height": 0.12},
 def test_srm_soil_grows_around_rigid_blocks_that_keep_their_spheres_inside():
     sample = build_sample(RunSpec(GROWN_SRM).case())
     r, packing = sample.report, sample.packing
-    assert r["compaction"]["method"] == "growth" and r["compaction"]["full_size"]
+    assert r["compaction"]["method"] == "growth" and r["compaction"]["jammed_at_scale"] is None
     assert r["compaction"]["unbalanced_force"] < 0.02
     # the blocks were placed in the box and none was trimmed: the rock content is the drawn one
     assert r["blocks"] == len(sample.blocks) >= 10 and abs(r["rock_content"] - 0.2) < 0.01

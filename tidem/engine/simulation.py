@@ -16,6 +16,8 @@ A :class:`Simulation` runs a :class:`Scene`; it is assembled from parts with one
 
 Units are SI throughout: m, s, kg, N, Pa, rad.
 """
+import math
+
 import numpy as np
 import taichi as ti
 
@@ -191,6 +193,14 @@ class Simulation(FieldAllocation, NeighborSearch, ContactForces, Motion, Steppin
                                   zip(self.member_max_radius, self.member_bounds[:-1], self.member_bounds[1:])]
         self.member_max_radius_now.from_numpy(np.array(self.member_max_radius))
         self._need_rebuild[:] = True
+
+    def set_pair_friction(self, a: int, b: int, friction_deg: float) -> None:
+        """Set the friction angle (deg, 0-89.9) of the material pair (a, b) (both orders) from
+        the next step on: a preparation grows at one friction and settles at another."""
+        if not 0.0 <= friction_deg <= 89.9:
+            raise ValueError(f"friction_deg = {friction_deg} must be in [0, 89.9]")
+        for i, j in ((a, b), (b, a)):
+            self.pair[i, j].tan_friction = math.tan(math.radians(friction_deg))
 
     def set_cohesion_on_new_contacts(self, enabled: bool) -> None:
         """Bond every new cohesive contact from now on (YADE setCohesionOnNewContacts)."""

@@ -45,8 +45,11 @@ def _diagnose(args) -> int:
                            for n, p in d["nuisance"]["parameters"].items())
         print(f"nuisance fitted first ({d['nuisance']['runs']} runs): {fitted}")
     print(f"verdict: {d['verdict']} (calibration gap index {d['gap_calibration']:.2f}, significant from "
-          f"{d['significance_threshold']:.2f}: {d['significant_gap']:g} or the largest seed null gap): "
+          f"{d['significance_threshold']:.2f}: {d['significant_gap']:g} or the largest seed null gap; over the shape "
+          f"features {d['shape_gap_calibration']:.2f}, significant from {d['shape_significance_threshold']:.2f}): "
           f"{d['verdict_text']}")
+    for sentence in d["shape"]:
+        print(f"  the curves: {sentence}")
     for r in d["ranking"]:
         share = f"{r['explained_fraction']:.2f} confirmed" if r["confirmed"] else \
             f"{r['predicted_explained_fraction']:.2f} predicted"

@@ -33,7 +33,9 @@ the one the model's samples reached.
 
 Verdict: "no significant gap" when the calibration gap index is below the significance
 threshold (SIGNIFICANT_GAP or the largest null gap of the model's own seeds, whichever is
-larger, each seed taken as the observation against the others, tidem/gap/scatter.py) and
+larger, each seed taken as the observation against the others, tidem/gap/scatter.py), the
+gap index over the shape features alone is below its own threshold, made alike
+(tidem/gap/shape.py: a model without a peak against specimens that soften is a gap), and
 no effect passes its own matched test (tidem/gap/evidence.py: the gap along its signature's
 part that a change of the soil's friction does not make, NUISANCE_CHANGE, one more run on the
 base seed, over the seeds' own spread there, against Student's t at a stated false-alarm rate);
@@ -67,7 +69,9 @@ from tidem.gap.nuisance import EVALUATIONS, fit_nuisance, nuisance_bounds
 from tidem.gap.parts import acting_parts, by_part, verdict_sentence
 from tidem.gap.power import across_packings, power_table
 from tidem.gap.probes import probe_signature, probe_truth_fits, probes_for
-from tidem.gap.scatter import mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals
+from tidem.gap.scatter import (mean_and_scale, noisy_seed_features, seed_null_gaps, seed_null_residuals,
+                               seed_statistics)
+from tidem.gap.shape import shape_gap, shape_null_gaps, shape_sentences
 from tidem.gap.where import SIGNIFICANT_GAP, gap_index, gap_table, where_summary, z_scores
 from tidem.gap.which import feature_change, fit_pair, fit_strength, signature_of
 from tidem.io.atomic import atomic_write_text
@@ -260,7 +264,9 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
     nulls = seed_null_residuals(per_seed, calibration, noise, length, noisy)
     null_gaps = seed_null_gaps(nulls)
     threshold = max(SIGNIFICANT_GAP, *null_gaps)
-    any_gap = before_cal >= threshold
+    shape_cal, shape_nulls = shape_gap(z_scores(obs["calibration"], cal["mean"], cal["scale"])), shape_null_gaps(nulls)
+    shape_threshold = max(SIGNIFICANT_GAP, *shape_nulls)
+    any_gap = before_cal >= threshold or shape_cal >= shape_threshold
 
     # 2. which effect: fitted on the calibration stresses from the signatures
     base_cal = model.features(per_seed[0], calibration)
@@ -370,7 +376,10 @@ def diagnose(case_data: dict, observed_path: str | Path, out: str | Path, holdou
         "gap_before": gap_before, "gap_after": gap_after,
         "shrinkage": 1.0 - gap_after / gap_before if gap_before > 0 else 0.0,
         "gap_calibration": before_cal, "significant_gap": SIGNIFICANT_GAP, "seed_null_gaps": null_gaps,
-        "significance_threshold": threshold, "min_explained": MIN_EXPLAINED,
+        "significance_threshold": threshold, "shape_gap_calibration": shape_cal, "shape_seed_null_gaps": shape_nulls,
+        "shape_significance_threshold": shape_threshold,
+        "shape": shape_sentences(features_of(observed.curves, length),
+                                 seed_statistics([features_of(c, length) for c in per_seed])[0]), "min_explained": MIN_EXPLAINED,
         "calibration_sigmas_kpa": calibration, "holdout_sigmas_kpa": holdout, "seeds": seed_list,
         "noise": noise, "repeats_noise": repeats_noise,
         "observed_repeats": {f"{s:g}": r for s, r in repeat_scatter(observed.repeats).items()}, "observed_fields": fields, "holdout_features": [{"feature": f, "z_before": before_hold[f], "z_after": after_z.get(f)}

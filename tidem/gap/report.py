@@ -166,7 +166,10 @@ def write_diagnosis_report(out: Path, diagnosis: dict, table: pd.DataFrame, obse
             f"model seed makes against the others, {', '.join(f'{g:.2f}' for g in diagnosis['seed_null_gaps'])}); "
             f"on the held-out {diagnosis['holdout_sigmas_kpa']} kPa "
             f"{diagnosis['gap_before']:.2f} before, {diagnosis['gap_after']:.2f} after "
-            f"(shrinkage {100 * diagnosis['shrinkage']:.0f} %). {diagnosis['simulations']} simulations.</p>"
+            f"(shrinkage {100 * diagnosis['shrinkage']:.0f} %). Over the shape features alone (softening, peak "
+            f"position, contraction) {diagnosis['shape_gap_calibration']:.2f}, significant from "
+            f"{diagnosis['shape_significance_threshold']:.2f}. {diagnosis['simulations']} simulations.</p>"
+            + "".join(f"<p>The curves: {html.escape(s)}.</p>" for s in diagnosis["shape"]) +
             f"<p>{html.escape(diagnosis['definition'])}.</p>"
             "<h2>Where</h2>" + html_table(where_rows, ["feature", "kPa", "part", "observed", "model", "unit", "z"])
             + "<h2>Which</h2>" + html_table(rank_rows, ["effect", "fitted strength", "predicted share", "confirmed share"])
