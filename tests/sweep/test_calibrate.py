@@ -85,3 +85,37 @@ def test_a_fit_at_its_bound_has_no_error_bar_and_the_fitted_case_runs_as_a_case(
     assert report["observed_repeats"]["20"]["peak_spread"] == pytest.approx(0.07 / 0.735, rel=1e-3)
     case = parse_case(case_data(tmp_path / "fit" / "fitted.toml"))
     assert case.soil.friction_deg == pytest.approx(3.0) and case.name == "tiny-sweep-fitted"
+
+
+def test_the_loss_parts_are_weighed_as_asked():
+    from tidem.sweep.calibrate import WEIGHTS, parse_weights
+    assert parse_weights(None) == WEIGHTS
+    assert parse_weights(["peak=1,curve=0"]) == {"curve": 0.0, "dilation": 1.0, "peak": 1.0}
+    for bad, said in ((["peek=1"], "part one of curve, dilation, peak"), (["peak=-1"], "weight >= 0"),
+                      (["curve=0", "dilation=0"], "every part weighs 0")):
+        with pytest.raises(CaseError, match=said):
+            parse_weights(bad)
+    strain = np.linspace(0, 0.05, 51)
+    observed = pd.DataFrame({"shear_strain": strain, "shear_stress": 1e4 * np.tanh(strain / 0.01)})
+    model = observed.assign(shear_stress=1.1 * observed["shear_stress"])
+    # the peak alone: one residual, the model's peak over the observed, minus 1
+    r = curve_residuals(model, observed, weights={"curve": 0.0, "dilation": 0.0, "peak": 2.0})
+    assert r == pytest.approx([2.0 * 0.1])
+    assert len(curve_residuals(model, observed)) == 51  # the default: the curve, no displacement observed
+
+
+def test_the_packing_scatter_is_the_spread_of_each_seeds_own_least_squares_fit():
+    """A linear model r_k(u) = A u - b_k per seed: the stacked fit is the mean of the seeds' own
+    fits, and one Gauss-Newton step from it on a seed's residuals lands on that seed's fit."""
+    from scipy.optimize import least_squares
+
+    from tidem.sweep.calibrate import packing_scatter
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=(12, 2))
+    b = [rng.normal(size=12) for _ in range(4)]
+    n = len(b)
+    fit = least_squares(lambda u: np.concatenate([a @ u - bk for bk in b]) / np.sqrt(n), np.zeros(2))
+    own = np.array([np.linalg.lstsq(a, bk, rcond=None)[0] for bk in b])
+    assert fit.x == pytest.approx(own.mean(axis=0), abs=1e-8)
+    scatter = packing_scatter(fit.jac, [a @ fit.x - bk for bk in b])
+    assert scatter == pytest.approx(np.std(own - fit.x, axis=0, ddof=1), rel=1e-6)
