@@ -683,6 +683,61 @@ def lab_box_size_table() -> str:
     return "\n".join(rows)
 
 
+def densest_table() -> str:
+    """docs/validation/samples.md: the densest void ratio spheres reach in the laboratory box, by the
+    box height in diameters and the grading (benchmarks/densest_packing.py)."""
+    path = RESULTS / "densest-lab.json"
+    if not path.exists():
+        return "(not measured)"
+    b = load(path)
+    rows = [f"{b['case']}, frictionless growth asked for void ratio {b['asked_void_ratio']:g}, measured {stamp(b)}:",
+            "", "| grading | box H / d | spheres | densest void ratio (per packing) | lid above the box | build (s) |",
+            "|---|---|---|---|---|---|"]
+    for r in b["rows"]:
+        rows.append(f"| {r['grading']} | {r['heights']:g} | {min(r['spheres']):,}-{max(r['spheres']):,} | "
+                    f"{joined(f'{e:.3f}' for e in r['void_ratio'])} | "
+                    f"{joined(f'{100 * x:.1f} %' for x in r['lid_rise'])} | "
+                    f"{joined(f'{t:.0f}' for t in r['seconds'])} |")
+    return "\n".join(rows)
+
+
+def yade_lab_twin_table() -> str:
+    """docs/validation/samples.md: the laboratory chain on YADE's own dense specimens
+    (benchmarks/yade_lab_twin.py): what YADE made, tidem's builds of the stated specimens, the
+    calibration and its held-out peaks against the repeats, the YADE packing sheared from its file."""
+    path = RESULTS / "yade-lab-twin.json"
+    if not path.exists():
+        return "(not measured)"
+    b = load(path)
+    c = b["calibration"]
+    states = "; ".join(f"packing {k}: plate at {1e3 * v['height']:.2f} mm, e {v['void_ratio']:.3f}"
+                       for k, v in b["yade_states"].items())
+    lines = [f"{b['case']} with {', '.join(f'{k} = {v}' for k, v in b['truth'].items())} in YADE, {b['noise']:g} "
+             f"noise, measured {stamp(b)}. YADE's specimens: {states} (YADE {b['yade_seconds'] / 60:.0f} min).", "",
+             "| stated height (mm) | stated e | tidem's e | within 0.01 | tidem's spheres | jammed |", "|---|---|---|---|---|---|"]
+    for r in b["tidem_specimens"]:
+        lines.append(f"| {1e3 * r['stated_height']:.2f} | {r['stated_void_ratio']:.3f} | {r['void_ratio']:.3f} | "
+                     f"{'yes' if r['within_0.01'] else 'no'} | {r['spheres']:,} | "
+                     f"{'no' if r['jammed_at_scale'] is None else 'yes'} |")
+    fitted = "; ".join(f"{n} = {p['value']:.3g}" + (f" +- {p['std']:.2g}" if p["std"] is not None else
+                                                     f" (at its {p['at_bound']} bound)")
+                       for n, p in c["parameters"].items())
+    hold = ", ".join(f"{s} kPa {100 * e:+.1f} %" for s, e in b["holdout_peak_errors"].items())
+    scatter = "-" if b["repeat_scatter"] is None else f"{100 * b['repeat_scatter']:.1f} %"
+    tests = b["from_file"]["tests"]
+    peaks = joined(f"{t['peak_shear_stress'] / 1e3:.1f}" for t in tests)
+    loads = joined(f"{t['sigma_n'] / 1e3:g}" for t in tests)
+    lines += ["", f"Calibration on {', '.join(c['calibration'])} kPa, {len(c['seeds'])} packings, "
+              f"{c['runs']} runs, {c['seconds'] / 60:.0f} min: {fitted}. Held-out peaks: {hold}; the repeats' "
+              f"largest peak spread {scatter}: within twice it: "
+              f"{'yes' if b['holdout_within_twice_the_repeats'] else 'no'}.", "",
+              f"YADE's packing 1 sheared by tidem from its file: {b['from_file']['sample']['spheres']:,} spheres, "
+              f"e {b['from_file']['sample']['void_ratio']:.3f}, peaks {peaks} kPa at {loads} kPa, largest overlap "
+              f"{100 * max(t['largest_overlap'] for t in tests):.1f} % of a radius "
+              f"({b['from_file']['seconds']:.0f} s)."]
+    return "\n".join(lines)
+
+
 def power_by_size_table() -> str:
     """docs/validation/gap-diagnosis.md: each power-at-size measurement beside the mid-size validation's power
     (the same five effects and seed count)."""
@@ -781,7 +836,8 @@ TABLES = {  # file -> {table name: its maker}
     "docs/validation/gap-diagnosis.md": {"validation": validation_table, "by-part": by_part_table,
                               "false-alarm": false_alarm_table, "power-by-size": power_by_size_table,
                               "power-twins": power_twins_table},
-    "docs/validation/samples.md": {"sample-builds": sample_builds_table},
+    "docs/validation/samples.md": {"sample-builds": sample_builds_table, "densest": densest_table,
+                                   "yade-lab-twin": yade_lab_twin_table},
 }
 
 

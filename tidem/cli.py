@@ -196,22 +196,26 @@ def _sweep(args) -> int:
 def _calibrate(args) -> int:
     from pathlib import Path
 
-    from tidem.sweep.calibrate import calibrate, parse_bounds
+    from tidem.sweep.calibrate import calibrate, parse_bounds, parse_weights
     from tidem.case import case_data
     data = case_data(args.case)
     out = Path(args.out or f"runs/calibrate-{data['name']}")
     report = calibrate(data, args.observed, parse_bounds(args.params), out, args.holdout_sigma or (),
                        jobs=args.jobs, scheduler=args.scheduler, max_evaluations=args.max_evaluations,
-                       progress=run_progress(args.quiet, "calibration"))
+                       progress=run_progress(args.quiet, "calibration"), seeds=args.seeds,
+                       weights=parse_weights(args.weights))
     for name, p in report["parameters"].items():
         low, high = p["bounds"]
         if p["at_bound"]:
             print(f"WARNING {name} = {p['value']:.4g} sits at its {'lower' if p['at_bound'] == 'low' else 'upper'} "
                   f"bound ({low:g}:{high:g}): not a fit; the curves asked for a value beyond it (widen the bound, or "
                   f"no value of it makes the model's curves look like the measured ones)")
-        else:
+        elif p["std_packing"] is None:
             print(f"{name} = {p['value']:.4g} +- {p['std']:.2g} (bounds {low:g}:{high:g}; the fit's curvature on one "
-                  f"packing: run the fitted case with --seeds for the packings' scatter)")
+                  f"packing: --seeds N fits on N packings and adds their scatter)")
+        else:
+            print(f"{name} = {p['value']:.4g} +- {p['std']:.2g} (bounds {low:g}:{high:g}; on {len(report['seeds'])} "
+                  f"packings, one packing alone moves it by {p['std_packing']:.2g})")
     for part in ("calibration", "holdout"):
         for sigma, e in report.get(part, {}).items():
             print(f"{part} {sigma} kPa: curve error {100 * e['curve_rms_relative']:.1f} % of the peak, "
@@ -260,6 +264,8 @@ def _sample(args) -> int:
     from tidem.case import load_case
     from tidem.engine import backend
     case = load_case(args.case)
+    if args.engine == "yade":
+        return _yade_sample(case, args)
     backend.init(args.arch)
     from geometry.sample import cached_sample, void_ratio_missed
     from tidem.protocol.runner import progress_printer
@@ -283,6 +289,27 @@ def _sample(args) -> int:
     if void_ratio_missed(r):
         print(void_ratio_missed(r))
     print(f"build time {r['build_seconds']:.1f} s; files in {out}/ (sample.txt: x y z r clump)")
+    return 0
+
+
+def _yade_sample(case, args) -> int:
+    """`sample --engine yade`: YADE's own preparation (tidem/crosscheck/preparation.py)."""
+    import shutil
+    from pathlib import Path
+
+    if shutil.which(args.yade) is None:
+        print(f"tidem sample: {args.yade!r} not found. YADE is not installed: apt-get install yade "
+              f"(Debian/Ubuntu, YADE 2023.02a), then run again", file=sys.stderr)
+        return 2
+    from tidem.crosscheck.preparation import prepare_in_yade
+    out = Path(args.out or f"runs/{case.name}/sample-yade")
+    if not args.quiet:
+        print(f"YADE prepares the specimen in {out} (deposition, then a plate at "
+              f"{case.soil.preparation_stress_kpa:g} kPa)", file=sys.stderr, flush=True)
+    r = prepare_in_yade(case, out, yade=args.yade, threads=args.threads)
+    print(f"YADE's specimen: {r['spheres']} spheres, the plate at {r['plate_height']:.5g} m, void ratio "
+          f"{r['void_ratio']:.3f} under it ({r['compaction_steps'] + r['settle_steps']} steps, {r['seconds']:.0f} s)")
+    print(f"use it as [sample] file = \"{r['file']}\" with [box] height = {r['plate_height']:.5g} (or more)")
     return 0
 
 
@@ -342,6 +369,10 @@ def build_parser() -> argparse.ArgumentParser:
     calib.add_argument("--holdout-sigma", type=float, nargs="+", metavar="KPA",
                        help="observed normal stresses kept out of the fit and predicted")
     calib.add_argument("--max-evaluations", type=int, default=12, help="optimizer iterations (default 12)")
+    calib.add_argument("--seeds", type=int, default=1, metavar="N",
+                       help="fit on N packings (the case's seed and the next ones); the uncertainty adds their scatter")
+    calib.add_argument("--weights", nargs="+", metavar="PART=W",
+                       help="the loss's parts: curve, dilation, peak (default curve=1,dilation=1,peak=0)")
     calib.add_argument("--out", help="folder (default runs/calibrate-<case>)")
     add_executor_arguments(calib)
     add_quiet_argument(calib)
@@ -359,6 +390,10 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("case", nargs="?", help="case TOML file (no CASE: the embedded quick soil case)")
     sample.add_argument("--out", help="export folder (default runs/<case name>/sample)")
     add_arch_argument(sample)
+    sample.add_argument("--engine", choices=["tidem", "yade"], default="tidem",
+                        help="who prepares it (yade: YADE's deposition under a plate, written as a [sample] file)")
+    sample.add_argument("--yade", default="yade", help="the YADE executable (default yade)")
+    sample.add_argument("--threads", type=int, default=2, help="YADE threads (-j, default 2)")
     add_quiet_argument(sample)
     sample.set_defaults(func=_sample)
     add_gap_parser(sub)

@@ -118,3 +118,25 @@ def test_a_bad_export_is_refused_and_nothing_is_written(tmp_path, capsys):
     frame.to_csv(tmp_path / "a.csv", sep=";", index=False)
     with pytest.raises(CaseError, match="the shear displacement goes back on row 82"):
         import_export(tmp_path / "import.toml")
+
+
+def test_a_model_curve_written_as_a_lab_export_comes_back_through_the_import_with_each_quirk_reported(tmp_path):
+    from tidem.lab.lab_export import CONSOLIDATION_ROWS, RESTART_ROWS, write_lab_export
+    strain = np.linspace(0, 0.055, 111)
+    model = pd.DataFrame({"shear_disp": 0.06 * strain, "shear_strain": strain, "shear_stress": curve(strain, 200.0),
+                          "normal_disp": 0.02 * np.clip(strain - 0.005, 0, None)})
+    state = {"height": 0.025, "void_ratio": 0.71}
+    index = write_lab_export({"DS-200.csv": (model, 200.0, state)}, tmp_path, 0.06, 0.06, 0.05, seed=3)
+    _, [specimen] = import_export(index)
+    changes = "; ".join(specimen.changes)
+    first_shear = CONSOLIDATION_ROWS + 2  # the header is row 1
+    assert f"rows 2-{first_shear - 1} before the shearing stage dropped" in changes
+    assert f"dropped: the stage restarted on row {first_shear + RESTART_ROWS}" in changes
+    assert "stale rows (a reading repeated unchanged) dropped" in changes and "2 sign glitches near zero" in changes
+    expected = model["shear_stress"].to_numpy().copy()
+    expected[1:3] = 0.0
+    # no noise asked: the curve comes back exactly, at the model's own points
+    np.testing.assert_allclose(specimen.curve["shear_strain"], strain, atol=1e-12)
+    np.testing.assert_allclose(specimen.curve["shear_stress"], expected, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(specimen.curve["normal_disp"], model["normal_disp"], atol=1e-12)
+    assert specimen.sigma_kpa == pytest.approx(200.0) and specimen.state == state
