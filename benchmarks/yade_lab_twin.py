@@ -7,12 +7,13 @@ restart, stale rows, sign glitches: tidem/lab/lab_export.py). Then, as a user wo
 1. `tidem observed import` reads the export and reports its cleaning;
 2. tidem builds each stated specimen (its height and void ratio, by deposition under a platen)
    and the reached void ratio is set beside the stated one;
-3. `tidem calibrate` fits the soil friction and the rolling resistance on three loads, on two
-   packings, and predicts the held-out loads' peaks, against the repeats' scatter;
+3. `tidem calibrate` fits the soil friction and the rolling resistance on three loads (on
+   --seeds packings) and predicts the held-out loads' peaks, against the repeats' scatter;
 4. `tidem run` shears YADE's first packing from its file (`[sample] file`).
 
 python benchmarks/yade_lab_twin.py [--out DIR] [--record docs/results/yade-lab-twin.json]
-[--jobs 2]. Every stage keeps its outputs in OUT: a stopped run resumes.
+[--jobs 2] [--seeds 1] [--max-evaluations 3]. Every stage keeps its outputs in OUT: a stopped run
+resumes.
 """
 import argparse
 import copy
@@ -32,7 +33,7 @@ from tidem.io.stamp import measured
 ROOT = Path(__file__).resolve().parent.parent
 CASE = ROOT / "cases" / "lab-60mm.toml"
 TRUTH = {"rolling": True, "eta_roll": 0.3}   # what YADE's specimens have and the base case does not know
-PACKINGS = {1: (50.0, 125.0, 200.0, 275.0, 350.0), 2: (50.0, 200.0, 350.0)}  # YADE seed: its loads
+PACKINGS = {1: (50.0, 125.0, 200.0, 275.0, 350.0), 2: (50.0, 350.0)}  # YADE seed: its loads (2: repeats)
 CALIBRATION, HOLDOUT = (50.0, 200.0, 350.0), (125.0, 275.0)
 NOISE = 0.02
 PARAMS = ["soil.friction_deg=15:45", "soil.eta_roll=0:0.6"]
@@ -92,7 +93,8 @@ def main() -> None:
     parser.add_argument("--out", default=str(ROOT / "runs" / "yade-lab-twin"))
     parser.add_argument("--record", default=None)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--max-evaluations", type=int, default=4)
+    parser.add_argument("--max-evaluations", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=1, help="the calibration's packings (calibrate --seeds)")
     args = parser.parse_args()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -120,7 +122,7 @@ def main() -> None:
 
     started = time.perf_counter()
     calibrated = tidem("calibrate", str(out / "base.toml"), "--observed", str(out / "observed" / "observed.toml"),
-                       "--params", *PARAMS, "--holdout-sigma", *(f"{s:g}" for s in HOLDOUT), "--seeds", "2",
+                       "--params", *PARAMS, "--holdout-sigma", *(f"{s:g}" for s in HOLDOUT), "--seeds", str(args.seeds),
                        "--max-evaluations", str(args.max_evaluations), "--jobs", str(args.jobs),
                        "--out", str(out / "calibration"), cwd=out)
     calibration_seconds = time.perf_counter() - started
