@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from geometry.sample import build_sample
-from tidem.case import case_data, parse_case
+from tidem.case import CaseError, case_data, parse_case
 from tidem.engine import backend
 from tidem.io.atomic import atomic_write_text
 from tidem.io.stamp import measured
@@ -45,6 +45,11 @@ def main() -> None:
         for heights in args.heights:
             row = {"grading": label, "heights": heights, "void_ratio": [], "spheres": [], "lid_rise": [],
                    "seconds": []}
+            try:
+                parse_case(sized(data, heights, share, args.seeds[0]))
+            except CaseError as error:  # a sphere too large for the box at this grading
+                print(label, heights, f"not built: {error}", flush=True)
+                continue
             for seed in args.seeds:
                 started = time.perf_counter()
                 report = build_sample(parse_case(sized(data, heights, share, seed))).report
@@ -55,11 +60,17 @@ def main() -> None:
                 print(label, heights, seed, report["spheres"], f"{report['void_ratio']:.3f}",
                       f"{row['seconds'][-1]:.0f} s", flush=True)
             rows.append(row)
-    record = {"measured": measured(), "case": "cases/lab-60mm.toml", "asked_void_ratio": 0.4, "rows": rows}
-    text = json.dumps(record, indent=2)
-    if args.record:
-        atomic_write_text(Path(args.record), text)
-    print(text)
+            _write(args.record, rows)  # each size as it is measured
+    print(_write(args.record, rows))
+
+
+def _write(path: str | None, rows: list[dict]) -> str:
+    """The record of the rows measured so far, written to `path` when given; its text."""
+    text = json.dumps({"measured": measured(), "case": "cases/lab-60mm.toml", "asked_void_ratio": 0.4, "rows": rows},
+                      indent=2)
+    if path:
+        atomic_write_text(Path(path), text)
+    return text
 
 
 if __name__ == "__main__":
