@@ -727,7 +727,8 @@ def yade_lab_twin_table() -> str:
     tests = b["from_file"]["tests"]
     peaks = joined(f"{t['peak_shear_stress'] / 1e3:.1f}" for t in tests)
     loads = joined(f"{t['sigma_n'] / 1e3:g}" for t in tests)
-    lines += ["", f"Calibration on {', '.join(c['calibration'])} kPa, {len(c['seeds'])} packings, "
+    lines += ["", f"Calibration on {', '.join(c['calibration'])} kPa, {len(c['seeds'])} "
+              f"packing{'s' if len(c['seeds']) != 1 else ''}, "
               f"{c['runs']} runs, {c['seconds'] / 60:.0f} min: {fitted}. Held-out peaks: {hold}; the repeats' "
               f"largest peak spread {scatter}: within twice it: "
               f"{'yes' if b['holdout_within_twice_the_repeats'] else 'no'}.", "",
