@@ -112,7 +112,7 @@ def main() -> None:
     report = json.loads((out / "observed" / "import_report.json").read_text())
 
     # the base case: the lab case, rolling resistance on but its strength to be fitted, prepared by deposition
-    # (frictionless, under a platen), which packs as densely as YADE's (the growth stops at 0.71 in this box)
+    # (frictionless, under a platen), which packs as densely as YADE's (the growth stops at 0.71-0.73 in this box)
     base = copy.deepcopy(case_data(CASE))
     base["soil"].update(rolling=True, preparation="deposition")
     atomic_write_text(out / "base.toml", _toml(base))
