@@ -59,6 +59,14 @@ COMMANDS = {
 }
 
 
+def command_line(pid: int) -> str:
+    """A process's command line ('' once it has ended: a short-lived child may go between listing and reading)."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return ""
+
+
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads the process tree from Linux's /proc")
 @pytest.mark.parametrize("command, signum", [
     ("sweep", signal.SIGKILL), ("sweep", signal.SIGTERM), ("sweep", signal.SIGINT),
@@ -71,7 +79,7 @@ def test_no_worker_outlives_a_command_stopped_by_a_signal(tmp_path, command, sig
     started, workers = time.monotonic(), []
     while time.monotonic() - started < 120 and process.poll() is None:  # until two workers hold a run's lock
         locks = list((tmp_path / "out").rglob("run.lock"))
-        workers = [p for p in descendants(process.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text()]
+        workers = [p for p in descendants(process.pid) if "spawn_main" in command_line(p)]
         if len(locks) >= 2 and len(workers) >= 2:
             break
         time.sleep(0.1)
